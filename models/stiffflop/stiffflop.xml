@@ -1,0 +1,350 @@
+<mujoco model="stiffflop">
+  <compiler angle="radian"/>
+
+  <option timestep="0.001" integrator="implicitfast"/>
+
+  <default>
+    <geom contype="0" conaffinity="0" group="1"/>
+    <site group="3"/>
+    <default class="bend">
+      <joint stiffness="0.550413" damping="0.00550413"/>
+    </default>
+    <default class="axial">
+      <joint type="slide" stiffness="8514.11" damping="85.1411"/>
+    </default>
+    <default class="chamber_site">
+      <site size="0.0012 0 0" rgba="0.85 0.2 0.2 1"/>
+    </default>
+    <default class="chamber">
+
+      <tendon width="0.0008" rgba="0.85 0.2 0.2 0.6"/>
+      <general ctrlrange="0 200000" ctrllimited="true" gear="5.6745e-05"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <body name="mount" pos="0 0 0.3" quat="0 1 0 0">
+      <geom name="mount_plate" size="0.024 0.004" pos="0 0 -0.004" type="cylinder" rgba="0.3 0.3 0.33 1"/>
+      <site name="base" size="0.002"/>
+      <site name="m1_base" size="0.0015"/>
+      <site name="m1_base_c0" class="chamber_site" pos="0.00975 0 0"/>
+      <site name="m1_base_c1" class="chamber_site" pos="-0.004875 0.00844375 0"/>
+      <site name="m1_base_c2" class="chamber_site" pos="-0.004875 -0.00844375 0"/>
+      <body name="m1_link0" pos="0 0 0.0025">
+        <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+        <joint name="m1_j0_axial" class="axial"/>
+        <joint name="m1_j0_bend_x" class="bend" axis="1 0 0"/>
+        <joint name="m1_j0_bend_y" class="bend" axis="0 1 0"/>
+        <geom name="m1_link0_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+        <site name="m1_l0_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+        <site name="m1_l0_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+        <site name="m1_l0_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+        <body name="m1_link1" pos="0 0 0.005">
+          <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+          <joint name="m1_j1_axial" class="axial"/>
+          <joint name="m1_j1_bend_x" class="bend" axis="1 0 0"/>
+          <joint name="m1_j1_bend_y" class="bend" axis="0 1 0"/>
+          <geom name="m1_link1_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+          <site name="m1_l1_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+          <site name="m1_l1_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+          <site name="m1_l1_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+          <body name="m1_link2" pos="0 0 0.005">
+            <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+            <joint name="m1_j2_axial" class="axial"/>
+            <joint name="m1_j2_bend_x" class="bend" axis="1 0 0"/>
+            <joint name="m1_j2_bend_y" class="bend" axis="0 1 0"/>
+            <geom name="m1_link2_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+            <site name="m1_l2_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+            <site name="m1_l2_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+            <site name="m1_l2_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+            <body name="m1_link3" pos="0 0 0.005">
+              <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+              <joint name="m1_j3_axial" class="axial"/>
+              <joint name="m1_j3_bend_x" class="bend" axis="1 0 0"/>
+              <joint name="m1_j3_bend_y" class="bend" axis="0 1 0"/>
+              <geom name="m1_link3_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+              <site name="m1_l3_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+              <site name="m1_l3_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+              <site name="m1_l3_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+              <body name="m1_link4" pos="0 0 0.005">
+                <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                <joint name="m1_j4_axial" class="axial"/>
+                <joint name="m1_j4_bend_x" class="bend" axis="1 0 0"/>
+                <joint name="m1_j4_bend_y" class="bend" axis="0 1 0"/>
+                <geom name="m1_link4_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+                <site name="m1_l4_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                <site name="m1_l4_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                <site name="m1_l4_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                <body name="m1_link5" pos="0 0 0.005">
+                  <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                  <joint name="m1_j5_axial" class="axial"/>
+                  <joint name="m1_j5_bend_x" class="bend" axis="1 0 0"/>
+                  <joint name="m1_j5_bend_y" class="bend" axis="0 1 0"/>
+                  <geom name="m1_link5_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+                  <site name="m1_l5_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                  <site name="m1_l5_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                  <site name="m1_l5_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                  <body name="m1_link6" pos="0 0 0.005">
+                    <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                    <joint name="m1_j6_axial" class="axial"/>
+                    <joint name="m1_j6_bend_x" class="bend" axis="1 0 0"/>
+                    <joint name="m1_j6_bend_y" class="bend" axis="0 1 0"/>
+                    <geom name="m1_link6_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+                    <site name="m1_l6_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                    <site name="m1_l6_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                    <site name="m1_l6_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                    <body name="m1_link7" pos="0 0 0.005">
+                      <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                      <joint name="m1_j7_axial" class="axial"/>
+                      <joint name="m1_j7_bend_x" class="bend" axis="1 0 0"/>
+                      <joint name="m1_j7_bend_y" class="bend" axis="0 1 0"/>
+                      <geom name="m1_link7_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+                      <site name="m1_l7_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                      <site name="m1_l7_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                      <site name="m1_l7_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                      <body name="m1_link8" pos="0 0 0.005">
+                        <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                        <joint name="m1_j8_axial" class="axial"/>
+                        <joint name="m1_j8_bend_x" class="bend" axis="1 0 0"/>
+                        <joint name="m1_j8_bend_y" class="bend" axis="0 1 0"/>
+                        <geom name="m1_link8_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+                        <site name="m1_l8_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                        <site name="m1_l8_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                        <site name="m1_l8_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                        <body name="m1_link9" pos="0 0 0.005">
+                          <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                          <joint name="m1_j9_axial" class="axial"/>
+                          <joint name="m1_j9_bend_x" class="bend" axis="1 0 0"/>
+                          <joint name="m1_j9_bend_y" class="bend" axis="0 1 0"/>
+                          <geom name="m1_link9_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.93 0.8 0.62 1" mass="0"/>
+                          <site name="m1_tip" size="0.0015" pos="0 0 0.0025"/>
+                          <site name="m1_tip_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                          <site name="m1_tip_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                          <site name="m1_tip_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                          <site name="m2_base" size="0.0015" pos="0 0 0.0025"/>
+                          <site name="m2_base_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                          <site name="m2_base_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                          <site name="m2_base_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                          <body name="m2_link0" pos="0 0 0.005">
+                            <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                            <joint name="m2_j0_axial" class="axial"/>
+                            <joint name="m2_j0_bend_x" class="bend" axis="1 0 0"/>
+                            <joint name="m2_j0_bend_y" class="bend" axis="0 1 0"/>
+                            <geom name="m2_link0_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                            <site name="m2_l0_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                            <site name="m2_l0_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                            <site name="m2_l0_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                            <body name="m2_link1" pos="0 0 0.005">
+                              <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                              <joint name="m2_j1_axial" class="axial"/>
+                              <joint name="m2_j1_bend_x" class="bend" axis="1 0 0"/>
+                              <joint name="m2_j1_bend_y" class="bend" axis="0 1 0"/>
+                              <geom name="m2_link1_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                              <site name="m2_l1_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                              <site name="m2_l1_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                              <site name="m2_l1_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                              <body name="m2_link2" pos="0 0 0.005">
+                                <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                <joint name="m2_j2_axial" class="axial"/>
+                                <joint name="m2_j2_bend_x" class="bend" axis="1 0 0"/>
+                                <joint name="m2_j2_bend_y" class="bend" axis="0 1 0"/>
+                                <geom name="m2_link2_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                <site name="m2_l2_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                <site name="m2_l2_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                <site name="m2_l2_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                <body name="m2_link3" pos="0 0 0.005">
+                                  <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                  <joint name="m2_j3_axial" class="axial"/>
+                                  <joint name="m2_j3_bend_x" class="bend" axis="1 0 0"/>
+                                  <joint name="m2_j3_bend_y" class="bend" axis="0 1 0"/>
+                                  <geom name="m2_link3_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                  <site name="m2_l3_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                  <site name="m2_l3_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                  <site name="m2_l3_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                  <body name="m2_link4" pos="0 0 0.005">
+                                    <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                    <joint name="m2_j4_axial" class="axial"/>
+                                    <joint name="m2_j4_bend_x" class="bend" axis="1 0 0"/>
+                                    <joint name="m2_j4_bend_y" class="bend" axis="0 1 0"/>
+                                    <geom name="m2_link4_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                    <site name="m2_l4_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                    <site name="m2_l4_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                    <site name="m2_l4_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                    <body name="m2_link5" pos="0 0 0.005">
+                                      <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                      <joint name="m2_j5_axial" class="axial"/>
+                                      <joint name="m2_j5_bend_x" class="bend" axis="1 0 0"/>
+                                      <joint name="m2_j5_bend_y" class="bend" axis="0 1 0"/>
+                                      <geom name="m2_link5_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                      <site name="m2_l5_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                      <site name="m2_l5_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                      <site name="m2_l5_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                      <body name="m2_link6" pos="0 0 0.005">
+                                        <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                        <joint name="m2_j6_axial" class="axial"/>
+                                        <joint name="m2_j6_bend_x" class="bend" axis="1 0 0"/>
+                                        <joint name="m2_j6_bend_y" class="bend" axis="0 1 0"/>
+                                        <geom name="m2_link6_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                        <site name="m2_l6_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                        <site name="m2_l6_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                        <site name="m2_l6_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                        <body name="m2_link7" pos="0 0 0.005">
+                                          <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                          <joint name="m2_j7_axial" class="axial"/>
+                                          <joint name="m2_j7_bend_x" class="bend" axis="1 0 0"/>
+                                          <joint name="m2_j7_bend_y" class="bend" axis="0 1 0"/>
+                                          <geom name="m2_link7_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                          <site name="m2_l7_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                          <site name="m2_l7_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                          <site name="m2_l7_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                          <body name="m2_link8" pos="0 0 0.005">
+                                            <inertial pos="0 0 0.0025" mass="0.00253058" diaginertia="1.68867e-07 1.68867e-07 3.2719e-07"/>
+                                            <joint name="m2_j8_axial" class="axial"/>
+                                            <joint name="m2_j8_bend_x" class="bend" axis="1 0 0"/>
+                                            <joint name="m2_j8_bend_y" class="bend" axis="0 1 0"/>
+                                            <geom name="m2_link8_geom" size="0.015 0.0025" pos="0 0 0.0025" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                            <site name="m2_l8_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                            <site name="m2_l8_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                            <site name="m2_l8_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                            <body name="m2_link9" pos="0 0 0.005">
+                                              <inertial pos="0 0 0.00125" mass="0.00126529" diaginertia="8.24565e-08 8.24565e-08 1.63595e-07"/>
+                                              <joint name="m2_j9_axial" class="axial"/>
+                                              <joint name="m2_j9_bend_x" class="bend" axis="1 0 0"/>
+                                              <joint name="m2_j9_bend_y" class="bend" axis="0 1 0"/>
+                                              <geom name="m2_link9_geom" size="0.015 0.00125" pos="0 0 0.00125" type="cylinder" rgba="0.72 0.86 0.93 1" mass="0"/>
+                                              <site name="m2_tip" size="0.0015" pos="0 0 0.0025"/>
+                                              <site name="m2_tip_c0" class="chamber_site" pos="0.00975 0 0.0025"/>
+                                              <site name="m2_tip_c1" class="chamber_site" pos="-0.004875 0.00844375 0.0025"/>
+                                              <site name="m2_tip_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.0025"/>
+                                            </body>
+                                          </body>
+                                        </body>
+                                      </body>
+                                    </body>
+                                  </body>
+                                </body>
+                              </body>
+                            </body>
+                          </body>
+                        </body>
+                      </body>
+                    </body>
+                  </body>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+
+  <tendon>
+    <spatial name="m1_chamber0" class="chamber" springlength="0.05">
+      <site site="m1_base_c0"/>
+      <site site="m1_l0_c0"/>
+      <site site="m1_l1_c0"/>
+      <site site="m1_l2_c0"/>
+      <site site="m1_l3_c0"/>
+      <site site="m1_l4_c0"/>
+      <site site="m1_l5_c0"/>
+      <site site="m1_l6_c0"/>
+      <site site="m1_l7_c0"/>
+      <site site="m1_l8_c0"/>
+      <site site="m1_tip_c0"/>
+    </spatial>
+    <spatial name="m1_chamber1" class="chamber" springlength="0.05">
+      <site site="m1_base_c1"/>
+      <site site="m1_l0_c1"/>
+      <site site="m1_l1_c1"/>
+      <site site="m1_l2_c1"/>
+      <site site="m1_l3_c1"/>
+      <site site="m1_l4_c1"/>
+      <site site="m1_l5_c1"/>
+      <site site="m1_l6_c1"/>
+      <site site="m1_l7_c1"/>
+      <site site="m1_l8_c1"/>
+      <site site="m1_tip_c1"/>
+    </spatial>
+    <spatial name="m1_chamber2" class="chamber" springlength="0.05">
+      <site site="m1_base_c2"/>
+      <site site="m1_l0_c2"/>
+      <site site="m1_l1_c2"/>
+      <site site="m1_l2_c2"/>
+      <site site="m1_l3_c2"/>
+      <site site="m1_l4_c2"/>
+      <site site="m1_l5_c2"/>
+      <site site="m1_l6_c2"/>
+      <site site="m1_l7_c2"/>
+      <site site="m1_l8_c2"/>
+      <site site="m1_tip_c2"/>
+    </spatial>
+    <spatial name="m2_chamber0" class="chamber" springlength="0.05">
+      <site site="m2_base_c0"/>
+      <site site="m2_l0_c0"/>
+      <site site="m2_l1_c0"/>
+      <site site="m2_l2_c0"/>
+      <site site="m2_l3_c0"/>
+      <site site="m2_l4_c0"/>
+      <site site="m2_l5_c0"/>
+      <site site="m2_l6_c0"/>
+      <site site="m2_l7_c0"/>
+      <site site="m2_l8_c0"/>
+      <site site="m2_tip_c0"/>
+    </spatial>
+    <spatial name="m2_chamber1" class="chamber" springlength="0.05">
+      <site site="m2_base_c1"/>
+      <site site="m2_l0_c1"/>
+      <site site="m2_l1_c1"/>
+      <site site="m2_l2_c1"/>
+      <site site="m2_l3_c1"/>
+      <site site="m2_l4_c1"/>
+      <site site="m2_l5_c1"/>
+      <site site="m2_l6_c1"/>
+      <site site="m2_l7_c1"/>
+      <site site="m2_l8_c1"/>
+      <site site="m2_tip_c1"/>
+    </spatial>
+    <spatial name="m2_chamber2" class="chamber" springlength="0.05">
+      <site site="m2_base_c2"/>
+      <site site="m2_l0_c2"/>
+      <site site="m2_l1_c2"/>
+      <site site="m2_l2_c2"/>
+      <site site="m2_l3_c2"/>
+      <site site="m2_l4_c2"/>
+      <site site="m2_l5_c2"/>
+      <site site="m2_l6_c2"/>
+      <site site="m2_l7_c2"/>
+      <site site="m2_l8_c2"/>
+      <site site="m2_tip_c2"/>
+    </spatial>
+  </tendon>
+
+  <actuator>
+    <general name="m1_chamber0" class="chamber" tendon="m1_chamber0"/>
+    <general name="m1_chamber1" class="chamber" tendon="m1_chamber1"/>
+    <general name="m1_chamber2" class="chamber" tendon="m1_chamber2"/>
+    <general name="m2_chamber0" class="chamber" tendon="m2_chamber0"/>
+    <general name="m2_chamber1" class="chamber" tendon="m2_chamber1"/>
+    <general name="m2_chamber2" class="chamber" tendon="m2_chamber2"/>
+  </actuator>
+
+  <sensor>
+    <framepos objtype="site" objname="m1_tip" reftype="site" refname="base" name="m1_tip_pos"/>
+    <framequat objtype="site" objname="m1_tip" reftype="site" refname="base" name="m1_tip_quat"/>
+    <framepos objtype="site" objname="m2_tip" reftype="site" refname="base" name="m2_tip_pos"/>
+    <framequat objtype="site" objname="m2_tip" reftype="site" refname="base" name="m2_tip_quat"/>
+
+    <actuatorfrc actuator="m1_chamber0" name="m1_chamber0_force"/>
+
+    <actuatorfrc actuator="m1_chamber1" name="m1_chamber1_force"/>
+
+    <actuatorfrc actuator="m1_chamber2" name="m1_chamber2_force"/>
+
+    <actuatorfrc actuator="m2_chamber0" name="m2_chamber0_force"/>
+
+    <actuatorfrc actuator="m2_chamber1" name="m2_chamber1_force"/>
+
+    <actuatorfrc actuator="m2_chamber2" name="m2_chamber2_force"/>
+  </sensor>
+</mujoco>

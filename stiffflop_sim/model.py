@@ -1,0 +1,301 @@
+"""MJCF generator: RobotParams -> STIFF-FLOP chain model (``mujoco.MjSpec``).
+
+Each module of rest length L0 is split into N links of length l = L0/N. A joint
+group sits at the middle of every segment, so the chain is
+
+    base --l/2-- J0 --l-- J1 --l-- ... --l-- J(N-1) --l/2-- tip
+
+(the "tangent polygon" of a constant-curvature arc: under uniform curvature the
+base, the link mid-points and the tip lie on one circle). Each joint group is
+
+- a slide along the parent link axis (elongation), stiffness k_a = E A_m / l;
+- two hinges about the local x and y axes (bending), stiffness k_b = E I / l;
+
+so N joints in series reproduce E A_m / L0 and E I / L0. Damping is
+Kelvin-Voigt, b = k * tau. The chain does not twist (no torsion joint), as the
+constant-curvature model assumes.
+
+Chamber k of module i is the spatial tendon ``m{i}_chamber{k}`` through sites at
+radius d and angle theta_k on the module base, each link mid-plane and the module
+tip. Its actuator, also ``m{i}_chamber{k}``, is a motor with gear = chamber area
+A and ctrl = pressure in Pa: a positive force lengthens the tendon, i.e. pushes
+that side apart as an inflating chamber does.
+
+The default output is committed under ``models/stiffflop/`` (``write_model_files``);
+``tests/test_model.py`` fails if generator and files drift apart.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import mujoco
+import numpy as np
+
+from .params import DEFAULT, RobotParams
+
+__all__ = [
+    "MODEL_DIR",
+    "ROBOT_XML",
+    "SCENE_XML",
+    "build_robot_spec",
+    "robot_xml",
+    "scene_xml",
+    "build_model",
+    "load_model",
+    "write_model_files",
+]
+
+MODEL_DIR = pathlib.Path(__file__).resolve().parent.parent / "models" / "stiffflop"
+ROBOT_XML = MODEL_DIR / "stiffflop.xml"
+SCENE_XML = MODEL_DIR / "scene.xml"
+
+_SILICONE_RGBA = (0.93, 0.80, 0.62, 1.0)
+_MODULE_RGBA = ((0.93, 0.80, 0.62, 1.0), (0.72, 0.86, 0.93, 1.0), (0.80, 0.93, 0.72, 1.0))
+
+
+def _link_inertia(params: RobotParams, length: float) -> tuple[float, np.ndarray]:
+    """Mass and diagonal inertia (about the centre) of a hollow silicone slice."""
+    mod, rho = params.module, params.material.density
+    mass = rho * mod.matrix_area * length
+    # I_xx = rho * h * I_area + m h^2 / 12 ; I_zz = rho * h * (2 I_area) (polar)
+    i_xx = rho * length * mod.second_moment + mass * length**2 / 12.0
+    i_zz = rho * length * 2.0 * mod.second_moment
+    return mass, np.array([i_xx, i_xx, i_zz])
+
+
+def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
+    """Build the arm (no floor, lights or cameras) as an ``MjSpec``."""
+    params.validate()
+    mod, mat, sim = params.module, params.material, params.sim
+    n_seg, n_mod = sim.segments_per_module, params.n_modules
+    seg = mod.rest_length / n_seg
+    k_axial = mat.youngs_modulus * mod.matrix_area / seg  # E A_m / l  (N/m)
+    k_bend = mat.youngs_modulus * mod.second_moment / seg  # E I / l    (N m/rad)
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "stiffflop"
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    spec.option.timestep = sim.timestep
+    spec.option.integrator = {
+        "euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+        "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    }[sim.integrator]
+    spec.option.gravity = [0.0, 0.0, -sim.gravity]
+
+    root = spec.default
+    root.geom.contype = 0  # the arm does not collide with itself or the floor
+    root.geom.conaffinity = 0
+    root.geom.group = 1
+    root.site.group = 3
+    bend = spec.add_default("bend", root)
+    bend.joint.type = mujoco.mjtJoint.mjJNT_HINGE
+    bend.joint.stiffness = [k_bend, 0.0, 0.0]
+    bend.joint.damping = [k_bend * mat.damping_time, 0.0, 0.0]
+    axial = spec.add_default("axial", root)
+    axial.joint.type = mujoco.mjtJoint.mjJNT_SLIDE
+    axial.joint.axis = [0.0, 0.0, 1.0]
+    axial.joint.stiffness = [k_axial, 0.0, 0.0]
+    axial.joint.damping = [k_axial * mat.damping_time, 0.0, 0.0]
+    chamber_site = spec.add_default("chamber_site", root)
+    chamber_site.site.size = [0.0012, 0.0, 0.0]
+    chamber_site.site.rgba = [0.85, 0.2, 0.2, 1.0]
+    chamber = spec.add_default("chamber", root)
+    chamber.actuator.trntype = mujoco.mjtTrn.mjTRN_TENDON
+    chamber.actuator.gear = [mod.chamber_area, 0, 0, 0, 0, 0]
+    chamber.actuator.ctrlrange = [0.0, mod.max_pressure]
+    chamber.actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    chamber.tendon.width = 0.0008
+    chamber.tendon.rgba = [0.85, 0.2, 0.2, 0.6]
+
+    mount = spec.worldbody.add_body(
+        name="mount",
+        pos=[0.0, 0.0, sim.mount_height],
+        quat=[0.0, 1.0, 0.0, 0.0],  # base z points down: the arm hangs
+    )
+    mount.add_geom(
+        name="mount_plate",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[1.6 * mod.outer_radius, 0.004, 0.0],
+        pos=[0.0, 0.0, -0.004],
+        rgba=[0.3, 0.3, 0.33, 1.0],
+    )
+    mount.add_site(name="base", pos=[0.0, 0.0, 0.0], size=[0.002, 0, 0])
+
+    angles = mod.chamber_angles
+    d = mod.chamber_offset
+
+    def chamber_sites(body, prefix: str, z: float) -> None:
+        body.add_site(name=f"{prefix}", pos=[0.0, 0.0, z], size=[0.0015, 0, 0])
+        for k, theta in enumerate(angles):
+            body.add_site(
+                name=f"{prefix}_c{k}",
+                default=chamber_site,
+                pos=[d * math.cos(theta), d * math.sin(theta), z],
+            )
+
+    parent, base_z = mount, 0.0
+    for i in range(1, n_mod + 1):
+        rgba = _MODULE_RGBA[(i - 1) % len(_MODULE_RGBA)]
+        chamber_sites(parent, f"m{i}_base", base_z)
+        tendon_sites = [[f"m{i}_base_c{k}"] for k in range(3)]
+        for j in range(n_seg):
+            last = j == n_seg - 1
+            pos_z = base_z + seg / 2.0 if j == 0 else seg
+            body = parent.add_body(name=f"m{i}_link{j}", pos=[0.0, 0.0, pos_z])
+            body.add_joint(name=f"m{i}_j{j}_axial", default=axial)
+            body.add_joint(name=f"m{i}_j{j}_bend_x", default=bend, axis=[1.0, 0.0, 0.0])
+            body.add_joint(name=f"m{i}_j{j}_bend_y", default=bend, axis=[0.0, 1.0, 0.0])
+            # the last link of a module also carries the next module's base half
+            length = seg / 2.0 if (last and i == n_mod) else seg
+            mass, inertia = _link_inertia(params, length)
+            body.explicitinertial = True
+            body.mass = mass
+            body.ipos = [0.0, 0.0, length / 2.0]
+            body.inertia = inertia.tolist()
+            body.add_geom(
+                name=f"m{i}_link{j}_geom",
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[mod.outer_radius, length / 2.0, 0.0],
+                pos=[0.0, 0.0, length / 2.0],
+                rgba=list(rgba),
+                mass=0.0,
+            )
+            if last:
+                chamber_sites(body, f"m{i}_tip", seg / 2.0)
+                for k in range(3):
+                    tendon_sites[k].append(f"m{i}_tip_c{k}")
+            else:
+                for k, theta in enumerate(angles):
+                    body.add_site(
+                        name=f"m{i}_l{j}_c{k}",
+                        default=chamber_site,
+                        pos=[d * math.cos(theta), d * math.sin(theta), seg / 2.0],
+                    )
+                    tendon_sites[k].append(f"m{i}_l{j}_c{k}")
+            parent = body
+        base_z = seg / 2.0
+        for k in range(3):
+            tendon = spec.add_tendon(name=f"m{i}_chamber{k}", default=chamber)
+            for site in tendon_sites[k]:
+                tendon.wrap_site(site)
+            spec.add_actuator(
+                name=f"m{i}_chamber{k}",
+                default=chamber,
+                target=f"m{i}_chamber{k}",
+            )
+
+    for i in range(1, n_mod + 1):
+        for kind, stype in (("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+                            ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
+            spec.add_sensor(
+                name=f"m{i}_tip_{kind}",
+                type=stype,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                objname=f"m{i}_tip",
+                reftype=mujoco.mjtObj.mjOBJ_SITE,
+                refname="base",
+            )
+    for i in range(1, n_mod + 1):
+        for k in range(3):
+            spec.add_sensor(
+                name=f"m{i}_chamber{k}_force",
+                type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+                objname=f"m{i}_chamber{k}",
+            )
+    return spec
+
+
+def robot_xml(params: RobotParams = DEFAULT) -> str:
+    """MJCF text of the arm alone (``stiffflop.xml``)."""
+    spec = build_robot_spec(params)
+    spec.compile()
+    return spec.to_xml()
+
+
+_SCENE_TEMPLATE = """\
+<!-- Generated by stiffflop_sim.model.write_model_files from RobotParams; do not edit.
+     The STIFF-FLOP arm hanging from its mount, with floor, lights, cameras,
+     a mocap tip-target marker and the home keyframe. -->
+<mujoco model="stiffflop scene">
+  <include file="stiffflop.xml"/>
+
+  <statistic center="0 0 {center_z:.4f}" extent="0.25"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <rgba haze="0.15 0.25 0.35 1"/>
+    <global azimuth="120" elevation="-20" offwidth="1920" offheight="1080"/>
+  </visual>
+
+  <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
+    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
+      rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5"
+      reflectance="0.2"/>
+  </asset>
+
+  <worldbody>
+    <light pos="0 0 1.2" dir="0 0 -1" directional="true"/>
+    <geom name="floor" size="0.5 0.5 0.05" type="plane" material="groundplane"/>
+    <camera name="front" pos="0 -0.45 {center_z:.4f}" xyaxes="1 0 0 0 0 1"/>
+    <camera name="side" pos="0.45 0 {center_z:.4f}" xyaxes="0 1 0 0 0 1"/>
+    <camera name="perspective" pos="0.32 -0.32 {persp_z:.4f}" xyaxes="0.707 0.707 0 -0.25 0.25 0.935"/>
+    <camera name="below" pos="0 0 0.02" xyaxes="1 0 0 0 1 0"/>
+    <body name="tip_target" mocap="true" pos="0 0 {tip_z:.4f}">
+      <geom name="tip_target" type="sphere" size="0.003" rgba="0.1 0.9 0.2 0.8" contype="0"
+        conaffinity="0" group="2"/>
+    </body>
+  </worldbody>
+
+  <keyframe>
+    <key name="home" qpos="{qpos}" mpos="0 0 {tip_z:.4f}"/>
+  </keyframe>
+</mujoco>
+"""
+
+
+def scene_xml(params: RobotParams = DEFAULT, robot_file: str = "stiffflop.xml") -> str:
+    """MJCF text of ``scene.xml``, which includes ``robot_file``."""
+    params.validate()
+    nq = 3 * params.sim.segments_per_module * params.n_modules
+    length = params.n_modules * params.module.rest_length
+    tip_z = params.sim.mount_height - length
+    text = _SCENE_TEMPLATE.format(
+        center_z=params.sim.mount_height - 0.6 * length,
+        persp_z=params.sim.mount_height + 0.05,
+        tip_z=tip_z,
+        qpos=" ".join(["0"] * nq),
+    )
+    return text.replace('file="stiffflop.xml"', f'file="{robot_file}"')
+
+
+def build_model(params: RobotParams = DEFAULT) -> mujoco.MjModel:
+    """Compile the scene for ``params`` in memory (no files written)."""
+    assets = {"stiffflop.xml": robot_xml(params).encode()}
+    return mujoco.MjModel.from_xml_string(scene_xml(params), assets)
+
+
+def load_model(path: str | pathlib.Path = SCENE_XML) -> mujoco.MjModel:
+    """Load a committed model file, with a clear error if it is missing or corrupt."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"model file {path} does not exist")
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:  # mujoco raises ValueError on XML/compile errors
+        raise ValueError(f"model file {path} could not be loaded: {exc}") from exc
+
+
+def write_model_files(params: RobotParams = DEFAULT, directory: pathlib.Path = MODEL_DIR) -> None:
+    """Write ``stiffflop.xml`` and ``scene.xml`` for ``params`` into ``directory``."""
+    directory = pathlib.Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "stiffflop.xml").write_text(robot_xml(params))
+    (directory / "scene.xml").write_text(scene_xml(params))
