@@ -1,0 +1,478 @@
+"""Constant-curvature kinematics of the STIFF-FLOP robot (pure numpy).
+
+Implements the section "STIFF-FLOP robot kinematics" of Malekzadeh, Calinon et al.
+(2014). Every function is vectorised over arbitrary leading dimensions ``...``
+(time, batch, ...); nothing here imports mujoco.
+
+Notation (one module i; the index i is dropped inside a module)
+
+- ``cc = [L, alpha, beta]``: constant-curvature coordinates of a module, a row of
+  length 3. ``L`` arc length (m); ``alpha`` direction of the bending plane (rad),
+  measured from the base frame x axis about z; ``beta`` total bending angle (rad),
+  ``beta >= 0``. A chain of K modules is ``cc`` of shape ``(..., K, 3)``.
+- ``rho = L / beta``: curvature radius (m); infinite for a straight module. It is
+  never formed explicitly: every formula is rewritten in ``L`` with the even, smooth
+  functions ``sin(b)/b`` and ``(1 - cos b)/b = 2 sin^2(b/2)/b`` so ``beta = 0`` is
+  exact (``Q -> [0, 0, L]``), warning-free and has continuous derivatives.
+- At rest the module lies along ``e3`` (+z) of its base frame.
+- ``Q`` (3,): tip position in the module base frame,
+  ``Q = [rho (1 - cos beta) cos alpha, rho (1 - cos beta) sin alpha, rho sin beta]``.
+- ``gamma`` in [0, 1]: fractional arc position along a module (0 base, 1 tip), eq. 6
+  ``F(gamma) = Q`` with ``beta -> beta gamma`` (``rho`` fixed).
+- ``R_(i-1)i`` (3, 3): orientation of the tip frame of module i in the tip frame of
+  module i-1 (the paper's matrix in terms of ``Q``); it equals
+  ``Rz(alpha) Ry(beta) Rz(-alpha)``, which maps e3 to the tip tangent.
+- Chain: ``y = sum_i R_0(i-1) Q_i``, ``R_0K = prod_i R_(i-1)i``, ``R_00 = I``.
+- Bending vector ``v = [L, bx, by] = [L, beta cos alpha, beta sin alpha]``: the
+  singularity-free module coordinates the controller feeds back on.
+
+Paper formula -> function
+
+- ``Q`` of (L, alpha, beta) .................. ``module_tip``
+- eq. 6, ``F(gamma)`` ......................... ``module_point``, ``backbone``
+- ``R_(i-1)i`` ................................ ``module_rotation``
+- inverse relations (rho, alpha, beta of Q) ... ``module_from_tip``
+- ``y``, ``R_0K`` recursion ................... ``tip_pose``, ``module_frames``
+- retargeting ``alpha = atan(R23/R13)``,
+  ``beta = arccos(R33)`` ...................... ``cc_from_rotation``
+- ``L0 < L < L0 + 0.8 L0`` limits ............. ``check_cc``, ``clip_cc``
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "backbone",
+    "bending_vector",
+    "cc_from_bending_vector",
+    "cc_from_rotation",
+    "check_cc",
+    "clip_cc",
+    "module_frames",
+    "module_from_tip",
+    "module_point",
+    "module_rotation",
+    "tip_jacobian",
+    "tip_pose",
+]
+
+MAX_ELONGATION = 0.8  # paper: nominal elongation with all chambers inflated, L0 < L < 1.8 L0
+MAX_BETA = 2.0 * np.pi / 3.0  # module bending limit used by this project (rad)
+LIMIT_TOLERANCE = 1e-9  # relative slack on the L bounds and the beta upper bound (round-off)
+
+_SERIES_BELOW = 0.1  # |beta| below which the derivative helpers use Taylor series
+
+
+# ----------------------------------------------------------------------------- validation
+
+
+def _as_array(value, name: str, trailing: tuple[int | None, ...]) -> np.ndarray:
+    """``value`` as a finite float array whose last dims match ``trailing`` (None: any)."""
+    array = np.asarray(value, dtype=float)
+    expected = "(..., " + ", ".join("K" if n is None else str(n) for n in trailing) + ")"
+    tail = array.shape[array.ndim - len(trailing) :] if array.ndim >= len(trailing) else ()
+    if len(tail) != len(trailing) or any(
+        n is not None and n != t for n, t in zip(trailing, tail, strict=True)
+    ):
+        raise ValueError(f"{name} must have shape {expected}, got {array.shape}")
+    if None in trailing and 0 in tail:
+        raise ValueError(f"{name} must hold at least one module (K >= 1), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        where = f"{name}{list(index)}" if index else name
+        raise ValueError(f"{name} must be finite, got {where} = {array[index]}")
+    return array
+
+
+# ----------------------------------------------------------------------------- scalar helpers
+
+
+def _sinc(b):
+    """``sin(b) / b``, exactly 1 at ``b = 0``."""
+    return np.sinc(b / np.pi)
+
+
+def _one_minus_cos_over_b(b):
+    """``(1 - cos b) / b = 2 sin^2(b/2) / b``, exactly 0 at ``b = 0``."""
+    return np.sin(0.5 * b) * _sinc(0.5 * b)
+
+
+def _one_minus_cos_over_b2(b):
+    """``f(b) = (1 - cos b) / b^2``, exactly 1/2 at ``b = 0``."""
+    return 0.5 * _sinc(0.5 * b) ** 2
+
+
+def _sinc_prime_over_b(b):
+    """``g'(b) / b`` with ``g = sin(b)/b``: ``(cos b - sin(b)/b) / b^2``."""
+    b2 = b * b
+    small = np.abs(b) < _SERIES_BELOW
+    safe = np.where(small, 1.0, b2)
+    direct = (np.cos(b) - _sinc(b)) / safe
+    series = -1.0 / 3.0 + b2 * (1.0 / 30.0 + b2 * (-1.0 / 840.0 + b2 / 45360.0))
+    return np.where(small, series, direct)
+
+
+def _f_prime_over_b(b):
+    """``f'(b) / b`` with ``f = (1 - cos b)/b^2``: ``(sin(b)/b - 2 f) / b^2``."""
+    b2 = b * b
+    small = np.abs(b) < _SERIES_BELOW
+    safe = np.where(small, 1.0, b2)
+    direct = (_sinc(b) - 2.0 * _one_minus_cos_over_b2(b)) / safe
+    series = -1.0 / 12.0 + b2 * (1.0 / 180.0 + b2 * (-1.0 / 6720.0 + b2 / 453600.0))
+    return np.where(small, series, direct)
+
+
+def _wrap_angle(angle):
+    """Angle wrapped to (-pi, pi]."""
+    wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+    return np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
+
+
+# ----------------------------------------------------------------------------- single module
+
+
+def _tip(length, alpha, beta):
+    radial = length * _one_minus_cos_over_b(beta)  # rho (1 - cos beta)
+    return np.stack(
+        [radial * np.cos(alpha), radial * np.sin(alpha), length * _sinc(beta)],  # rho sin beta
+        axis=-1,
+    )
+
+
+def module_tip(cc) -> np.ndarray:
+    """Tip position ``Q`` (..., 3) of modules ``cc = [L, alpha, beta]`` (..., 3).
+
+    ``Q = [rho (1 - cos beta) cos alpha, rho (1 - cos beta) sin alpha, rho sin beta]``,
+    ``rho = L / beta``; ``Q = [0, 0, L]`` for ``beta = 0``.
+    """
+    cc = _as_array(cc, "cc", (3,))
+    return _tip(cc[..., 0], cc[..., 1], cc[..., 2])
+
+
+def module_point(cc, gamma) -> np.ndarray:
+    """Points ``F(gamma)`` (..., G, 3) along modules ``cc`` (..., 3), paper eq. 6.
+
+    ``gamma`` (G,) in [0, 1] is the fractional arc position (0 base, 1 tip). With
+    ``rho`` fixed, ``F(gamma)`` is ``Q`` of the sub-arc ``[gamma L, alpha, gamma beta]``.
+    """
+    cc = _as_array(cc, "cc", (3,))
+    gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+    if gamma.ndim != 1:
+        raise ValueError(f"gamma must have shape (G,), got {gamma.shape}")
+    if not np.all(np.isfinite(gamma)) or np.any((gamma < 0.0) | (gamma > 1.0)):
+        raise ValueError(f"gamma must lie in [0, 1], got min {gamma.min()}, max {gamma.max()}")
+    cc = cc[..., None, :]
+    # F(gamma) = [rho (1 - cos(beta gamma)) cos alpha, ..., rho sin(beta gamma)]      (eq. 6)
+    return _tip(gamma * cc[..., 0], cc[..., 1], gamma * cc[..., 2])
+
+
+def _rotation(alpha, beta):
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    cb, sb = np.cos(beta), np.sin(beta)
+    versine = 2.0 * np.sin(0.5 * beta) ** 2  # 1 - cos beta, exact for small beta
+    rows = [
+        [1.0 - versine * ca * ca, -versine * ca * sa, sb * ca],
+        [-versine * ca * sa, 1.0 - versine * sa * sa, sb * sa],
+        [-sb * ca, -sb * sa, cb],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def module_rotation(cc) -> np.ndarray:
+    """Tip orientation ``R_(i-1)i`` (..., 3, 3) of modules ``cc`` (..., 3) in their base frame.
+
+    Closed form ``Rz(alpha) Ry(beta) Rz(-alpha)`` of the paper's matrix
+    ``(1/Q'Q) [[-Q1^2+Q2^2+Q3^2, -2Q1Q2, 2Q1Q3], [-2Q1Q2, Q1^2-Q2^2+Q3^2, 2Q2Q3],
+    [-2Q1Q3, -2Q2Q3, Q3^2-Q1^2-Q2^2]]``, which is undefined at ``Q = 0``; this form is
+    exact at ``beta = 0`` (identity). It maps e3 to the tip tangent.
+    """
+    cc = _as_array(cc, "cc", (3,))
+    return _rotation(cc[..., 1], cc[..., 2])
+
+
+def module_from_tip(Q) -> np.ndarray:
+    """Module coordinates ``[L, alpha, beta]`` (..., 3) of tip positions ``Q`` (..., 3).
+
+    Paper's inverse relations ``rho = |Q|^2 / (2 r)``, ``alpha = atan(Q2/Q1)``,
+    ``beta = arccos(1 - r/rho)``, ``L = rho beta`` with ``r = sqrt(Q1^2 + Q2^2)``,
+    evaluated in the equivalent robust forms ``beta = 2 atan2(r, Q3)`` (the chord makes
+    the angle beta/2 with e3) and ``L = |Q| / sinc(beta/2)`` (``|Q| = 2 rho sin(beta/2)``).
+    These hold for beta in [0, 2 pi) and return ``[|Q|, 0, 0]`` for a straight module.
+    """
+    Q = _as_array(Q, "Q", (3,))
+    radial = np.hypot(Q[..., 0], Q[..., 1])  # r = sqrt(Q1^2 + Q2^2)
+    if np.any((radial == 0.0) & (Q[..., 2] < 0.0)):
+        index = tuple(int(i) for i in np.argwhere((radial == 0.0) & (Q[..., 2] < 0.0))[0])
+        raise ValueError(
+            f"Q{list(index)} = {Q[index].tolist()} lies on the negative z axis, which no "
+            "constant-curvature module with beta < 2*pi reaches"
+        )
+    beta = 2.0 * np.arctan2(radial, Q[..., 2])  # = arccos(1 - r / rho)
+    alpha = np.where(radial > 0.0, np.arctan2(Q[..., 1], Q[..., 0]), 0.0)  # atan(Q2 / Q1)
+    length = np.linalg.norm(Q, axis=-1) / _sinc(0.5 * beta)  # L = rho beta
+    return np.stack([length, alpha, beta], axis=-1)
+
+
+def cc_from_rotation(R_rel, length) -> np.ndarray:
+    """Module coordinates ``[L, alpha, beta]`` (..., 3) of relative tip rotations (..., 3, 3).
+
+    Paper's retargeting: ``alpha = atan(R23 / R13)``, ``beta = arccos(R33)`` (1-based
+    indices), ``L = length`` (broadcast to ``...``). beta is evaluated as
+    ``atan2(hypot(R13, R23), R33)``, equal to ``arccos(clip(R33, -1, 1))`` for a rotation
+    matrix but exact for small beta, where arccos loses half the digits. ``alpha = 0``
+    where the module is straight.
+    """
+    R_rel = _as_array(R_rel, "R_rel", (3, 3))
+    length = _as_array(length, "length", ())
+    r13, r23, r33 = R_rel[..., 0, 2], R_rel[..., 1, 2], R_rel[..., 2, 2]
+    sin_beta = np.hypot(r13, r23)
+    alpha = np.where(sin_beta > 0.0, np.arctan2(r23, r13), 0.0)  # alpha = atan(R23 / R13)
+    beta = np.arctan2(sin_beta, r33)  # beta = arccos(R33)
+    length = np.broadcast_to(length, alpha.shape)
+    return np.stack([length, alpha, beta], axis=-1)
+
+
+# ----------------------------------------------------------------------------- bending vector
+
+
+def bending_vector(cc) -> np.ndarray:
+    """Bending vector ``[L, beta cos alpha, beta sin alpha]`` (..., 3) of ``cc`` (..., 3)."""
+    cc = _as_array(cc, "cc", (3,))
+    beta = cc[..., 2]
+    return np.stack([cc[..., 0], beta * np.cos(cc[..., 1]), beta * np.sin(cc[..., 1])], axis=-1)
+
+
+def cc_from_bending_vector(v) -> np.ndarray:
+    """Module coordinates ``[L, alpha, beta]`` (..., 3) of bending vectors ``v`` (..., 3).
+
+    ``beta = hypot(bx, by)``, ``alpha = atan2(by, bx)`` (0 where ``beta = 0``).
+    """
+    v = _as_array(v, "v", (3,))
+    beta = np.hypot(v[..., 1], v[..., 2])
+    alpha = np.where(beta > 0.0, np.arctan2(v[..., 2], v[..., 1]), 0.0)
+    return np.stack([v[..., 0], alpha, beta], axis=-1)
+
+
+# ----------------------------------------------------------------------------- chain
+
+
+def _chain(cc):
+    """Frame origins (..., K+1, 3) and rotations (..., K+1, 3, 3) of a validated chain."""
+    tips = _tip(cc[..., 0], cc[..., 1], cc[..., 2])  # Q_i, (..., K, 3)
+    rotations = _rotation(cc[..., 1], cc[..., 2])  # R_(i-1)i, (..., K, 3, 3)
+    lead = cc.shape[:-2]
+    position = np.zeros(lead + (3,))
+    rotation = np.broadcast_to(np.eye(3), lead + (3, 3))  # R_00 = I
+    positions, frames = [position], [rotation]
+    for i in range(cc.shape[-2]):
+        position = position + (rotation @ tips[..., i, :, None])[..., 0]  # y += R_0(i-1) Q_i
+        rotation = rotation @ rotations[..., i, :, :]  # R_0i = R_0(i-1) R_(i-1)i
+        positions.append(position)
+        frames.append(rotation)
+    return np.stack(positions, axis=-2), np.stack(frames, axis=-3)
+
+
+def module_frames(cc) -> tuple[np.ndarray, np.ndarray]:
+    """Base frame then each module's tip frame of chains ``cc`` (..., K, 3).
+
+    Returns positions (..., K+1, 3) and rotations (..., K+1, 3, 3) in the robot base
+    frame; entry 0 is the base (origin, identity), entry i the tip of module i.
+    """
+    cc = _as_array(cc, "cc", (None, 3))
+    return _chain(cc)
+
+
+def tip_pose(cc) -> tuple[np.ndarray, np.ndarray]:
+    """Robot tip position ``y`` (..., 3) and orientation ``R_0K`` (..., 3, 3).
+
+    ``y = sum_i R_0(i-1) Q_i``, ``R_0K = prod_i R_(i-1)i``, ``R_00 = I``, for chains
+    ``cc`` (..., K, 3) of K >= 1 modules, in the robot base frame.
+    """
+    positions, rotations = module_frames(cc)
+    return positions[..., -1, :], rotations[..., -1, :, :]
+
+
+def backbone(cc, points_per_module: int) -> np.ndarray:
+    """Points (..., K * points_per_module + 1, 3) along chains ``cc`` (..., K, 3).
+
+    Base point first, tip last; each module contributes ``points_per_module`` points at
+    ``gamma = 1/P, 2/P, ..., 1`` (eq. 6) mapped by its base frame, so shared module
+    endpoints appear once.
+    """
+    cc = _as_array(cc, "cc", (None, 3))
+    if isinstance(points_per_module, bool) or not isinstance(points_per_module, int | np.integer):
+        raise ValueError(f"points_per_module must be an int, got {points_per_module!r}")
+    if points_per_module < 1:
+        raise ValueError(f"points_per_module must be >= 1, got {points_per_module}")
+    positions, rotations = _chain(cc)
+    gamma = np.arange(1, points_per_module + 1) / points_per_module
+    local = module_point(cc, gamma)  # F_i(gamma), (..., K, P, 3)
+    # p_(i-1) + R_0(i-1) F_i(gamma)
+    points = positions[..., :-1, None, :] + np.einsum(
+        "...kij,...kpj->...kpi", rotations[..., :-1, :, :], local
+    )
+    points = points.reshape(cc.shape[:-2] + (-1, 3))
+    return np.concatenate([positions[..., :1, :], points], axis=-2)
+
+
+def tip_jacobian(cc) -> np.ndarray:
+    """Jacobian (..., 3, 3K) of the tip position w.r.t. the modules' bending vectors.
+
+    Columns are ordered ``[L1, bx1, by1, L2, bx2, by2, ...]`` with
+    ``[L, bx, by] = [L, beta cos alpha, beta sin alpha]``; analytic and smooth at
+    ``beta = 0``. For module j, ``dy/dv_j = R_0(j-1) (dQ_j/dv_j + dR_(j-1)j/dv_j w_j)``
+    with ``w_j = R_0j^T (y - p_j)`` the rest of the chain seen from the tip of module j.
+    """
+    cc = _as_array(cc, "cc", (None, 3))
+    positions, rotations = _chain(cc)
+    length, alpha, beta = cc[..., 0], cc[..., 1], cc[..., 2]
+    bx, by = beta * np.cos(alpha), beta * np.sin(alpha)
+    f, g = _one_minus_cos_over_b2(beta), _sinc(beta)  # (1 - cos b)/b^2, sin(b)/b
+    fp, gp = _f_prime_over_b(beta), _sinc_prime_over_b(beta)  # f'(b)/b, g'(b)/b
+    zero = np.zeros_like(beta)
+
+    # Q = L [f bx, f by, g]; columns d/dL, d/dbx, d/dby (df/dbx = fp bx, dg/dbx = gp bx)
+    d_tip = np.stack(
+        [
+            np.stack([f * bx, f * by, g], axis=-1),
+            length[..., None] * np.stack([f + fp * bx * bx, fp * bx * by, gp * bx], axis=-1),
+            length[..., None] * np.stack([fp * bx * by, f + fp * by * by, gp * by], axis=-1),
+        ],
+        axis=-1,
+    )  # (..., K, 3, 3): [component, coordinate]
+
+    # R = I + g W + f W^2, W = [(-by, bx, 0)]x; d/dbc = gp bc W + g E_c + fp bc W^2 + f dW^2
+    W = np.stack(
+        [
+            np.stack([zero, zero, bx], axis=-1),
+            np.stack([zero, zero, by], axis=-1),
+            np.stack([-bx, -by, zero], axis=-1),
+        ],
+        axis=-2,
+    )
+    W2 = W @ W
+    E_x = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])  # dW/dbx
+    E_y = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # dW/dby
+    d_rotation = []
+    for b_c, E_c in ((bx, E_x), (by, E_y)):
+        d_rotation.append(
+            (gp * b_c)[..., None, None] * W
+            + g[..., None, None] * E_c
+            + (fp * b_c)[..., None, None] * W2
+            + f[..., None, None] * (E_c @ W + W @ E_c)
+        )
+
+    R_base = rotations[..., :-1, :, :]  # R_0(j-1)
+    R_tip = rotations[..., 1:, :, :]  # R_0j
+    rest = positions[..., -1:, :] - positions[..., 1:, :]  # y - p_j
+    w = np.einsum("...kji,...kj->...ki", R_tip, rest)  # w_j = R_0j^T (y - p_j)
+    local = d_tip.copy()
+    for c, d_R in enumerate(d_rotation, start=1):
+        local[..., c] += (d_R @ w[..., :, None])[..., 0]
+    jac = R_base @ local  # (..., K, 3, 3): module, row, coordinate
+    jac = np.moveaxis(jac, -3, -2)  # (..., 3, K, 3)
+    return jac.reshape(cc.shape[:-2] + (3, 3 * cc.shape[-2]))
+
+
+# ----------------------------------------------------------------------------- limits
+
+
+def _limits(cc, rest_length, max_elongation, max_beta):
+    rest_length = np.asarray(rest_length, dtype=float)
+    if not np.all(np.isfinite(rest_length)) or np.any(rest_length <= 0.0):
+        raise ValueError(f"rest_length must be finite and > 0 m, got {rest_length}")
+    if not np.isfinite(max_elongation) or max_elongation < 0.0:
+        raise ValueError(f"max_elongation must be finite and >= 0, got {max_elongation}")
+    if not np.isfinite(max_beta) or max_beta <= 0.0:
+        raise ValueError(f"max_beta must be finite and > 0 rad, got {max_beta}")
+    try:
+        lower = np.broadcast_to(rest_length, cc.shape[:-1])  # L0
+    except ValueError:
+        raise ValueError(
+            f"rest_length of shape {rest_length.shape} does not broadcast to the modules "
+            f"{cc.shape[:-1]} of cc"
+        ) from None
+    upper = (1.0 + max_elongation) * lower  # L0 + 0.8 L0
+    return lower, upper
+
+
+def _format_beta_limit(max_beta: float) -> str:
+    if np.isclose(max_beta, MAX_BETA, rtol=0.0, atol=1e-12):
+        return f"{max_beta:.3f} rad (2*pi/3)"
+    return f"{max_beta:.3f} rad"
+
+
+def check_cc(
+    cc,
+    *,
+    rest_length,
+    max_elongation: float = MAX_ELONGATION,
+    max_beta: float = MAX_BETA,
+    name: str = "cc",
+) -> np.ndarray:
+    """Validate chains ``cc`` (..., K, 3) against the module workspace; return them as floats.
+
+    Requires ``L`` in ``[L0, (1 + max_elongation) L0]`` (``L0 = rest_length``, scalar or
+    broadcastable to (..., K)) and ``beta`` in ``[0, max_beta]``; alpha is free. The
+    L bounds and the beta upper bound accept a relative slack of ``LIMIT_TOLERANCE``.
+    Raises ValueError naming the first offending entry, e.g.
+    ``cc[12, 1, 2] (beta) = 2.5 rad exceeds the module limit 2.094 rad (2*pi/3)``.
+    """
+    cc = _as_array(cc, name, (None, 3))
+    lower, upper = _limits(cc, rest_length, max_elongation, max_beta)
+    length, beta = cc[..., 0], cc[..., 2]
+    slack = LIMIT_TOLERANCE * upper
+    bad_length = (length < lower - slack) | (length > upper + slack)
+    bad_beta = (beta < 0.0) | (beta > max_beta * (1.0 + LIMIT_TOLERANCE))
+    n_bad = int(np.count_nonzero(bad_length) + np.count_nonzero(bad_beta))
+    if n_bad == 0:
+        return cc
+    more = f" ({n_bad - 1} more entries out of range)" if n_bad > 1 else ""
+    first = np.argwhere(bad_length | bad_beta)[0]
+    module = tuple(int(i) for i in first)
+    if bad_length[module]:
+        index = ", ".join(str(i) for i in module + (0,))
+        raise ValueError(
+            f"{name}[{index}] (L) = {length[module]:.6g} m is outside the allowed length "
+            f"range [{lower[module]:.6g}, {upper[module]:.6g}] m (rest length to "
+            f"(1 + {max_elongation:g}) * rest length){more}"
+        )
+    index = ", ".join(str(i) for i in module + (2,))
+    if beta[module] < 0.0:
+        raise ValueError(
+            f"{name}[{index}] (beta) = {beta[module]:.6g} rad is negative; beta must lie in "
+            f"[0, {_format_beta_limit(max_beta)}]{more}"
+        )
+    raise ValueError(
+        f"{name}[{index}] (beta) = {beta[module]:.6g} rad exceeds the module limit "
+        f"{_format_beta_limit(max_beta)}{more}"
+    )
+
+
+def clip_cc(
+    cc,
+    *,
+    rest_length,
+    max_elongation: float = MAX_ELONGATION,
+    max_beta: float = MAX_BETA,
+) -> tuple[np.ndarray, int]:
+    """Clip chains ``cc`` (..., K, 3) into the module workspace.
+
+    ``L`` is clipped to ``[L0, (1 + max_elongation) L0]`` and ``beta`` to
+    ``[0, max_beta]``; a negative beta is first reflected (``beta -> -beta``,
+    ``alpha -> alpha + pi``, the same arc). alpha is wrapped to (-pi, pi]. Returns the
+    clipped array and the number of modules (rows) whose L or beta were out of range;
+    wrapping alpha alone does not count.
+    """
+    cc = _as_array(cc, "cc", (None, 3))
+    lower, upper = _limits(cc, rest_length, max_elongation, max_beta)
+    length, alpha, beta = cc[..., 0], cc[..., 1], cc[..., 2]
+    negative = beta < 0.0
+    alpha = np.where(negative, alpha + np.pi, alpha)  # [L, a, -b] is the arc [L, a + pi, b]
+    beta = np.abs(beta)
+    clipped_length = np.clip(length, lower, upper)
+    clipped_beta = np.minimum(beta, max_beta)
+    changed = negative | (clipped_length != length) | (clipped_beta != beta)
+    clipped = np.stack([clipped_length, _wrap_angle(alpha), clipped_beta], axis=-1)
+    return clipped, int(np.count_nonzero(changed))
