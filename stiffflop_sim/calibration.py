@@ -1,0 +1,223 @@
+"""Identification of the static chamber map from the physics model.
+
+The closed-form chamber map (FIELD-NOTES, "Closed-form chamber map") relates the
+three chamber pressures p_k of a module to its net axial force and bending
+moment,
+
+    F = A * sum_k p_k,        M = A * d * sum_k p_k [cos theta_k, sin theta_k],
+
+and so, for a target force F and moment vector M,
+
+    p_k = F / (3 A) + 2 (M_x cos theta_k + M_y sin theta_k) / (3 A d).
+
+A pressurised chamber lengthens its own side, so the module bends *away* from
+it: a bend towards alpha needs M = -m(beta) [cos alpha, sin alpha].
+
+What beam theory cannot give exactly is the module's static response to F and
+M in the discretised, geometrically non-linear chain (moment arms shrink as the
+links rotate). ``identify`` measures it on the physics, gravity off, module by
+module, and fits
+
+    L = L_rest + F / k_axial,        m(beta) = k_bend * beta + k_bend3 * beta^3.
+
+The result is stored: ``models/stiffflop/calibration.json`` for the committed
+model (a test checks it against a fresh identification), and a per-user cache
+(``$XDG_CACHE_HOME/stiffflop``) for any other model, keyed by
+``robot.model_fingerprint``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import os
+import pathlib
+
+import mujoco
+import numpy as np
+
+from .robot import ArmLayout, model_fingerprint
+
+__all__ = ["ChamberMap", "identify", "load_or_identify", "COMMITTED_CALIBRATION"]
+
+COMMITTED_CALIBRATION = (
+    pathlib.Path(__file__).resolve().parent.parent / "models" / "stiffflop" / "calibration.json"
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class ChamberMap:
+    """Identified static map of every module, arrays of shape (K,)."""
+
+    fingerprint: str
+    rest_length: np.ndarray  # m, L at zero pressure, gravity off
+    axial_stiffness: np.ndarray  # N/m, dF/dL
+    bend_stiffness: np.ndarray  # N m/rad, linear term of m(beta)
+    bend_stiffness3: np.ndarray  # N m/rad^3, cubic term of m(beta)
+    chamber_area: np.ndarray  # (K, 3) m^2
+    chamber_offset: np.ndarray  # (K, 3) m
+    chamber_angle: np.ndarray  # (K, 3) rad
+    max_pressure: np.ndarray  # (K, 3) Pa
+    fit_rms: dict  # residuals of the identification fits, for the record
+
+    # ---- closed-form map -------------------------------------------------------------
+    def pressures(self, bending: np.ndarray) -> np.ndarray:
+        """Chamber pressures (..., K, 3) for bending-vector targets (..., K, 3).
+
+        ``bending`` rows are [L, bx, by] = [L, beta cos(alpha), beta sin(alpha)].
+        Unclipped: negative or > p_max entries mean the target is infeasible.
+        """
+        bending = np.asarray(bending, dtype=float)
+        length, bx, by = bending[..., 0], bending[..., 1], bending[..., 2]
+        force = self.axial_stiffness * (length - self.rest_length)  # F = k_a (L - L_rest)
+        beta_sq = bx * bx + by * by
+        gain = self.bend_stiffness + self.bend_stiffness3 * beta_sq  # m(beta)/beta
+        mx, my = -gain * bx, -gain * by  # bend towards alpha: M = -m(beta) u(alpha)
+        area, offset = self.chamber_area, self.chamber_offset
+        cos_t, sin_t = np.cos(self.chamber_angle), np.sin(self.chamber_angle)
+        return force[..., None] / (3.0 * area) + 2.0 * (
+            mx[..., None] * cos_t + my[..., None] * sin_t
+        ) / (3.0 * area * offset)
+
+    def pressure_jacobian(self, bending: np.ndarray) -> np.ndarray:
+        """d p / d [L, bx, by] per module, (..., K, 3 chambers, 3 coordinates)."""
+        bending = np.asarray(bending, dtype=float)
+        step = 1e-6
+        out = np.empty(bending.shape + (3,))
+        for c in range(3):
+            delta = np.zeros(3)
+            delta[c] = step
+            out[..., c] = (self.pressures(bending + delta) - self.pressures(bending - delta)) / (
+                2 * step
+            )
+        return out
+
+    def to_json(self) -> dict:
+        out = {}
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            out[field.name] = value.tolist() if isinstance(value, np.ndarray) else value
+        return out
+
+    @classmethod
+    def from_json(cls, blob: dict) -> ChamberMap:
+        kwargs = {}
+        for field in dataclasses.fields(cls):
+            if field.name not in blob:
+                raise ValueError(f"calibration is missing the field {field.name!r}")
+            value = blob[field.name]
+            kwargs[field.name] = np.asarray(value, float) if isinstance(value, list) else value
+        return cls(**kwargs)
+
+
+def _settle(model: mujoco.MjModel, data: mujoco.MjData, ctrl: np.ndarray, seconds: float) -> None:
+    mujoco.mj_resetData(model, data)
+    data.ctrl[:] = ctrl
+    mujoco.mj_step(model, data, nstep=int(round(seconds / model.opt.timestep)))
+    if not np.isfinite(data.qpos).all():
+        raise RuntimeError("identification run went unstable (non-finite qpos)")
+
+
+def identify(model: mujoco.MjModel, *, settle_time: float = 1.5, levels: int = 6) -> ChamberMap:
+    """Measure the static response of every module (gravity off) and fit the map.
+
+    Runs 2 * ``levels`` static experiments of ``settle_time`` seconds each: all
+    three chambers at equal pressure (pure elongation), and chamber 0 alone
+    (bending). All modules are driven at once; without gravity their chambers
+    do not interact.
+    """
+    layout = ArmLayout(model)
+    work = copy.deepcopy(model)
+    work.opt.gravity[:] = 0.0
+    data = mujoco.MjData(work)
+    area, offset = layout.chamber_area, layout.chamber_offset
+    fractions = np.linspace(0.0, 1.0, levels + 1)[1:]
+
+    # elongation: L = L_rest + F / k_a, F = 3 A p
+    forces, lengths = [], []
+    _settle(work, data, np.zeros(work.nu), settle_time)
+    rest = layout.module_lengths(data)
+    for frac in fractions:
+        pressure = frac * layout.max_pressure
+        _settle(work, data, layout.ctrl_from_pressures(pressure), settle_time)
+        forces.append((area * pressure).sum(axis=-1))
+        lengths.append(layout.module_lengths(data))
+    forces, lengths = np.array(forces), np.array(lengths)  # (levels, K)
+    k_axial = np.empty(layout.n_modules)
+    rms = {"axial_m": [], "bend_Nm": []}
+    for i in range(layout.n_modules):
+        design = np.stack([np.ones(levels), lengths[:, i] - rest[i]], axis=1)
+        # F = k_a (L - L_rest), least squares through the origin
+        k_axial[i] = np.linalg.lstsq(design[:, 1:], forces[:, i], rcond=None)[0][0]
+        rms["axial_m"].append(
+            float(np.sqrt(np.mean((lengths[:, i] - rest[i] - forces[:, i] / k_axial[i]) ** 2)))
+        )
+
+    # bending: chamber 0 alone, m = A d p0 (the moment about the bending axis)
+    moments, betas = [], []
+    for frac in fractions:
+        pressure = np.zeros((layout.n_modules, 3))
+        pressure[:, 0] = frac * layout.max_pressure[:, 0]
+        _settle(work, data, layout.ctrl_from_pressures(pressure), settle_time)
+        moments.append(area[:, 0] * offset[:, 0] * pressure[:, 0])
+        betas.append(np.linalg.norm(layout.bending_states(data)[:, 1:], axis=-1))
+    moments, betas = np.array(moments), np.array(betas)
+    k_bend, k_bend3 = np.empty(layout.n_modules), np.empty(layout.n_modules)
+    for i in range(layout.n_modules):
+        design = np.stack([betas[:, i], betas[:, i] ** 3], axis=1)
+        (k_bend[i], k_bend3[i]), *_ = np.linalg.lstsq(design, moments[:, i], rcond=None)
+        rms["bend_Nm"].append(float(np.sqrt(np.mean((design @ [k_bend[i], k_bend3[i]]
+                                                      - moments[:, i]) ** 2))))
+    return ChamberMap(
+        fingerprint=model_fingerprint(model),
+        rest_length=rest,
+        axial_stiffness=k_axial,
+        bend_stiffness=k_bend,
+        bend_stiffness3=k_bend3,
+        chamber_area=area,
+        chamber_offset=offset,
+        chamber_angle=layout.chamber_angle,
+        max_pressure=layout.max_pressure,
+        fit_rms=rms,
+    )
+
+
+def _cache_dir() -> pathlib.Path:
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(root) / "stiffflop"
+
+
+def _read(path: pathlib.Path) -> ChamberMap | None:
+    try:
+        return ChamberMap.from_json(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError):
+        return None
+
+
+def write_calibration(cmap: ChamberMap, path: pathlib.Path) -> None:
+    """Write atomically (temp file + rename), so a kill never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(cmap.to_json(), indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def load_or_identify(model: mujoco.MjModel, *, cache: bool = True) -> ChamberMap:
+    """The committed calibration if it matches ``model``, else the cache, else identify."""
+    fingerprint = model_fingerprint(model)
+    committed = _read(COMMITTED_CALIBRATION)
+    if committed is not None and committed.fingerprint == fingerprint:
+        return committed
+    cached_path = _cache_dir() / f"calibration-{fingerprint[:16]}.json"
+    if cache:
+        cached = _read(cached_path)
+        if cached is not None and cached.fingerprint == fingerprint:
+            return cached
+    cmap = identify(model)
+    if cache:
+        try:
+            write_calibration(cmap, cached_path)
+        except OSError:
+            pass  # a read-only home is not an error: we just identify next time too
+    return cmap

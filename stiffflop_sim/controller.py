@@ -1,0 +1,356 @@
+"""Constant-curvature controller: per-module targets [L, alpha, beta] -> chamber pressures.
+
+Notation (per module i): the target state is the bending vector
+s = [L, bx, by] = [L, beta cos(alpha), beta sin(alpha)] (smooth through beta = 0,
+unlike alpha); p (3,) are the chamber pressures; y (3,) is the robot tip.
+
+The pressure command at control instant n is
+
+    p = P(s_ref + tau * ds_ref/dt) + p_grav(s_ref)                  feed-forward
+        + G(s_ref) [ z_tip + kp * e + kd * de/dt + z_int ]             feedback
+    e      = s_ref + z_tip - s_measured                                module-state error
+    z_int += ki * dt * e              (frozen while a chamber saturates: anti-windup)
+    z_tip += ki_tip * dt * J^+ (y_ref - y_measured)                   tip correction
+
+- P is the identified closed-form chamber map (``calibration.ChamberMap``) and
+  G = dP/ds its Jacobian;
+- tau is the Kelvin-Voigt time of the model (damping / stiffness), so the
+  velocity term cancels the viscous lag of the silicone;
+- p_grav is the static gravity load at the target shape, projected onto the
+  chambers in the compliance-weighted least-squares sense;
+- J^+ is the damped pseudo-inverse of d y / d s (``kinematics.tip_jacobian``);
+  the tip loop removes what module-level feedback cannot see (gravity bending a
+  module away from constant curvature, discretisation, twist).
+
+Everything that depends only on the reference is computed once in ``prepare``,
+so a control update is a handful of small matrix-vector products.
+
+Infeasible targets (outside L0 <= L <= 1.8 L0, beta <= 2 pi/3, or needing a
+pressure outside [0, p_max]) are moved to the nearest feasible target (in the
+metric |dL|^2 + (L0 |db|)^2) and counted; ``strict=True`` raises instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+from scipy.optimize import lsq_linear
+
+from . import kinematics
+from .calibration import ChamberMap, load_or_identify
+from .robot import ArmLayout
+
+__all__ = ["ControllerGains", "Reference", "CCController", "InfeasibleTargetError"]
+
+
+class InfeasibleTargetError(ValueError):
+    """A target outside the workspace or the pressure limits, in strict mode."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerGains:
+    """Feedback gains; tuned on the default model (see tests/tip_error_thresholds.json)."""
+
+    kp: float = 0.3  # proportional, on module state (dimensionless: units of the map)
+    ki: float = 4.0  # 1/s, integral on module state
+    kd: float = 0.04  # s, derivative on module state rate (active damping)
+    antiwindup_time: float = 0.05  # s, back-calculation time constant
+    rate_filter: float = 0.01  # s, time constant of the low-pass on measured rates
+    ki_tip: float = 6.0  # 1/s, integral on the tip error through J^+
+    tip_trim_length: float = 0.002  # m, bound on the tip loop's length correction
+    tip_trim_bend: float = 0.1  # rad, bound on its bending correction
+    control_period: float = 0.004  # s: 250 Hz, a realistic pneumatic valve rate
+    tip_damping: float = 0.05  # relative damping of the tip pseudo-inverse
+    pressure_margin: float = 0.05  # fraction of p_max kept free at both ends for feedback
+    velocity_feedforward: bool = True
+    gravity_feedforward: bool = True
+
+    def validate(self) -> None:
+        names = ("kp", "ki", "kd", "ki_tip", "tip_damping", "tip_trim_length", "tip_trim_bend",
+                 "rate_filter")
+        for name in names:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"gain {name}={value} must be finite and >= 0")
+        if not (np.isfinite(self.antiwindup_time) and self.antiwindup_time > 0):
+            raise ValueError(f"antiwindup_time={self.antiwindup_time} s must be > 0")
+        if not (np.isfinite(self.control_period) and self.control_period > 0):
+            raise ValueError(f"control_period={self.control_period} s must be > 0")
+        if not 0 <= self.pressure_margin < 0.5:
+            raise ValueError(f"pressure_margin={self.pressure_margin} must lie in [0, 0.5)")
+
+
+@dataclasses.dataclass
+class Reference:
+    """The reference sampled at the control instants, n = 0 .. M-1."""
+
+    times: np.ndarray  # (M,) s
+    cc: np.ndarray  # (M, K, 3) feasible targets [L, alpha, beta]
+    bending: np.ndarray  # (M, K, 3) the same as bending vectors
+    rate: np.ndarray  # (M, K, 3) their time derivative
+    tip: np.ndarray  # (M, 3) target tip by CC kinematics, base frame
+    p_ff: np.ndarray  # (M, K, 3) feed-forward pressures
+    gain: np.ndarray  # (M, K, 3, 3) dp/ds
+    gain_inv: np.ndarray  # (M, K, 3, 3) ds/dp
+    tip_pinv: np.ndarray  # (M, K, 3, 3) damped J^+ split per module
+    n_clipped: int  # module targets moved to the nearest feasible one
+    interpolant: PchipInterpolator  # bending vectors as a function of time
+
+
+def _joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
+    """qpos (nq,) that bends every joint of a module equally: the chain's CC shape."""
+    qpos = np.zeros(nq)
+    n_seg = layout.segments_per_module
+    for i in range(layout.n_modules):
+        length, alpha, beta = cc[i]
+        phi = beta / n_seg
+        # Rx(a) Ry(b) e3 must equal the tangent (sin phi cos alpha, sin phi sin alpha, cos phi)
+        bend_a = np.arctan2(-np.sin(phi) * np.sin(alpha), np.cos(phi))
+        bend_b = np.arcsin(np.clip(np.sin(phi) * np.cos(alpha), -1, 1))
+        for j in range(n_seg):
+            adr = layout.slide_qpos[i, j]
+            qpos[adr] = (length - layout.rest_length[i]) / n_seg
+            qpos[adr + 1] = bend_a
+            qpos[adr + 2] = bend_b
+    return qpos
+
+
+class CCController:
+    """Feed-forward + feedback pressure controller for one model."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        chamber_map: ChamberMap | None = None,
+        gains: ControllerGains = ControllerGains(),
+        strict: bool = False,
+        max_elongation: float = kinematics.MAX_ELONGATION,
+        max_beta: float = kinematics.MAX_BETA,
+    ):
+        gains.validate()
+        self.model = model
+        self.layout = ArmLayout(model)
+        self.map = chamber_map if chamber_map is not None else load_or_identify(model)
+        self.gains = gains
+        self.strict = strict
+        self.max_elongation, self.max_beta = max_elongation, max_beta
+        self.steps_per_control = max(1, int(round(gains.control_period / model.opt.timestep)))
+        self.control_period = self.steps_per_control * model.opt.timestep
+        # Kelvin-Voigt time of the chain: damping / stiffness of the joints
+        stiff = model.jnt_stiffness[model.jnt_stiffness > 0]
+        damp = model.dof_damping[model.jnt_dofadr[model.jnt_stiffness > 0]]
+        self.tau = float(np.median(damp / stiff)) if gains.velocity_feedforward else 0.0
+        self._scratch = mujoco.MjData(model)
+        self._compliance = np.zeros(model.nv)
+        self._compliance[model.jnt_dofadr] = 1.0 / np.maximum(model.jnt_stiffness, 1e-12)
+        self.reset()
+
+    # ---- feasibility -----------------------------------------------------------------
+    def _pressure_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        margin = self.gains.pressure_margin * self.map.max_pressure
+        return margin, self.map.max_pressure - margin
+
+    def gravity_pressures(self, cc: np.ndarray) -> np.ndarray:
+        """Chamber pressures (K, 3) that hold the static gravity load at shape ``cc``."""
+        model, data = self.model, self._scratch
+        data.qpos[:] = _joint_targets(self.layout, cc, model.nq)
+        data.qvel[:] = 0.0
+        mujoco.mj_forward(model, data)
+        moment = np.zeros((model.nu, model.nv))
+        mujoco.mju_sparse2dense(
+            moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr,
+            data.moment_colind,
+        )
+        # the chambers must supply qfrc_bias (gravity at rest); compliance-weighted fit
+        weight = np.sqrt(self._compliance)
+        act = self.layout.actuators.ravel()
+        # actuator_moment includes the gear (= chamber area), so the solution is in Pa
+        pressure, *_ = np.linalg.lstsq(
+            (moment[act] * weight).T, data.qfrc_bias * weight, rcond=None
+        )
+        return pressure.reshape(self.layout.n_modules, 3)
+
+    def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
+        """Clip targets (T, K, 3) to the workspace and to the pressure limits.
+
+        Returns the feasible targets and the number of module targets that moved.
+        """
+        cc = np.array(cc, dtype=float)
+        rest = self.map.rest_length
+        clipped, moved = kinematics.clip_cc(
+            cc, rest_length=rest, max_elongation=self.max_elongation, max_beta=self.max_beta
+        )
+        changed = np.zeros(cc.shape[:-1], dtype=bool)
+        if moved:
+            if self.strict:
+                kinematics.check_cc(
+                    cc, rest_length=rest, max_elongation=self.max_elongation,
+                    max_beta=self.max_beta,
+                )
+            changed |= np.any(np.abs(clipped - cc) > 1e-12, axis=-1)
+        lo, hi = self._pressure_bounds()
+        for n in range(cc.shape[0]):
+            p_grav = self.gravity_pressures(clipped[n]) if self.gains.gravity_feedforward else 0.0
+            bending = kinematics.bending_vector(clipped[n])
+            pressures = self.map.pressures(bending) + p_grav
+            bad = np.any((pressures < lo - 1e-9) | (pressures > hi + 1e-9), axis=-1)
+            if not bad.any():
+                continue
+            if self.strict:
+                i = int(np.flatnonzero(bad)[0])
+                raise InfeasibleTargetError(
+                    f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
+                    f"pressures {np.round(pressures[i] / 1e3, 2).tolist()} kPa, outside the "
+                    f"allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
+                )
+            for i in np.flatnonzero(bad):
+                p_extra = p_grav[i] if np.ndim(p_grav) else 0.0
+                bending[i] = self._project_module(i, bending[i], p_extra, lo[i], hi[i])
+                changed[n, i] = True
+            clipped[n] = kinematics.cc_from_bending_vector(bending)
+        return clipped, int(changed.sum())
+
+    def _project_module(self, i, bending, p_extra, lo, hi) -> np.ndarray:
+        rest = self.map.rest_length[i]
+        scale = np.array([1.0, rest, rest])  # metric |dL|^2 + (L0 |db|)^2
+        target = bending.copy()
+        current = bending.copy()
+        sub = _SubMap(self.map, i)
+        for _ in range(4):  # re-linearise the mildly non-linear map
+            p0 = sub.pressures(current) + p_extra
+            jac = sub.jacobian(current)  # dp/ds (3, 3)
+            # p(s) ~ p0 + jac (s - current); variables x = p, s = current + jac^-1 (p - p0)
+            inv = np.linalg.inv(jac)
+            a_mat = scale[:, None] * inv
+            b_vec = scale * (target - current) + a_mat @ p0
+            res = lsq_linear(a_mat, b_vec, bounds=(lo, hi))
+            current = current + inv @ (res.x - p0)
+        # keep inside the kinematic workspace too
+        current[0] = np.clip(current[0], rest, (1 + self.max_elongation) * rest)
+        norm = np.hypot(current[1], current[2])
+        if norm > self.max_beta:
+            current[1:] *= self.max_beta / norm
+        return current
+
+    # ---- reference -------------------------------------------------------------------
+    def prepare(self, times: np.ndarray, cc: np.ndarray, duration: float | None = None) -> Reference:
+        """Sample the trajectory (t (T,), cc (T, K, 3)) at the control instants."""
+        times = np.asarray(times, dtype=float)
+        cc = np.asarray(cc, dtype=float)
+        k = self.layout.n_modules
+        if cc.ndim != 3 or cc.shape[1:] != (k, 3):
+            raise ValueError(f"cc has shape {cc.shape}; expected (T, {k}, 3) for this model")
+        if times.shape != (cc.shape[0],):
+            raise ValueError(f"t has shape {times.shape}; expected ({cc.shape[0]},) to match cc")
+        if not (np.isfinite(times).all() and np.isfinite(cc).all()):
+            raise ValueError("t and cc must be finite (found NaN or inf)")
+        if times.size > 1 and np.any(np.diff(times) <= 0):
+            raise ValueError("t must be strictly increasing")
+        if duration is None:
+            duration = float(times[-1] - times[0]) if times.size > 1 else 0.0
+        if duration < 0:
+            raise ValueError(f"duration={duration} s must be >= 0")
+        feasible, n_clipped = self.make_feasible(cc)
+        bending = kinematics.bending_vector(feasible)
+        if times.size == 1:
+            times = np.array([times[0], times[0] + 1.0])
+            bending = np.concatenate([bending, bending])
+        interp = PchipInterpolator(times - times[0], bending, axis=0, extrapolate=False)
+        n_ctrl = max(1, int(np.ceil(duration / self.control_period - 1e-9)) + 1)
+        t_ctrl = np.arange(n_ctrl) * self.control_period
+        t_eval = np.clip(t_ctrl, 0.0, times[-1] - times[0])
+        s_ref = interp(t_eval)
+        rate = interp.derivative()(t_eval)
+        rate[t_ctrl > times[-1] - times[0]] = 0.0
+        cc_ref = kinematics.cc_from_bending_vector(s_ref)
+        tip, _ = kinematics.tip_pose(cc_ref)
+        p_ff = self.map.pressures(s_ref + self.tau * rate)
+        if self.gains.gravity_feedforward:
+            p_ff = p_ff + self._gravity_along(cc_ref)
+        gain = self.map.pressure_jacobian(s_ref)
+        jac = kinematics.tip_jacobian(cc_ref)  # (M, 3, 3K)
+        # pressure-weighted pseudo-inverse: the tip correction that changes the chamber
+        # pressures least, W = blockdiag(G_i^T G_i), J^+ = W^-1 J^T (J W^-1 J^T + lam^2 I)^-1
+        w_inv = np.linalg.inv(np.swapaxes(gain, -1, -2) @ gain)  # (M, K, 3, 3)
+        jac_k = jac.reshape(n_ctrl, 3, k, 3)
+        wj = np.einsum("mkab,mckb->mkac", w_inv, jac_k)  # W^-1 J^T per module, (M, K, 3, 3)
+        jwj = np.einsum("mckb,mkbd->mcd", jac_k, wj)  # J W^-1 J^T, (M, 3, 3)
+        lam2 = (self.gains.tip_damping * np.trace(jwj, axis1=-2, axis2=-1) / 3.0) ** 2
+        inv = np.linalg.inv(jwj + lam2[:, None, None] * np.eye(3))
+        pinv = np.einsum("mkac,mcd->mkad", wj, inv)  # (M, K, 3, 3)
+        return Reference(
+            times=t_ctrl, cc=cc_ref, bending=s_ref, rate=rate, tip=tip, p_ff=p_ff, gain=gain, gain_inv=np.linalg.inv(gain),
+            tip_pinv=pinv, n_clipped=n_clipped, interpolant=interp,
+        )
+
+    def _gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:
+        """Gravity pressures along the reference, evaluated on a coarse grid and interpolated."""
+        n = cc_ref.shape[0]
+        stride = max(1, n // 200)
+        idx = np.unique(np.append(np.arange(0, n, stride), n - 1))
+        samples = np.array([self.gravity_pressures(cc_ref[j]) for j in idx])
+        out = np.empty((n,) + samples.shape[1:])
+        flat = samples.reshape(len(idx), -1)
+        for c in range(flat.shape[1]):
+            out.reshape(n, -1)[:, c] = np.interp(np.arange(n), idx, flat[:, c])
+        return out
+
+    # ---- run time --------------------------------------------------------------------
+    def reset(self) -> None:
+        k = self.layout.n_modules
+        self.z_int = np.zeros((k, 3))
+        self.z_tip = np.zeros((k, 3))
+        self.rate_f = np.zeros((k, 3))
+        self.saturated_updates = 0
+
+    def update(self, data: mujoco.MjData, ref: Reference, n: int) -> np.ndarray:
+        """Chamber pressures (K, 3) at control instant ``n`` (clamped to the last one)."""
+        n = min(n, ref.times.size - 1)
+        g = self.gains
+        dt = self.control_period
+        tip_err = ref.tip[n] - self.layout.tip_position(data)
+        err = ref.bending[n] + self.z_tip - self.layout.bending_states(data)
+        # first-order low-pass on the measured rate: keeps the D term off the chain's
+        # fast internal modes, which a 250 Hz zero-order hold would otherwise excite
+        blend = dt / (g.rate_filter + dt)
+        self.rate_f += blend * (self.layout.bending_rates(data) - self.rate_f)
+        rate_err = ref.rate[n] - self.rate_f
+        command = self.z_tip + g.kp * err + g.kd * rate_err + self.z_int
+        pressures = ref.p_ff[n] + np.einsum("kij,kj->ki", ref.gain[n], command)
+        clipped = np.clip(pressures, 0.0, self.map.max_pressure)
+        saturated = np.any(clipped != pressures, axis=-1)
+        # back-calculation anti-windup: what the clip removed, mapped back to state units,
+        # bleeds out of the integrator with time constant g.antiwindup_time
+        excess = np.einsum("kij,kj->ki", ref.gain_inv[n], clipped - pressures)
+        self.z_int += dt * (g.ki * err + excess / g.antiwindup_time)
+        if saturated.any():
+            self.saturated_updates += 1
+        else:
+            # the tip loop trims small residuals; its authority is bounded
+            self.z_tip += g.ki_tip * dt * (ref.tip_pinv[n] @ tip_err)
+            limit = np.array([g.tip_trim_length, g.tip_trim_bend, g.tip_trim_bend])
+            np.clip(self.z_tip, -limit, limit, out=self.z_tip)
+        return clipped
+
+
+class _SubMap:
+    """One module's slice of a ChamberMap, for the feasibility projection."""
+
+    def __init__(self, cmap: ChamberMap, i: int):
+        self.cmap, self.i = cmap, i
+
+    def pressures(self, s: np.ndarray) -> np.ndarray:
+        return self.cmap.pressures(self._embed(s))[self.i]
+
+    def jacobian(self, s: np.ndarray) -> np.ndarray:
+        return self.cmap.pressure_jacobian(self._embed(s))[self.i]
+
+    def _embed(self, s: np.ndarray) -> np.ndarray:
+        full = np.zeros((self.cmap.rest_length.size, 3))
+        full[:, 0] = self.cmap.rest_length
+        full[self.i] = s
+        return full

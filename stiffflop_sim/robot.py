@@ -1,0 +1,170 @@
+"""Read-outs of the STIFF-FLOP arm from any compiled model that follows the naming scheme.
+
+``ArmLayout(model)`` finds the modules, joints, sites and actuators by name
+(``m{i}_link{j}``, ``m{i}_j{j}_axial``, ``m{i}_base``, ``m{i}_tip``,
+``m{i}_chamber{k}``), so the committed ``scene.xml`` loaded with plain MuJoCo
+works as well as a model built in memory from ``RobotParams``.
+
+Measured module state, following the paper's retargeting formulas:
+
+- alpha, beta from the module's base and tip frames, R = R_base^T R_tip,
+  alpha = atan2(R_23, R_13), beta = arccos(R_33);
+- L as the arc length of the module's backbone polygon, L0 + sum of its slides.
+
+All positions are in the robot's base frame (site ``base`` on the mount), in
+which a module at rest lies along +z.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import mujoco
+import numpy as np
+
+from . import kinematics
+
+__all__ = ["ArmLayout", "model_fingerprint"]
+
+
+def model_fingerprint(model: mujoco.MjModel) -> str:
+    """sha256 over the arrays that define the arm's mechanics (not its visuals)."""
+    digest = hashlib.sha256()
+    for name in (
+        "body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "jnt_type",
+        "jnt_axis", "jnt_stiffness", "dof_damping", "dof_armature", "site_pos",
+        "actuator_gear", "actuator_ctrlrange", "wrap_objid",
+    ):
+        digest.update(np.ascontiguousarray(getattr(model, name)).tobytes())
+    digest.update(np.array([model.opt.timestep, *model.opt.gravity, model.opt.integrator]).tobytes())
+    return digest.hexdigest()
+
+
+class ArmLayout:
+    """Indices and geometry of the arm inside ``model``."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.model = model
+
+        def find(obj, name):
+            return mujoco.mj_name2id(model, obj, name)
+
+        n_modules = 0
+        while find(mujoco.mjtObj.mjOBJ_ACTUATOR, f"m{n_modules + 1}_chamber0") >= 0:
+            n_modules += 1
+        if n_modules == 0:
+            raise ValueError("model has no actuator named 'm1_chamber0': not a STIFF-FLOP model")
+        n_seg = 0
+        while find(mujoco.mjtObj.mjOBJ_JOINT, f"m1_j{n_seg}_axial") >= 0:
+            n_seg += 1
+        self.n_modules, self.segments_per_module = n_modules, n_seg
+        self.base_site = find(mujoco.mjtObj.mjOBJ_SITE, "base")
+        self.module_base_sites = np.array(
+            [find(mujoco.mjtObj.mjOBJ_SITE, f"m{i}_base") for i in range(1, n_modules + 1)]
+        )
+        self.module_tip_sites = np.array(
+            [find(mujoco.mjtObj.mjOBJ_SITE, f"m{i}_tip") for i in range(1, n_modules + 1)]
+        )
+        self.tip_site = int(self.module_tip_sites[-1])
+        self.slide_qpos = np.array(
+            [
+                [model.jnt_qposadr[find(mujoco.mjtObj.mjOBJ_JOINT, f"m{i}_j{j}_axial")]
+                 for j in range(n_seg)]
+                for i in range(1, n_modules + 1)
+            ]
+        )
+        slide_ids = [
+            [find(mujoco.mjtObj.mjOBJ_JOINT, f"m{i}_j{j}_axial") for j in range(n_seg)]
+            for i in range(1, n_modules + 1)
+        ]
+        self.slide_dof = model.jnt_dofadr[np.array(slide_ids)]  # (K, N); bend_x, bend_y follow
+        self.actuators = np.array(
+            [
+                [find(mujoco.mjtObj.mjOBJ_ACTUATOR, f"m{i}_chamber{k}") for k in range(3)]
+                for i in range(1, n_modules + 1)
+            ]
+        )
+        if (self.actuators < 0).any() or (self.module_tip_sites < 0).any():
+            raise ValueError("model is missing chamber actuators or m{i}_tip sites")
+        # chamber geometry, read back from the model (gear = area, site = radius/angle)
+        self.chamber_area = model.actuator_gear[self.actuators, 0]  # (K, 3) m^2
+        self.max_pressure = model.actuator_ctrlrange[self.actuators, 1]  # (K, 3) Pa
+        site_xy = np.array(
+            [
+                [model.site_pos[find(mujoco.mjtObj.mjOBJ_SITE, f"m{i}_base_c{k}")][:2]
+                 for k in range(3)]
+                for i in range(1, n_modules + 1)
+            ]
+        )
+        self.chamber_offset = np.linalg.norm(site_xy, axis=-1)  # (K, 3) m
+        self.chamber_angle = np.arctan2(site_xy[..., 1], site_xy[..., 0])  # (K, 3) rad
+        # rest length: base-to-tip distance of each module in the reference pose
+        scratch = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, scratch)
+        self.rest_length = np.linalg.norm(
+            scratch.site_xpos[self.module_tip_sites] - scratch.site_xpos[self.module_base_sites],
+            axis=-1,
+        )  # (K,) m
+        # ctrl vector order is model actuator order; this maps (K, 3) -> nu
+        self.nu = model.nu
+
+    # ---- read-outs -------------------------------------------------------------------
+    def base_frame(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        return data.site_xpos[self.base_site], data.site_xmat[self.base_site].reshape(3, 3)
+
+    def tip_position(self, data: mujoco.MjData) -> np.ndarray:
+        """Robot tip (site ``m{K}_tip``) in the base frame, (3,) m."""
+        origin, rot = self.base_frame(data)
+        return rot.T @ (data.site_xpos[self.tip_site] - origin)
+
+    def module_tip_positions(self, data: mujoco.MjData) -> np.ndarray:
+        """Every module's tip in the base frame, (K, 3) m."""
+        origin, rot = self.base_frame(data)
+        return (data.site_xpos[self.module_tip_sites] - origin) @ rot
+
+    def module_lengths(self, data: mujoco.MjData) -> np.ndarray:
+        """Backbone arc length per module, L0 + sum of slides, (K,) m."""
+        return self.rest_length + data.qpos[self.slide_qpos].sum(axis=-1)
+
+    def module_states(self, data: mujoco.MjData) -> np.ndarray:
+        """Measured [L, alpha, beta] per module, (K, 3)."""
+        r_base = data.site_xmat[self.module_base_sites].reshape(-1, 3, 3)
+        r_tip = data.site_xmat[self.module_tip_sites].reshape(-1, 3, 3)
+        r_rel = np.swapaxes(r_base, -1, -2) @ r_tip
+        return kinematics.cc_from_rotation(r_rel, self.module_lengths(data))
+
+    def bending_states(self, data: mujoco.MjData) -> np.ndarray:
+        """Measured [L, beta cos(alpha), beta sin(alpha)] per module, (K, 3)."""
+        r_base = data.site_xmat[self.module_base_sites].reshape(-1, 3, 3)
+        r_tip = data.site_xmat[self.module_tip_sites].reshape(-1, 3, 3)
+        r_rel = np.swapaxes(r_base, -1, -2) @ r_tip
+        # beta*(cos a, sin a) = beta * (R13, R23)/sin(beta): smooth through beta = 0
+        beta = np.arccos(np.clip(r_rel[:, 2, 2], -1.0, 1.0))
+        scale = np.where(beta > 1e-9, beta / np.maximum(np.sin(beta), 1e-300), 1.0)
+        out = np.empty((self.n_modules, 3))
+        out[:, 0] = self.module_lengths(data)
+        out[:, 1] = r_rel[:, 0, 2] * scale
+        out[:, 2] = r_rel[:, 1, 2] * scale
+        return out
+
+    def bending_rates(self, data: mujoco.MjData) -> np.ndarray:
+        """d/dt [L, bx, by] per module to first order in the joint angles, (K, 3).
+
+        A bend_y rotation tilts the link towards +x (bx), a bend_x rotation towards -y.
+        """
+        out = np.empty((self.n_modules, 3))
+        out[:, 0] = data.qvel[self.slide_dof].sum(axis=-1)
+        out[:, 1] = data.qvel[self.slide_dof + 2].sum(axis=-1)
+        out[:, 2] = -data.qvel[self.slide_dof + 1].sum(axis=-1)
+        return out
+
+    def ctrl_from_pressures(self, pressures: np.ndarray) -> np.ndarray:
+        """(K, 3) chamber pressures -> (nu,) ctrl vector in model actuator order."""
+        ctrl = np.zeros(self.nu)
+        ctrl[self.actuators.ravel()] = np.asarray(pressures).ravel()
+        return ctrl
+
+    def pressures_from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
+        """(..., nu) ctrl -> (..., K, 3) chamber pressures."""
+        ctrl = np.asarray(ctrl)
+        return ctrl[..., self.actuators]

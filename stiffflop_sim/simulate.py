@@ -1,0 +1,333 @@
+"""Headless controlled runs of the arm, and their record.
+
+``run_trajectory`` drives the physics along a constant-curvature trajectory
+(t (T,), cc (T, K, 3)) with ``CCController`` and returns a ``RunRecord``:
+per physics step the time, the control applied during that step and the state
+before it; tip, tip target and measured module states are derived from the
+recorded qpos after the run, so the loop itself stays close to bare ``mj_step``
+speed.
+
+Replaying ``ctrl`` from ``qpos0``/``qvel0`` in plain MuJoCo on the same model
+file reproduces ``tip`` (``replay_tips``; tested).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import pathlib
+import time
+
+import mujoco
+import numpy as np
+
+from . import kinematics
+from .controller import CCController, ControllerGains
+from .robot import ArmLayout
+
+__all__ = [
+    "RunRecord",
+    "SimulationUnstableError",
+    "run_trajectory",
+    "load_trajectory",
+    "save_trajectory",
+    "replay_tips",
+    "demo_trajectory",
+    "DEMOS",
+]
+
+DEMOS = ("static", "circle", "sweep")
+
+
+class SimulationUnstableError(RuntimeError):
+    """The physics diverged; ``record`` holds the steps up to that point."""
+
+    def __init__(self, message: str, record: RunRecord, step: int):
+        super().__init__(message)
+        self.record, self.step = record, step
+
+
+@dataclasses.dataclass
+class RunRecord:
+    time: np.ndarray  # (N,) s, simulation time at the start of each step
+    ctrl: np.ndarray  # (N, nu) Pa, control applied during each step
+    qpos: np.ndarray  # (N, nq) state at the start of each step
+    qpos0: np.ndarray  # (nq,)
+    qvel0: np.ndarray  # (nv,)
+    tip: np.ndarray  # (N, 3) m, measured tip, base frame
+    tip_target: np.ndarray  # (N, 3) m, target tip by CC kinematics
+    cc_measured: np.ndarray  # (N, K, 3) measured [L, alpha, beta]
+    cc_target: np.ndarray  # (N, K, 3) feasible target [L, alpha, beta]
+    summary: dict
+
+    def save(self, run_dir: str | pathlib.Path) -> None:
+        """Write run.npz and summary.json atomically into ``run_dir``."""
+        run_dir = pathlib.Path(run_dir)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        arrays = {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "summary"
+        }
+        atomic_write_npz(run_dir / "run.npz", **arrays)
+        atomic_write_text(run_dir / "summary.json", json.dumps(self.summary, indent=2) + "\n")
+
+
+def atomic_write_npz(path: pathlib.Path, **arrays) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: pathlib.Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def file_sha256(path: str | pathlib.Path) -> str:
+    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
+
+
+# ---- trajectories ----------------------------------------------------------------------
+def save_trajectory(path: str | pathlib.Path, t: np.ndarray, cc: np.ndarray) -> None:
+    atomic_write_npz(pathlib.Path(path), t=np.asarray(t, float), cc=np.asarray(cc, float))
+
+
+def load_trajectory(path: str | pathlib.Path, n_modules: int | None = None):
+    """Read ``t`` (T,) s and ``cc`` (T, K, 3) from a .npz, validating everything."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ValueError(f"trajectory file {path} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as blob:
+            keys = set(blob.files)
+            missing = {"t", "cc"} - keys
+            if missing:
+                raise ValueError(
+                    f"trajectory file {path} lacks key(s) {sorted(missing)}; it has "
+                    f"{sorted(keys)} and needs 't' (T,) and 'cc' (T, K, 3)"
+                )
+            t, cc = np.asarray(blob["t"], float), np.asarray(blob["cc"], float)
+    except ValueError:
+        raise
+    except Exception as exc:  # zipfile.BadZipFile, OSError, pickle refusals, ...
+        raise ValueError(f"trajectory file {path} is not a readable .npz ({exc})") from exc
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"'t' in {path} has shape {t.shape}; expected (T,) with T >= 1")
+    if cc.ndim != 3 or cc.shape[0] != t.size or cc.shape[2] != 3:
+        raise ValueError(
+            f"'cc' in {path} has shape {cc.shape}; expected ({t.size}, K, 3) rows [L, alpha, beta]"
+        )
+    if n_modules is not None and cc.shape[1] != n_modules:
+        raise ValueError(f"'cc' in {path} has K={cc.shape[1]} modules; the model has {n_modules}")
+    for name, arr in (("t", t), ("cc", cc)):
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            raise ValueError(
+                f"'{name}' in {path} has a non-finite value {arr[tuple(bad[0])]} at index "
+                f"{tuple(int(i) for i in bad[0])}; all values must be finite"
+            )
+    if t.size > 1 and np.any(np.diff(t) <= 0):
+        i = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise ValueError(f"'t' in {path} must increase strictly; t[{i}]={t[i]} >= t[{i + 1}]")
+    return t, cc
+
+
+def demo_trajectory(name: str, *, n_modules: int = 2, rest_length: float = 0.05):
+    """Built-in trajectories: ``static`` (hold one bend), ``circle``, ``sweep``.
+
+    ``sweep`` is the dynamic regression trajectory: over 3 s both modules sweep
+    alpha through 2*pi at beta = pi/3 while L oscillates.
+    """
+    if name == "static":
+        t = np.array([0.0, 2.0])
+        row = np.array([1.45 * rest_length, 0.5, 0.9])
+        cc = np.tile(row, (2, n_modules, 1))
+        cc[:, 1::2, 1] += np.pi / 2
+        return t, cc
+    if name in ("circle", "sweep"):
+        duration = 3.0
+        t = np.linspace(0.0, duration, 301)
+        phase = 2.0 * np.pi * t / duration
+        cc = np.empty((t.size, n_modules, 3))
+        for i in range(n_modules):
+            if name == "sweep":
+                # beta = pi/3 needs L in about [1.33, 1.47] L0 at every alpha (pressure limits)
+                cc[:, i, 0] = rest_length * (1.40 + 0.05 * np.sin(2 * phase + i * np.pi / 2))
+                cc[:, i, 1] = phase + i * np.pi / 3
+                cc[:, i, 2] = np.pi / 3
+            else:
+                cc[:, i, 0] = 1.4 * rest_length
+                cc[:, i, 1] = phase if i == 0 else phase + np.pi
+                cc[:, i, 2] = 0.8 if i == 0 else 0.4
+        return t, cc
+    raise ValueError(f"unknown demo {name!r}; choose one of {', '.join(DEMOS)}")
+
+
+# ---- running ---------------------------------------------------------------------------
+def _unstable(data: mujoco.MjData, layout: ArmLayout) -> bool:
+    if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        return True
+    if not np.isfinite(data.qpos).all():
+        return True
+    # a slide longer than its link or a joint bent past pi is a diverged chain
+    return bool(np.abs(data.qpos).max() > np.pi)
+
+
+def derive_record(model, layout, times, ctrl, qpos, qpos0, qvel0, reference, summary_extra):
+    data = mujoco.MjData(model)
+    n = qpos.shape[0]
+    tips = np.empty((n, 3))
+    cc_meas = np.empty((n, layout.n_modules, 3))
+    for k in range(n):
+        data.qpos[:] = qpos[k]
+        mujoco.mj_kinematics(model, data)
+        tips[k] = layout.tip_position(data)
+        cc_meas[k] = layout.module_states(data)
+    t_rel = np.clip(times - times[0], 0.0, reference.interpolant.x[-1])
+    cc_target = kinematics.cc_from_bending_vector(reference.interpolant(t_rel))
+    tip_target, _ = kinematics.tip_pose(cc_target)
+    err_mm = 1e3 * np.linalg.norm(tips - tip_target, axis=-1)
+    summary = {
+        "tip_error_mm": {
+            "rms": float(np.sqrt(np.mean(err_mm**2))) if n else None,
+            "max": float(err_mm.max()) if n else None,
+            "final": float(err_mm[-1]) if n else None,
+        },
+        "n_steps": int(n),
+        **summary_extra,
+    }
+    return RunRecord(
+        time=times, ctrl=ctrl, qpos=qpos, qpos0=qpos0, qvel0=qvel0, tip=tips,
+        tip_target=tip_target, cc_measured=cc_meas, cc_target=cc_target, summary=summary,
+    )
+
+
+def run_trajectory(
+    model: mujoco.MjModel,
+    t: np.ndarray,
+    cc: np.ndarray,
+    *,
+    duration: float | None = None,
+    controller: CCController | None = None,
+    gains: ControllerGains = ControllerGains(),
+    strict: bool = False,
+    model_file: str | pathlib.Path | None = None,
+    keyframe: str | None = "home",
+    settle: float = 0.0,
+    progress: bool = False,
+) -> RunRecord:
+    """Run the controller along (t, cc) for ``duration`` s (default: the trajectory's span).
+
+    The arm starts from ``keyframe`` (straight, at rest). With ``settle`` > 0 it is
+    first held at the trajectory's first target for that long, unrecorded, and the
+    record starts (time 0, ``qpos0``/``qvel0``) from that settled state.
+    """
+    if not (np.isfinite(settle) and settle >= 0):
+        raise ValueError(f"settle={settle} s must be finite and >= 0")
+    if duration is not None and not (np.isfinite(duration) and duration >= 0):
+        raise ValueError(f"duration={duration} s must be finite and >= 0")
+    ctl = controller or CCController(model, gains=gains, strict=strict)
+    ctl.reset()
+    layout = ctl.layout
+    span = float(np.asarray(t)[-1] - np.asarray(t)[0]) if np.size(t) > 1 else 0.0
+    duration = span if duration is None else float(duration)
+    ref = ctl.prepare(t, cc, duration)
+    data = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, key)
+    else:
+        mujoco.mj_resetData(model, data)
+    n_steps = int(round(duration / model.opt.timestep))
+    spc = ctl.steps_per_control
+    if settle > 0:
+        first = np.asarray(cc, float)[:1]
+        hold = ctl.prepare(np.zeros(1), first, settle)
+        for n in range(int(round(settle / ctl.control_period))):
+            data.ctrl[:] = layout.ctrl_from_pressures(ctl.update(data, hold, n))
+            mujoco.mj_step(model, data, nstep=spc)
+        if _unstable(data, layout):
+            raise SimulationUnstableError("simulation went unstable while settling", None, 0)
+        data.time = 0.0
+        # the feedback state carries over; only the bookkeeping restarts
+        ctl.saturated_updates = 0
+    qpos0, qvel0 = data.qpos.copy(), data.qvel.copy()
+    times = np.empty(n_steps)
+    ctrl_rec = np.empty((n_steps, model.nu))
+    qpos_rec = np.empty((n_steps, model.nq))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
+    wall = time.perf_counter()
+    failed_at = None
+    step = 0
+    while step < n_steps:
+        chunk = min(spc, n_steps - step)
+        pressures = ctl.update(data, ref, step // spc)
+        data.ctrl[:] = layout.ctrl_from_pressures(pressures)
+        for _ in range(chunk):
+            times[step] = data.time
+            qpos_rec[step] = data.qpos
+            ctrl_rec[step] = data.ctrl
+            mujoco.mj_step(model, data)
+            step += 1
+        if _unstable(data, layout):
+            failed_at = step - 1
+            break
+        if bar is not None:
+            bar.update(chunk)
+    wall = time.perf_counter() - wall
+    if bar is not None:
+        bar.close()
+    n_done = step
+    extra = {
+        "n_clipped_targets": int(ref.n_clipped),
+        "saturated_control_updates": int(ctl.saturated_updates),
+        "wall_time_s": wall,
+        "real_time_factor": (n_done * model.opt.timestep / wall) if wall > 0 else None,
+        "steps_per_second": n_done / wall if wall > 0 else None,
+        "timestep_s": float(model.opt.timestep),
+        "control_period_s": float(ctl.control_period),
+        "duration_s": duration,
+        "model_file": str(model_file) if model_file else None,
+        "model_sha256": file_sha256(model_file) if model_file else None,
+        "robot_file_sha256": (
+            file_sha256(pathlib.Path(model_file).with_name("stiffflop.xml"))
+            if model_file and pathlib.Path(model_file).with_name("stiffflop.xml").is_file()
+            else None
+        ),
+        "stable": failed_at is None,
+    }
+    record = derive_record(
+        model, layout, times[:n_done], ctrl_rec[:n_done], qpos_rec[:n_done], qpos0, qvel0, ref,
+        extra,
+    )
+    if failed_at is not None:
+        record.summary["unstable_at_step"] = int(failed_at)
+        raise SimulationUnstableError(
+            f"simulation went unstable at step {failed_at} (t = {failed_at * model.opt.timestep:.3f}"
+            " s): non-finite or diverging state",
+            record,
+            failed_at,
+        )
+    return record
+
+
+def replay_tips(model: mujoco.MjModel, qpos0, qvel0, ctrl) -> np.ndarray:
+    """Plain-MuJoCo replay: tip (N, 3) in the base frame before each step."""
+    layout = ArmLayout(model)
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = qpos0, qvel0
+    # mocap and other state stay at their defaults, as at the start of the run
+    tips = np.empty((len(ctrl), 3))
+    for k, u in enumerate(ctrl):
+        mujoco.mj_kinematics(model, data)
+        tips[k] = layout.tip_position(data)
+        data.ctrl[:] = u
+        mujoco.mj_step(model, data)
+    return tips
