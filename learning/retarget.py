@@ -1,0 +1,138 @@
+"""Retargeting a continuum-arm movement to a robot of K constant-curvature modules.
+
+Implements "Imitation of octopus motion by the STIFF-FLOP robot" of Malekzadeh,
+Calinon et al. (2014). The n links of the arm (``learning.surfaces``) are split into K
+groups of equal size (link boundaries ``b_k = round(k n / K)``); module k is approximated
+from the frames at its base and tip,
+
+    Rrel = F_(k-1)^T F_k,
+    alpha = atan(R23 / R13),   beta = arccos(R33),   L = sum of Delta L over its links,
+
+(1-based matrix indices as in the paper). For K = 2 the paper's ``R_1, R_(n/2), R_n``
+are ``F_0, F_1, F_2``.
+
+Boundary frames ``F_k`` (the choice the retargeting tests pin down)
+
+- ``F_0 = I``: the frame *before* the first joint, i.e. the fixed base frame of the
+  robot. The first link's joint rotation (the orientation of the arm at its base) is
+  part of module 1's bend, as it must be for a robot whose base cannot turn; the frame
+  after the first joint would silently drop it.
+- ``F_k = R_(b_k - 1) H_k`` for ``k >= 1``: the frame of the module's last link advanced
+  by ``H_k``, half of that link's own joint rotation (same axis, half the angle). A link
+  is a chord, and the chord of a constant-curvature arc is parallel to the tangent at
+  its mid-point, so the tangent at the module's tip lies half a link angle beyond it.
+  Without this step beta is biased by half a link angle (0.01 rad for 100 links per
+  module at beta = 2 rad); with it a finely sampled constant-curvature chain is
+  recovered to second order.
+
+``beta`` is evaluated as ``atan2(hypot(R13, R23), R33)``, equal to ``arccos(R33)`` on a
+rotation matrix and exact for small beta. ``alpha`` is unwrapped over time
+(``numpy.unwrap`` along T) so module trajectories are continuous; it is meaningless
+where beta is ~0 and jumps there before unwrapping. ``L`` is the paper's sum of link
+lengths (chords), shorter than the arc by ~``theta^2 / 24`` relative, theta the angle
+per link.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from learning.surfaces import euler_zyx_to_matrix, frames_from_surfaces, validate_surfaces
+
+__all__ = [
+    "MAX_BETA",
+    "MAX_ELONGATION",
+    "module_boundaries",
+    "to_modules",
+    "to_modules_with_report",
+]
+
+MAX_ELONGATION = 0.8  # paper: nominal elongation with all chambers inflated, L0 <= L <= 1.8 L0
+MAX_BETA = 2.0 * np.pi / 3.0  # paper's hard limit on the module bending angle (rad)
+
+
+def module_boundaries(n_links: int, n_modules: int) -> np.ndarray:
+    """Link boundaries ``b_0 = 0 < b_1 < ... < b_K = n`` (K+1,) of K near-equal groups."""
+    if isinstance(n_modules, bool) or not isinstance(n_modules, int | np.integer) or n_modules < 1:
+        raise ValueError(f"n_modules must be an integer >= 1, got {n_modules!r}")
+    if n_links < n_modules:
+        raise ValueError(f"{n_links} link(s) cannot be split into n_modules={n_modules} modules")
+    return np.round(np.arange(n_modules + 1) * n_links / n_modules).astype(int)
+
+
+def _half_rotation(rotation: np.ndarray) -> np.ndarray:
+    """Rotation (..., 3, 3) about the same axis as ``rotation`` by half its angle."""
+    flat = rotation.reshape(-1, 3, 3)
+    half = Rotation.from_rotvec(0.5 * Rotation.from_matrix(flat).as_rotvec())
+    return half.as_matrix().reshape(rotation.shape)
+
+
+def to_modules_with_report(
+    angles,
+    offsets,
+    n_modules: int = 2,
+    *,
+    rest_length: float | None = None,
+    max_elongation: float = MAX_ELONGATION,
+    max_beta: float = MAX_BETA,
+    clip: bool = False,
+) -> tuple[np.ndarray, int]:
+    """``to_modules`` that also returns how many L or beta entries were clipped."""
+    angles, offsets = validate_surfaces(angles, offsets)
+    n_frames, n_links = offsets.shape
+    bounds = module_boundaries(n_links, n_modules)
+    frames = frames_from_surfaces(angles)  # R_j, (T, n, 3, 3)
+    relative = euler_zyx_to_matrix(angles[:, bounds[1:] - 1])  # last link's joint, (T, K, 3, 3)
+    tips = frames[:, bounds[1:] - 1] @ _half_rotation(relative)  # F_1 .. F_K
+    base = np.broadcast_to(np.eye(3), (n_frames, 1, 3, 3))  # F_0 = I
+    boundary = np.concatenate([base, tips], axis=1)  # (T, K+1, 3, 3)
+    rel = np.swapaxes(boundary[:, :-1], -1, -2) @ boundary[:, 1:]  # F_(k-1)^T F_k
+    r13, r23, r33 = rel[..., 0, 2], rel[..., 1, 2], rel[..., 2, 2]
+    alpha = np.unwrap(np.arctan2(r23, r13), axis=0)  # alpha = atan(R23 / R13)
+    beta = np.arctan2(np.hypot(r13, r23), r33)  # beta = arccos(R33)
+    length = np.add.reduceat(offsets, bounds[:-1], axis=1)  # L = sum Delta L
+    n_clipped = 0
+    if clip:
+        if rest_length is None or not np.isfinite(rest_length) or rest_length <= 0.0:
+            raise ValueError(f"clip=True needs rest_length > 0 m (L0), got {rest_length}")
+        if not np.isfinite(max_elongation) or max_elongation < 0.0:
+            raise ValueError(f"max_elongation must be finite and >= 0, got {max_elongation}")
+        if not np.isfinite(max_beta) or not 0.0 < max_beta <= np.pi:
+            raise ValueError(f"max_beta must lie in (0, pi] rad, got {max_beta}")
+        # hard limits L0 <= L <= (1 + 0.8) L0 and beta <= 2 pi / 3
+        clipped_length = np.clip(length, rest_length, (1.0 + max_elongation) * rest_length)
+        clipped_beta = np.minimum(beta, max_beta)
+        n_clipped = int(np.count_nonzero(clipped_length != length))
+        n_clipped += int(np.count_nonzero(clipped_beta != beta))
+        length, beta = clipped_length, clipped_beta
+    return np.stack([length, alpha, beta], axis=-1), n_clipped
+
+
+def to_modules(
+    angles,
+    offsets,
+    n_modules: int = 2,
+    *,
+    rest_length: float | None = None,
+    max_elongation: float = MAX_ELONGATION,
+    max_beta: float = MAX_BETA,
+    clip: bool = False,
+) -> np.ndarray:
+    """Module variables ``cc`` (T, K, 3), rows ``[L, alpha, beta]``, of an arm's surfaces.
+
+    ``angles`` (T, n, 3) ``[theta_z, theta_y, theta_x]`` and ``offsets`` (T, n) as from
+    ``learning.surfaces.to_surfaces``; K = ``n_modules`` <= n. With ``clip=True`` the
+    paper's hard limits ``L0 <= L <= (1 + max_elongation) L0`` and ``beta <= max_beta``
+    are applied (``rest_length`` = L0 in m is then required). See the module docstring.
+    """
+    cc, _ = to_modules_with_report(
+        angles,
+        offsets,
+        n_modules,
+        rest_length=rest_length,
+        max_elongation=max_elongation,
+        max_beta=max_beta,
+        clip=clip,
+    )
+    return cc
