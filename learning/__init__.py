@@ -1,0 +1,32 @@
+"""Learning from demonstration for STIFF-FLOP (Malekzadeh, Calinon et al. 2014).
+
+The numerical core is numpy/scipy only (never mujoco):
+
+- ``GMM`` (eq. 2) and ``gmr`` (eq. 3): Gaussian mixture model and regression.
+- ``DSGMR`` (eqs. 1, 4): surface attractors over time t and arm-index s.
+- ``policy_from_gmm`` / ``gmm_from_policy``: the GMM <-> policy vector used for self-refinement.
+- ``RWRSearch`` (eq. 5): reward-weighted regression in the goal-policy space.
+
+The octopus data and retargeting live in ``learning.octopus``, ``learning.surfaces`` and
+``learning.retarget`` (imported by name, not here).
+"""
+
+from learning.dsgmr import DSGMR, attractor_surfaces, critical_damping, integrate_attractor
+from learning.gmm import GMM
+from learning.gmr import gmr
+from learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
+from learning.rwr import RWRSearch, reward_from_distances
+
+__all__ = [
+    "DSGMR",
+    "GMM",
+    "PolicyTemplate",
+    "RWRSearch",
+    "attractor_surfaces",
+    "critical_damping",
+    "gmm_from_policy",
+    "gmr",
+    "integrate_attractor",
+    "policy_from_gmm",
+    "reward_from_distances",
+]

@@ -1,0 +1,192 @@
+"""Reward-weighted regression search (eq. 5): convergence, monotone best, determinism, resume."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from learning.rwr import RWRSearch, default_n_best, reward_from_distances
+
+POLICY_DIM, GOAL_DIM, DELTA = 6, 3, 3.0
+
+
+def make_problem(seed: int = 1000):
+    """goal = A p + b + 0.1 sin(p[:3]) (linear plus a mild nonlinearity), reachable g*."""
+    rng = np.random.default_rng(seed)
+    matrix = rng.normal(size=(GOAL_DIM, POLICY_DIM)) / np.sqrt(POLICY_DIM)
+    offset = rng.normal(size=GOAL_DIM) * 0.5
+
+    def achieved_goal(policy: np.ndarray) -> np.ndarray:
+        return matrix @ policy + offset + 0.1 * np.sin(policy[:GOAL_DIM])
+
+    desired = achieved_goal(rng.normal(size=POLICY_DIM) * 1.5)
+    return achieved_goal, desired
+
+
+def reward_of(goal: np.ndarray, desired: np.ndarray) -> float:
+    return float(reward_from_distances(np.abs(goal - desired), DELTA))
+
+
+def new_search(desired: np.ndarray, seed: int, **kwargs) -> RWRSearch:
+    return RWRSearch(
+        desired_goal=desired,
+        sigma0_policy=0.02,
+        initial_policy=np.zeros(POLICY_DIM),
+        initial_sigma=1.0,  # 20 random initial policies from N(0, I)
+        seed=seed,
+        **kwargs,
+    )
+
+
+def run(search: RWRSearch, achieved_goal, desired, n_trials: int) -> None:
+    for _ in range(n_trials):
+        policy = search.ask()
+        goal = achieved_goal(policy)
+        search.tell(policy, goal, reward_of(goal, desired))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_search_reaches_high_reward_within_60_iterations(seed):
+    achieved_goal, desired = make_problem()
+    search = new_search(desired, seed)
+    run(search, achieved_goal, desired, 20)  # the initial random policies
+    initial_best = search.best[2]
+    iterations = None
+    for iteration in range(1, 61):  # one new policy per iteration
+        run(search, achieved_goal, desired, 1)
+        if search.best[2] > 0.95:
+            iterations = iteration
+            break
+    # measured for seeds 0-4: initial best 0.37-0.58, r > 0.95 after 2-4 iterations,
+    # best after 60 iterations 0.980-0.993 (over 200 problem draws: 0 fail, slowest 47)
+    assert initial_best < 0.7
+    assert iterations is not None and iterations <= 60
+
+
+def test_best_reward_so_far_never_decreases():
+    achieved_goal, desired = make_problem(1001)
+    search = new_search(desired, 0)
+    run(search, achieved_goal, desired, 60)
+    history = search.best_reward_history()
+    assert np.all(np.diff(history) >= 0)
+    np.testing.assert_array_equal(history, np.maximum.accumulate(search.rewards))
+    assert search.best[2] == history[-1]
+
+
+def test_same_seed_gives_bit_identical_search():
+    achieved_goal, desired = make_problem(1002)
+    first, second = new_search(desired, 7), new_search(desired, 7)
+    run(first, achieved_goal, desired, 40)
+    run(second, achieved_goal, desired, 40)
+    assert np.array_equal(first.policies, second.policies)
+
+
+def test_resume_from_state_dict_continues_bit_identically():
+    achieved_goal, desired = make_problem(1003)
+    original = new_search(desired, 3)
+    run(original, achieved_goal, desired, 30)
+    state = pickle.loads(pickle.dumps(original.state_dict()))
+    resumed = RWRSearch.from_state_dict(state)
+    run(original, achieved_goal, desired, 20)
+    run(resumed, achieved_goal, desired, 20)
+    assert np.array_equal(original.policies, resumed.policies)
+    assert np.array_equal(original.rewards, resumed.rewards)
+
+
+def test_constraint_holds_for_every_asked_policy():
+    achieved_goal, desired = make_problem(1004)
+    search = new_search(desired, 0, constraint=lambda p: np.clip(p, -0.5, 0.5))
+    for _ in range(60):
+        policy = search.ask()
+        assert np.all(np.abs(policy) <= 0.5)
+        goal = achieved_goal(policy)
+        search.tell(policy, goal, reward_of(goal, desired))
+
+
+def test_feasibility_resampling_then_projection():
+    inside = lambda p: bool(np.linalg.norm(p) <= 1.0)  # noqa: E731
+    project = lambda p: p / max(1.0, np.linalg.norm(p))  # noqa: E731
+    search = new_search(np.zeros(GOAL_DIM), 0, feasible=inside, constraint=project)
+    assert all(inside(search.ask()) for _ in range(50))
+    strict = new_search(np.zeros(GOAL_DIM), 0, feasible=lambda p: False, max_resample=3)
+    with pytest.raises(RuntimeError, match="no feasible policy in 4 draws"):
+        strict.ask()
+
+
+def test_regression_targets_the_desired_goal_on_linear_data():
+    rng = np.random.default_rng(5)
+    matrix, offset = rng.normal(size=(GOAL_DIM, POLICY_DIM)), rng.normal(size=GOAL_DIM)
+    desired = np.array([0.3, -0.2, 0.1])
+    search = RWRSearch(
+        desired_goal=desired, sigma0_policy=np.full(6, 0.01), n_initial=0, backtrack=1.0, seed=0
+    )
+    for policy in rng.normal(size=(12, POLICY_DIM)):
+        search.tell(policy, matrix @ policy + offset, 1.0)
+    mean, cov = search.search_distribution()
+    np.testing.assert_allclose(matrix @ mean + offset, desired, atol=1e-9)
+    assert np.all(np.linalg.eigvalsh(cov - search.sigma0_policy) >= -1e-12)  # cov >= Sigma0
+
+
+def test_misses_shrink_the_regression_step():
+    rng = np.random.default_rng(6)
+    desired = np.array([5.0, 5.0, 5.0])
+    plain = RWRSearch(desired_goal=desired, sigma0_policy=np.full(6, 0.01), n_initial=0, seed=0)
+    for reward, policy in enumerate(rng.normal(size=(6, POLICY_DIM)), start=1):
+        plain.tell(policy, policy[:GOAL_DIM], float(reward))  # each one enters the best M
+    full_step_mean, _ = plain.search_distribution()
+    kept_mean = plain.policies.T @ np.arange(1, 7) / 21.0  # reward-weighted mean mu_p
+    for _ in range(2):
+        plain.tell(np.zeros(6), np.zeros(3), 0.0)  # two misses
+    mean, _ = plain.search_distribution()
+    np.testing.assert_allclose(mean - kept_mean, 0.25 * (full_step_mean - kept_mean), atol=1e-12)
+
+
+def test_initial_phase_draws_from_the_initial_distribution():
+    search = new_search(np.zeros(GOAL_DIM), 0, n_initial=5)
+    mean, cov = search.search_distribution()
+    np.testing.assert_array_equal(mean, np.zeros(POLICY_DIM))
+    np.testing.assert_array_equal(cov, np.eye(POLICY_DIM))
+
+
+def test_default_number_of_kept_samples():
+    assert default_n_best(1) == 5 and default_n_best(3) == 6 and default_n_best(9) == 18
+    assert new_search(np.zeros(GOAL_DIM), 0).n_best == 6
+
+
+def test_reward_from_distances_is_the_mean_of_exponentials():
+    distances = np.array([[0.0, 0.0, 0.0], [0.1, 0.2, 0.3]])
+    rewards = reward_from_distances(distances, 2.0)
+    expected = np.mean(np.exp(-2.0 * distances[1]))
+    np.testing.assert_allclose(rewards, [1.0, expected], rtol=1e-15)
+
+
+def test_reward_from_distances_rejects_bad_input():
+    with pytest.raises(ValueError, match=">= 0"):
+        reward_from_distances(np.array([-0.1, 0.2]), 1.0)
+    with pytest.raises(ValueError, match="delta=0"):
+        reward_from_distances(np.array([0.1]), 0.0)
+
+
+def test_tell_rejects_wrong_shapes_and_negative_rewards():
+    search = new_search(np.zeros(GOAL_DIM), 0)
+    with pytest.raises(ValueError, match=r"policy must have shape \(6,\)"):
+        search.tell(np.zeros(5), np.zeros(3), 1.0)
+    with pytest.raises(ValueError, match=r"goal must have shape \(3,\)"):
+        search.tell(np.zeros(6), np.zeros(2), 1.0)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        search.tell(np.zeros(6), np.zeros(3), -1.0)
+
+
+def test_reward_fn_is_used_when_no_reward_is_told():
+    desired = np.ones(GOAL_DIM)
+    search = new_search(desired, 0, reward_fn=lambda g: reward_of(g, desired))
+    search.tell(np.zeros(6), desired, None)
+    assert search.best[2] == 1.0
+
+
+def test_ask_without_samples_or_initial_policy_is_an_error():
+    search = RWRSearch(desired_goal=np.zeros(3), sigma0_policy=np.full(6, 0.1), seed=0)
+    with pytest.raises(ValueError, match="tell at least one sample"):
+        search.ask()
