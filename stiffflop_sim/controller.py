@@ -64,7 +64,7 @@ class ControllerGains:
     tip_trim_bend: float = 0.1  # rad, bound on its bending correction
     control_period: float = 0.004  # s: 250 Hz, a realistic pneumatic valve rate
     tip_damping: float = 0.05  # relative damping of the tip pseudo-inverse
-    pressure_margin: float = 0.05  # fraction of p_max kept free at both ends for feedback
+    pressure_margin: float = 0.02  # fraction of p_max kept free at both ends for feedback
     velocity_feedforward: bool = True
     gravity_feedforward: bool = True
 
@@ -144,6 +144,8 @@ class CCController:
         stiff = model.jnt_stiffness[model.jnt_stiffness > 0]
         damp = model.dof_damping[model.jnt_dofadr[model.jnt_stiffness > 0]]
         self.tau = float(np.median(damp / stiff)) if gains.velocity_feedforward else 0.0
+        self._blend = self.control_period / (gains.rate_filter + self.control_period)
+        self._trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
         self._scratch = mujoco.MjData(model)
         self._compliance = np.zeros(model.nv)
         self._compliance[model.jnt_dofadr] = 1.0 / np.maximum(model.jnt_stiffness, 1e-12)
@@ -312,28 +314,26 @@ class CCController:
         n = min(n, ref.times.size - 1)
         g = self.gains
         dt = self.control_period
-        tip_err = ref.tip[n] - self.layout.tip_position(data)
-        err = ref.bending[n] + self.z_tip - self.layout.bending_states(data)
+        layout = self.layout
+        tip_err = ref.tip[n] - layout.tip_position(data)
+        err = ref.bending[n] + self.z_tip - layout.bending_states(data)
         # first-order low-pass on the measured rate: keeps the D term off the chain's
         # fast internal modes, which a 250 Hz zero-order hold would otherwise excite
-        blend = dt / (g.rate_filter + dt)
-        self.rate_f += blend * (self.layout.bending_rates(data) - self.rate_f)
-        rate_err = ref.rate[n] - self.rate_f
-        command = self.z_tip + g.kp * err + g.kd * rate_err + self.z_int
-        pressures = ref.p_ff[n] + np.einsum("kij,kj->ki", ref.gain[n], command)
+        self.rate_f += self._blend * (layout.bending_rates(data) - self.rate_f)
+        command = self.z_tip + g.kp * err + g.kd * (ref.rate[n] - self.rate_f) + self.z_int
+        pressures = ref.p_ff[n] + (ref.gain[n] @ command[:, :, None])[:, :, 0]
         clipped = np.clip(pressures, 0.0, self.map.max_pressure)
-        saturated = np.any(clipped != pressures, axis=-1)
-        # back-calculation anti-windup: what the clip removed, mapped back to state units,
-        # bleeds out of the integrator with time constant g.antiwindup_time
-        excess = np.einsum("kij,kj->ki", ref.gain_inv[n], clipped - pressures)
-        self.z_int += dt * (g.ki * err + excess / g.antiwindup_time)
-        if saturated.any():
+        if (clipped != pressures).any():
+            # back-calculation anti-windup: what the clip removed, mapped back to state
+            # units, bleeds out of the integrator with time constant g.antiwindup_time
+            excess = (ref.gain_inv[n] @ (clipped - pressures)[:, :, None])[:, :, 0]
+            self.z_int += dt * (g.ki * err + excess / g.antiwindup_time)
             self.saturated_updates += 1
         else:
+            self.z_int += (dt * g.ki) * err
             # the tip loop trims small residuals; its authority is bounded
-            self.z_tip += g.ki_tip * dt * (ref.tip_pinv[n] @ tip_err)
-            limit = np.array([g.tip_trim_length, g.tip_trim_bend, g.tip_trim_bend])
-            np.clip(self.z_tip, -limit, limit, out=self.z_tip)
+            self.z_tip += (g.ki_tip * dt) * (ref.tip_pinv[n] @ tip_err)
+            np.clip(self.z_tip, -self._trim, self._trim, out=self.z_tip)
         return clipped
 
 

@@ -105,6 +105,12 @@ class ArmLayout:
             scratch.site_xpos[self.module_tip_sites] - scratch.site_xpos[self.module_base_sites],
             axis=-1,
         )  # (K,) m
+        # index arrays for the per-update read-outs
+        self._frame_sites = np.concatenate([self.module_base_sites, self.module_tip_sites])
+        self._rate_dofs = np.stack(
+            [self.slide_dof, self.slide_dof + 2, self.slide_dof + 1], axis=1
+        )  # (K, 3, N): slide, bend_y, bend_x
+        self._rate_sign = np.array([1.0, 1.0, -1.0])
         # ctrl vector order is model actuator order; this maps (K, 3) -> nu
         self.nu = model.nu
 
@@ -134,17 +140,21 @@ class ArmLayout:
         return kinematics.cc_from_rotation(r_rel, self.module_lengths(data))
 
     def bending_states(self, data: mujoco.MjData) -> np.ndarray:
-        """Measured [L, beta cos(alpha), beta sin(alpha)] per module, (K, 3)."""
-        r_base = data.site_xmat[self.module_base_sites].reshape(-1, 3, 3)
-        r_tip = data.site_xmat[self.module_tip_sites].reshape(-1, 3, 3)
-        r_rel = np.swapaxes(r_base, -1, -2) @ r_tip
-        # beta*(cos a, sin a) = beta * (R13, R23)/sin(beta): smooth through beta = 0
-        beta = np.arccos(np.clip(r_rel[:, 2, 2], -1.0, 1.0))
-        scale = np.where(beta > 1e-9, beta / np.maximum(np.sin(beta), 1e-300), 1.0)
+        """Measured [L, beta cos(alpha), beta sin(alpha)] per module, (K, 3).
+
+        With c = R_base^T R_tip e3 (the tip tangent in the module base frame),
+        beta = atan2(|c_xy|, c_z) and [bx, by] = beta * c_xy / |c_xy|: the same
+        angles as ``module_states``, smooth through beta = 0. This runs on every
+        control update, so it is written for few numpy calls.
+        """
+        frames = data.site_xmat[self._frame_sites].reshape(2, self.n_modules, 3, 3)
+        tangent = np.einsum("kji,kj->ki", frames[0], frames[1][:, :, 2])
+        lateral = np.hypot(tangent[:, 0], tangent[:, 1])
+        beta = np.arctan2(lateral, tangent[:, 2])
+        scale = np.divide(beta, lateral, out=np.ones_like(beta), where=lateral > 1e-12)
         out = np.empty((self.n_modules, 3))
-        out[:, 0] = self.module_lengths(data)
-        out[:, 1] = r_rel[:, 0, 2] * scale
-        out[:, 2] = r_rel[:, 1, 2] * scale
+        out[:, 0] = self.rest_length + data.qpos[self.slide_qpos].sum(axis=-1)
+        out[:, 1:] = tangent[:, :2] * scale[:, None]
         return out
 
     def bending_rates(self, data: mujoco.MjData) -> np.ndarray:
@@ -152,11 +162,7 @@ class ArmLayout:
 
         A bend_y rotation tilts the link towards +x (bx), a bend_x rotation towards -y.
         """
-        out = np.empty((self.n_modules, 3))
-        out[:, 0] = data.qvel[self.slide_dof].sum(axis=-1)
-        out[:, 1] = data.qvel[self.slide_dof + 2].sum(axis=-1)
-        out[:, 2] = -data.qvel[self.slide_dof + 1].sum(axis=-1)
-        return out
+        return data.qvel[self._rate_dofs].sum(axis=-1) * self._rate_sign
 
     def ctrl_from_pressures(self, pressures: np.ndarray) -> np.ndarray:
         """(K, 3) chamber pressures -> (nu,) ctrl vector in model actuator order."""

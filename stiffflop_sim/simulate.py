@@ -155,7 +155,7 @@ def demo_trajectory(name: str, *, n_modules: int = 2, rest_length: float = 0.05)
         for i in range(n_modules):
             if name == "sweep":
                 # beta = pi/3 needs L in about [1.33, 1.47] L0 at every alpha (pressure limits)
-                cc[:, i, 0] = rest_length * (1.40 + 0.05 * np.sin(2 * phase + i * np.pi / 2))
+                cc[:, i, 0] = rest_length * (1.40 + 0.04 * np.sin(2 * phase + i * np.pi / 2))
                 cc[:, i, 1] = phase + i * np.pi / 3
                 cc[:, i, 2] = np.pi / 3
             else:
@@ -177,15 +177,24 @@ def _unstable(data: mujoco.MjData, layout: ArmLayout) -> bool:
 
 
 def derive_record(model, layout, times, ctrl, qpos, qpos0, qvel0, reference, summary_extra):
+    """Tip, targets and measured module states for every recorded step (after the loop)."""
     data = mujoco.MjData(model)
     n = qpos.shape[0]
-    tips = np.empty((n, 3))
-    cc_meas = np.empty((n, layout.n_modules, 3))
+    sites = np.concatenate([[layout.base_site], layout.module_base_sites, layout.module_tip_sites])
+    xpos = np.empty((n, sites.size, 3))
+    xmat = np.empty((n, sites.size, 9))
     for k in range(n):
         data.qpos[:] = qpos[k]
         mujoco.mj_kinematics(model, data)
-        tips[k] = layout.tip_position(data)
-        cc_meas[k] = layout.module_states(data)
+        xpos[k] = data.site_xpos[sites]
+        xmat[k] = data.site_xmat[sites]
+    k_mod = layout.n_modules
+    rot = xmat.reshape(n, sites.size, 3, 3)
+    base_rot, base_pos = rot[:, 0], xpos[:, 0]
+    tips = np.einsum("nji,nj->ni", base_rot, xpos[:, -1] - base_pos)
+    r_rel = np.swapaxes(rot[:, 1 : 1 + k_mod], -1, -2) @ rot[:, 1 + k_mod :]
+    lengths = layout.rest_length + qpos[:, layout.slide_qpos].sum(axis=-1)
+    cc_meas = kinematics.cc_from_rotation(r_rel, lengths)
     t_rel = np.clip(times - times[0], 0.0, reference.interpolant.x[-1])
     cc_target = kinematics.cc_from_bending_vector(reference.interpolant(t_rel))
     tip_target, _ = kinematics.tip_pose(cc_target)
@@ -270,10 +279,10 @@ def run_trajectory(
         chunk = min(spc, n_steps - step)
         pressures = ctl.update(data, ref, step // spc)
         data.ctrl[:] = layout.ctrl_from_pressures(pressures)
+        times[step : step + chunk] = data.time + model.opt.timestep * np.arange(chunk)
+        ctrl_rec[step : step + chunk] = data.ctrl
         for _ in range(chunk):
-            times[step] = data.time
             qpos_rec[step] = data.qpos
-            ctrl_rec[step] = data.ctrl
             mujoco.mj_step(model, data)
             step += 1
         if _unstable(data, layout):
