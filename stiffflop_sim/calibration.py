@@ -115,8 +115,11 @@ def _settle(model: mujoco.MjModel, data: mujoco.MjData, ctrl: np.ndarray, second
     mujoco.mj_resetData(model, data)
     data.ctrl[:] = ctrl
     mujoco.mj_step(model, data, nstep=int(round(seconds / model.opt.timestep)))
-    if not np.isfinite(data.qpos).all():
-        raise RuntimeError("identification run went unstable (non-finite qpos)")
+    if not np.isfinite(data.qpos).all() or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+        raise RuntimeError(
+            f"identification run went unstable at timestep {model.opt.timestep} s: "
+            "the model is not stable enough to calibrate"
+        )
 
 
 def identify(model: mujoco.MjModel, *, settle_time: float = 1.5, levels: int = 6) -> ChamberMap:
@@ -167,8 +170,9 @@ def identify(model: mujoco.MjModel, *, settle_time: float = 1.5, levels: int = 6
     for i in range(layout.n_modules):
         design = np.stack([betas[:, i], betas[:, i] ** 3], axis=1)
         (k_bend[i], k_bend3[i]), *_ = np.linalg.lstsq(design, moments[:, i], rcond=None)
-        rms["bend_Nm"].append(float(np.sqrt(np.mean((design @ [k_bend[i], k_bend3[i]]
-                                                      - moments[:, i]) ** 2))))
+        rms["bend_Nm"].append(
+            float(np.sqrt(np.mean((design @ [k_bend[i], k_bend3[i]] - moments[:, i]) ** 2)))
+        )
     return ChamberMap(
         fingerprint=model_fingerprint(model),
         rest_length=rest,

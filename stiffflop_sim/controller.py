@@ -64,13 +64,21 @@ class ControllerGains:
     tip_trim_bend: float = 0.1  # rad, bound on its bending correction
     control_period: float = 0.004  # s: 250 Hz, a realistic pneumatic valve rate
     tip_damping: float = 0.05  # relative damping of the tip pseudo-inverse
-    pressure_margin: float = 0.02  # fraction of p_max kept free at both ends for feedback
+    pressure_margin: float = 0.05  # fraction of p_max kept free at both ends for feedback
     velocity_feedforward: bool = True
     gravity_feedforward: bool = True
 
     def validate(self) -> None:
-        names = ("kp", "ki", "kd", "ki_tip", "tip_damping", "tip_trim_length", "tip_trim_bend",
-                 "rate_filter")
+        names = (
+            "kp",
+            "ki",
+            "kd",
+            "ki_tip",
+            "tip_damping",
+            "tip_trim_length",
+            "tip_trim_bend",
+            "rate_filter",
+        )
         for name in names:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -164,7 +172,10 @@ class CCController:
         mujoco.mj_forward(model, data)
         moment = np.zeros((model.nu, model.nv))
         mujoco.mju_sparse2dense(
-            moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr,
+            moment,
+            data.actuator_moment,
+            data.moment_rownnz,
+            data.moment_rowadr,
             data.moment_colind,
         )
         # the chambers must supply qfrc_bias (gravity at rest); compliance-weighted fit
@@ -190,30 +201,37 @@ class CCController:
         if moved:
             if self.strict:
                 kinematics.check_cc(
-                    cc, rest_length=rest, max_elongation=self.max_elongation,
+                    cc,
+                    rest_length=rest,
+                    max_elongation=self.max_elongation,
                     max_beta=self.max_beta,
                 )
             changed |= np.any(np.abs(clipped - cc) > 1e-12, axis=-1)
         lo, hi = self._pressure_bounds()
         for n in range(cc.shape[0]):
-            p_grav = self.gravity_pressures(clipped[n]) if self.gains.gravity_feedforward else 0.0
-            bending = kinematics.bending_vector(clipped[n])
-            pressures = self.map.pressures(bending) + p_grav
-            bad = np.any((pressures < lo - 1e-9) | (pressures > hi + 1e-9), axis=-1)
-            if not bad.any():
-                continue
-            if self.strict:
-                i = int(np.flatnonzero(bad)[0])
-                raise InfeasibleTargetError(
-                    f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
-                    f"pressures {np.round(pressures[i] / 1e3, 2).tolist()} kPa, outside the "
-                    f"allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
+            # gravity depends on the shape, so project, re-evaluate gravity, and repeat
+            for _ in range(4):
+                p_grav = (
+                    self.gravity_pressures(clipped[n])
+                    if self.gains.gravity_feedforward
+                    else np.zeros_like(lo)
                 )
-            for i in np.flatnonzero(bad):
-                p_extra = p_grav[i] if np.ndim(p_grav) else 0.0
-                bending[i] = self._project_module(i, bending[i], p_extra, lo[i], hi[i])
-                changed[n, i] = True
-            clipped[n] = kinematics.cc_from_bending_vector(bending)
+                bending = kinematics.bending_vector(clipped[n])
+                pressures = self.map.pressures(bending) + p_grav
+                bad = np.any((pressures < lo - 1e-6) | (pressures > hi + 1e-6), axis=-1)
+                if not bad.any():
+                    break
+                if self.strict:
+                    i = int(np.flatnonzero(bad)[0])
+                    raise InfeasibleTargetError(
+                        f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
+                        f"pressures {np.round(pressures[i] / 1e3, 2).tolist()} kPa, outside the"
+                        f" allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
+                    )
+                for i in np.flatnonzero(bad):
+                    bending[i] = self._project_module(i, bending[i], p_grav[i], lo[i], hi[i])
+                    changed[n, i] = True
+                clipped[n] = kinematics.cc_from_bending_vector(bending)
         return clipped, int(changed.sum())
 
     def _project_module(self, i, bending, p_extra, lo, hi) -> np.ndarray:
@@ -239,7 +257,9 @@ class CCController:
         return current
 
     # ---- reference -------------------------------------------------------------------
-    def prepare(self, times: np.ndarray, cc: np.ndarray, duration: float | None = None) -> Reference:
+    def prepare(
+        self, times: np.ndarray, cc: np.ndarray, duration: float | None = None
+    ) -> Reference:
         """Sample the trajectory (t (T,), cc (T, K, 3)) at the control instants."""
         times = np.asarray(times, dtype=float)
         cc = np.asarray(cc, dtype=float)
@@ -285,8 +305,17 @@ class CCController:
         inv = np.linalg.inv(jwj + lam2[:, None, None] * np.eye(3))
         pinv = np.einsum("mkac,mcd->mkad", wj, inv)  # (M, K, 3, 3)
         return Reference(
-            times=t_ctrl, cc=cc_ref, bending=s_ref, rate=rate, tip=tip, p_ff=p_ff, gain=gain, gain_inv=np.linalg.inv(gain),
-            tip_pinv=pinv, n_clipped=n_clipped, interpolant=interp,
+            times=t_ctrl,
+            cc=cc_ref,
+            bending=s_ref,
+            rate=rate,
+            tip=tip,
+            p_ff=p_ff,
+            gain=gain,
+            gain_inv=np.linalg.inv(gain),
+            tip_pinv=pinv,
+            n_clipped=n_clipped,
+            interpolant=interp,
         )
 
     def _gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:

@@ -190,8 +190,10 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
             )
 
     for i in range(1, n_mod + 1):
-        for kind, stype in (("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
-                            ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT)):
+        for kind, stype in (
+            ("pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+            ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
+        ):
             spec.add_sensor(
                 name=f"m{i}_tip_{kind}",
                 type=stype,

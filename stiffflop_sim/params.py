@@ -166,7 +166,9 @@ class RobotParams:
     def validate(self) -> None:
         if not (isinstance(self.n_modules, int) and self.n_modules >= 1):
             raise ValueError(f"n_modules={self.n_modules!r} must be an integer >= 1")
-        if not (isinstance(self.sim.segments_per_module, int) and self.sim.segments_per_module >= 2):
+        if not (
+            isinstance(self.sim.segments_per_module, int) and self.sim.segments_per_module >= 2
+        ):
             raise ValueError(
                 f"segments_per_module={self.sim.segments_per_module!r} must be an integer >= 2"
             )

@@ -31,12 +31,25 @@ def model_fingerprint(model: mujoco.MjModel) -> str:
     """sha256 over the arrays that define the arm's mechanics (not its visuals)."""
     digest = hashlib.sha256()
     for name in (
-        "body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "jnt_type",
-        "jnt_axis", "jnt_stiffness", "dof_damping", "dof_armature", "site_pos",
-        "actuator_gear", "actuator_ctrlrange", "wrap_objid",
+        "body_pos",
+        "body_quat",
+        "body_mass",
+        "body_inertia",
+        "body_ipos",
+        "jnt_type",
+        "jnt_axis",
+        "jnt_stiffness",
+        "dof_damping",
+        "dof_armature",
+        "site_pos",
+        "actuator_gear",
+        "actuator_ctrlrange",
+        "wrap_objid",
     ):
         digest.update(np.ascontiguousarray(getattr(model, name)).tobytes())
-    digest.update(np.array([model.opt.timestep, *model.opt.gravity, model.opt.integrator]).tobytes())
+    digest.update(
+        np.array([model.opt.timestep, *model.opt.gravity, model.opt.integrator]).tobytes()
+    )
     return digest.hexdigest()
 
 
@@ -68,8 +81,10 @@ class ArmLayout:
         self.tip_site = int(self.module_tip_sites[-1])
         self.slide_qpos = np.array(
             [
-                [model.jnt_qposadr[find(mujoco.mjtObj.mjOBJ_JOINT, f"m{i}_j{j}_axial")]
-                 for j in range(n_seg)]
+                [
+                    model.jnt_qposadr[find(mujoco.mjtObj.mjOBJ_JOINT, f"m{i}_j{j}_axial")]
+                    for j in range(n_seg)
+                ]
                 for i in range(1, n_modules + 1)
             ]
         )
@@ -91,8 +106,10 @@ class ArmLayout:
         self.max_pressure = model.actuator_ctrlrange[self.actuators, 1]  # (K, 3) Pa
         site_xy = np.array(
             [
-                [model.site_pos[find(mujoco.mjtObj.mjOBJ_SITE, f"m{i}_base_c{k}")][:2]
-                 for k in range(3)]
+                [
+                    model.site_pos[find(mujoco.mjtObj.mjOBJ_SITE, f"m{i}_base_c{k}")][:2]
+                    for k in range(3)
+                ]
                 for i in range(1, n_modules + 1)
             ]
         )

@@ -103,17 +103,18 @@ def load_trajectory(path: str | pathlib.Path, n_modules: int | None = None):
     try:
         with np.load(path, allow_pickle=False) as blob:
             keys = set(blob.files)
-            missing = {"t", "cc"} - keys
-            if missing:
-                raise ValueError(
-                    f"trajectory file {path} lacks key(s) {sorted(missing)}; it has "
-                    f"{sorted(keys)} and needs 't' (T,) and 'cc' (T, K, 3)"
-                )
-            t, cc = np.asarray(blob["t"], float), np.asarray(blob["cc"], float)
-    except ValueError:
-        raise
-    except Exception as exc:  # zipfile.BadZipFile, OSError, pickle refusals, ...
-        raise ValueError(f"trajectory file {path} is not a readable .npz ({exc})") from exc
+            arrays = {key: np.asarray(blob[key], float) for key in ("t", "cc") if key in keys}
+    except Exception as exc:  # zipfile.BadZipFile, OSError, pickle refusals, bad dtypes
+        raise ValueError(
+            f"trajectory file {path} is not a readable .npz of float arrays ({exc})"
+        ) from exc
+    missing = {"t", "cc"} - keys
+    if missing:
+        raise ValueError(
+            f"trajectory file {path} lacks key(s) {sorted(missing)}; it has {sorted(keys)} and "
+            "needs 't' (T,) and 'cc' (T, K, 3)"
+        )
+    t, cc = arrays["t"], arrays["cc"]
     if t.ndim != 1 or t.size < 1:
         raise ValueError(f"'t' in {path} has shape {t.shape}; expected (T,) with T >= 1")
     if cc.ndim != 3 or cc.shape[0] != t.size or cc.shape[2] != 3:
@@ -209,8 +210,16 @@ def derive_record(model, layout, times, ctrl, qpos, qpos0, qvel0, reference, sum
         **summary_extra,
     }
     return RunRecord(
-        time=times, ctrl=ctrl, qpos=qpos, qpos0=qpos0, qvel0=qvel0, tip=tips,
-        tip_target=tip_target, cc_measured=cc_meas, cc_target=cc_target, summary=summary,
+        time=times,
+        ctrl=ctrl,
+        qpos=qpos,
+        qpos0=qpos0,
+        qvel0=qvel0,
+        tip=tips,
+        tip_target=tip_target,
+        cc_measured=cc_meas,
+        cc_target=cc_target,
+        summary=summary,
     )
 
 
@@ -221,7 +230,7 @@ def run_trajectory(
     *,
     duration: float | None = None,
     controller: CCController | None = None,
-    gains: ControllerGains = ControllerGains(),
+    gains: ControllerGains | None = None,
     strict: bool = False,
     model_file: str | pathlib.Path | None = None,
     keyframe: str | None = "home",
@@ -238,7 +247,7 @@ def run_trajectory(
         raise ValueError(f"settle={settle} s must be finite and >= 0")
     if duration is not None and not (np.isfinite(duration) and duration >= 0):
         raise ValueError(f"duration={duration} s must be finite and >= 0")
-    ctl = controller or CCController(model, gains=gains, strict=strict)
+    ctl = controller or CCController(model, gains=gains or ControllerGains(), strict=strict)
     ctl.reset()
     layout = ctl.layout
     span = float(np.asarray(t)[-1] - np.asarray(t)[0]) if np.size(t) > 1 else 0.0
@@ -313,14 +322,21 @@ def run_trajectory(
         "stable": failed_at is None,
     }
     record = derive_record(
-        model, layout, times[:n_done], ctrl_rec[:n_done], qpos_rec[:n_done], qpos0, qvel0, ref,
+        model,
+        layout,
+        times[:n_done],
+        ctrl_rec[:n_done],
+        qpos_rec[:n_done],
+        qpos0,
+        qvel0,
+        ref,
         extra,
     )
     if failed_at is not None:
         record.summary["unstable_at_step"] = int(failed_at)
         raise SimulationUnstableError(
-            f"simulation went unstable at step {failed_at} (t = {failed_at * model.opt.timestep:.3f}"
-            " s): non-finite or diverging state",
+            f"simulation went unstable at step {failed_at} "
+            f"(t = {failed_at * model.opt.timestep:.3f} s): non-finite or diverging state",
             record,
             failed_at,
         )

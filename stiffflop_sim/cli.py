@@ -1,0 +1,339 @@
+"""``stiffflop`` command line: simulate, render, bench, calibrate, tip-errors, reproduce, model.
+
+A user mistake (bad file, bad shape, NaN, infeasible target in ``--strict``, an
+unstable simulation) ends with one line on stderr and a non-zero exit, never a
+traceback: exit 2 for bad input, 3 for an unstable simulation (whose partial
+record is still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+
+__all__ = ["main"]
+
+EXIT_BAD_INPUT = 2
+EXIT_UNSTABLE = 3
+
+
+def _positive(kind):
+    def parse(text: str):
+        value = kind(text)
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"{text} must be > 0")
+        return value
+
+    return parse
+
+
+def _add_video_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--fps", type=_positive(float), default=30.0, help="frames per second")
+    parser.add_argument("--width", type=_positive(int), default=640)
+    parser.add_argument("--height", type=_positive(int), default=480)
+    parser.add_argument(
+        "--camera",
+        default="perspective",
+        help="camera name in scene.xml (front, side, perspective, below) or free",
+    )
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="stiffflop",
+        description="STIFF-FLOP soft robot in MuJoCo: simulation, video, benchmarks, learning.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="run a CC trajectory (t, cc) on the physics")
+    src = sim.add_mutually_exclusive_group(required=True)
+    src.add_argument("trajectory", nargs="?", help="TRAJ.npz with t (T,) s and cc (T, K, 3)")
+    src.add_argument("--demo", choices=("static", "circle", "sweep"), help="built-in trajectory")
+    sim.add_argument("--out", required=True, help="run directory (run.npz, summary.json)")
+    sim.add_argument("--duration", type=float, help="seconds to simulate (default: span of t)")
+    sim.add_argument(
+        "--settle",
+        type=float,
+        default=0.0,
+        help="seconds held at the first target before recording starts",
+    )
+    sim.add_argument(
+        "--strict",
+        action="store_true",
+        help="infeasible targets are an error instead of being clipped",
+    )
+    sim.add_argument("--model", default=None, help="scene.xml to use (default: committed model)")
+    sim.add_argument(
+        "--video",
+        nargs="?",
+        const="video.mp4",
+        default=None,
+        help="also render a video (default name video.mp4 inside --out)",
+    )
+    _add_video_options(sim)
+
+    ren = sub.add_parser("render", help="render a run directory to video through EGL")
+    ren.add_argument("run_dir")
+    ren.add_argument("--out", required=True, help="video file (.mp4)")
+    ren.add_argument("--no-trail", action="store_true", help="do not draw the tip trail")
+    _add_video_options(ren)
+
+    bench = sub.add_parser("bench", help="controlled-loop throughput vs bare mj_step")
+    bench.add_argument("--seconds", type=_positive(float), default=3.0)
+    bench.add_argument("--repeats", type=_positive(int), default=3)
+    bench.add_argument("--out", help="write the JSON report here as well")
+
+    tip = sub.add_parser("tip-errors", help="static and dynamic tip-error figures")
+    tip.add_argument("--targets", type=_positive(int), default=100)
+    tip.add_argument("--seed", type=int, default=0)
+    tip.add_argument("--hold", type=_positive(float), default=2.0)
+    tip.add_argument("--out", help="write the JSON report here as well")
+
+    cal = sub.add_parser("calibrate", help="identify the chamber map of a model")
+    cal.add_argument("--model", default=None)
+    cal.add_argument(
+        "--write",
+        action="store_true",
+        help="write models/stiffflop/calibration.json (committed model only)",
+    )
+
+    mdl = sub.add_parser("model", help="regenerate models/stiffflop/*.xml from RobotParams")
+    mdl.add_argument("--check", action="store_true", help="only check that the files are current")
+
+    try:
+        from . import reproduce
+    except ImportError:  # the learning pipeline is optional at import time
+        reproduce = None
+    if reproduce is not None and hasattr(reproduce, "add_arguments"):
+        rep = sub.add_parser("reproduce", help="the paper's experiment: imitation + RWR on physics")
+        reproduce.add_arguments(rep)
+    return parser
+
+
+def _load(path):
+    from . import model as model_mod
+
+    path = pathlib.Path(path) if path else model_mod.SCENE_XML
+    return model_mod.load_model(path), path
+
+
+def _cmd_simulate(args) -> int:
+    from . import simulate
+
+    model, model_path = _load(args.model)
+    from .robot import ArmLayout
+
+    layout = ArmLayout(model)
+    if args.demo:
+        t, cc = simulate.demo_trajectory(
+            args.demo, n_modules=layout.n_modules, rest_length=float(layout.rest_length[0])
+        )
+    else:
+        t, cc = simulate.load_trajectory(args.trajectory, n_modules=layout.n_modules)
+    if args.duration is not None and not (args.duration >= 0):
+        raise ValueError(f"--duration {args.duration} s must be >= 0")
+    out = pathlib.Path(args.out)
+    try:
+        record = simulate.run_trajectory(
+            model,
+            t,
+            cc,
+            duration=args.duration,
+            strict=args.strict,
+            model_file=model_path,
+            settle=args.settle,
+            progress=sys.stderr.isatty(),
+        )
+    except simulate.SimulationUnstableError as exc:
+        if exc.record is not None:
+            exc.record.save(out)
+        print(f"stiffflop: error: {exc}; partial record written to {out}", file=sys.stderr)
+        return EXIT_UNSTABLE
+    record.save(out)
+    s = record.summary
+    print(
+        f"wrote {out}/run.npz: {s['n_steps']} steps, tip error rms {s['tip_error_mm']['rms']:.3f}"
+        f" mm, max {s['tip_error_mm']['max']:.3f} mm, final {s['tip_error_mm']['final']:.3f} mm,"
+        f" clipped targets {s['n_clipped_targets']}, {s['real_time_factor']:.1f}x real time"
+    )
+    if args.video:
+        video = pathlib.Path(args.video)
+        if not video.is_absolute() and video.parent == pathlib.Path("."):
+            video = out / video
+        return _render(out, video, args, trail=True)
+    return 0
+
+
+def _render(run_dir, out, args, *, trail: bool) -> int:
+    from . import render
+
+    info = render.render_run(
+        run_dir,
+        out,
+        fps=args.fps,
+        width=args.width,
+        height=args.height,
+        camera=args.camera,
+        trail=trail,
+        progress=sys.stderr.isatty(),
+    )
+    print(f"wrote {info['path']}: {info['frames']} frames at {info['fps']:g} fps")
+    return 0
+
+
+def _cmd_render(args) -> int:
+    return _render(args.run_dir, args.out, args, trail=not args.no_trail)
+
+
+def _write_json(path, blob) -> None:
+    from .simulate import atomic_write_text
+
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(blob, indent=2) + "\n")
+
+
+def _cmd_bench(args) -> int:
+    from . import bench
+
+    model, _ = _load(None)
+    report = bench.run_benchmark(model, seconds=args.seconds, repeats=args.repeats)
+    report.pop("samples")
+    print(json.dumps(report, indent=2))
+    if args.out:
+        _write_json(args.out, report)
+    return 0
+
+
+def _cmd_tip_errors(args) -> int:
+    import time
+
+    import numpy as np
+
+    from . import regression
+    from .controller import CCController
+
+    model, _ = _load(None)
+    ctl = CCController(model)
+    start = time.perf_counter()
+    targets = regression.random_feasible_targets(ctl, args.targets, seed=args.seed)
+    errors = regression.static_tip_errors(model, targets, hold=args.hold, controller=ctl)
+    static_wall = time.perf_counter() - start
+    dynamic = regression.dynamic_tip_error(model, controller=ctl)
+    report = {
+        "static": {
+            "n_targets": int(args.targets),
+            "seed": int(args.seed),
+            "hold_s": args.hold,
+            "final_tip_error_mm": {
+                "median": float(np.median(errors)),
+                "p95": float(np.percentile(errors, 95)),
+                "max": float(errors.max()),
+                "mean": float(errors.mean()),
+            },
+            "wall_time_s": static_wall,
+        },
+        "dynamic_sweep": {
+            "tip_error_mm": dynamic["tip_error_mm"],
+            "n_clipped_targets": dynamic["n_clipped_targets"],
+            "real_time_factor": dynamic["real_time_factor"],
+        },
+    }
+    print(json.dumps(report, indent=2))
+    if args.out:
+        _write_json(args.out, report)
+    return 0
+
+
+def _cmd_calibrate(args) -> int:
+    from . import calibration
+
+    model, path = _load(args.model)
+    cmap = calibration.identify(model)
+    print(
+        json.dumps(
+            {
+                k: v
+                for k, v in cmap.to_json().items()
+                if k
+                in (
+                    "fingerprint",
+                    "rest_length",
+                    "axial_stiffness",
+                    "bend_stiffness",
+                    "bend_stiffness3",
+                    "fit_rms",
+                )
+            },
+            indent=2,
+        )
+    )
+    if args.write:
+        from . import model as model_mod
+
+        if pathlib.Path(path).resolve() != model_mod.SCENE_XML.resolve():
+            raise ValueError("--write only applies to the committed models/stiffflop/scene.xml")
+        calibration.write_calibration(cmap, calibration.COMMITTED_CALIBRATION)
+        print(f"wrote {calibration.COMMITTED_CALIBRATION}")
+    return 0
+
+
+def _cmd_model(args) -> int:
+    from . import model as model_mod
+
+    if args.check:
+        stale = [
+            p.name
+            for p, text in (
+                (model_mod.ROBOT_XML, model_mod.robot_xml()),
+                (model_mod.SCENE_XML, model_mod.scene_xml()),
+            )
+            if not p.is_file() or p.read_text() != text
+        ]
+        if stale:
+            raise ValueError(f"{', '.join(stale)} out of date; run 'stiffflop model'")
+        print("models/stiffflop is current")
+        return 0
+    model_mod.write_model_files()
+    print(f"wrote {model_mod.ROBOT_XML} and {model_mod.SCENE_XML}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    handlers = {
+        "simulate": _cmd_simulate,
+        "render": _cmd_render,
+        "bench": _cmd_bench,
+        "tip-errors": _cmd_tip_errors,
+        "calibrate": _cmd_calibrate,
+        "model": _cmd_model,
+    }
+    if args.command == "reproduce":
+        from . import reproduce
+
+        handler = reproduce.main
+    else:
+        handler = handlers[args.command]
+    try:
+        return int(handler(args) or 0)
+    except (ValueError, FileNotFoundError, PermissionError, NotADirectoryError) as exc:
+        print(f"stiffflop: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("stiffflop: interrupted", file=sys.stderr)
+        return 130
+    except RuntimeError as exc:
+        if type(exc).__name__ == "SimulationUnstableError":
+            print(f"stiffflop: error: {exc}", file=sys.stderr)
+            return EXIT_UNSTABLE
+        raise
+
+
+if __name__ == "__main__":  # pragma: no cover
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""The stiffflop command: good runs write their files, bad input is one line on stderr."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "stiffflop_sim.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+def test_help_lists_subcommands():
+    out = run_cli("--help")
+    assert out.returncode == 0
+    for name in ("simulate", "render", "bench", "tip-errors", "calibrate", "model"):
+        assert name in out.stdout
+
+
+def test_simulate_demo_writes_run_and_summary(tmp_path):
+    out = run_cli("simulate", "--demo", "static", "--duration", "0.2", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "run.npz").is_file()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["n_steps"] == 200
+
+
+def _bad_files(tmp_path):
+    nan = tmp_path / "nan.npz"
+    np.savez(nan, t=np.array([0.0, 1.0]), cc=np.full((2, 2, 3), np.nan))
+    shape = tmp_path / "shape.npz"
+    np.savez(shape, t=np.array([0.0, 1.0]), cc=np.zeros((2, 3)))
+    key = tmp_path / "key.npz"
+    np.savez(key, time=np.array([0.0, 1.0]))
+    corrupt = tmp_path / "corrupt.npz"
+    corrupt.write_bytes(b"garbage")
+    return {
+        "nan": nan,
+        "shape": shape,
+        "key": key,
+        "corrupt": corrupt,
+        "missing": tmp_path / "missing.npz",
+    }
+
+
+@pytest.mark.parametrize(
+    "case,needle",
+    [
+        ("nan", "non-finite"),
+        ("shape", "shape"),
+        ("key", "lacks key"),
+        ("corrupt", "not a readable"),
+        ("missing", "does not exist"),
+    ],
+)
+def test_bad_input_is_one_line_without_traceback(tmp_path, case, needle):
+    path = _bad_files(tmp_path)[case]
+    out = run_cli("simulate", str(path), "--out", str(tmp_path / "run"))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("stiffflop: error:"), out.stderr
+    assert needle in lines[0] and "Traceback" not in out.stderr
+
+
+def test_negative_duration_is_a_clear_error(tmp_path):
+    out = run_cli("simulate", "--demo", "static", "--duration", "-1", "--out", str(tmp_path))
+    assert out.returncode == 2 and "duration" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_strict_rejects_an_infeasible_target(tmp_path):
+    traj = tmp_path / "far.npz"
+    np.savez(traj, t=np.array([0.0]), cc=np.array([[[0.052, 0.0, 0.8], [0.06, 0.0, 0.2]]]))
+    out = run_cli(
+        "simulate", str(traj), "--duration", "0.1", "--strict", "--out", str(tmp_path / "run")
+    )
+    assert out.returncode == 2 and "kPa" in out.stderr and "Traceback" not in out.stderr
+    loose = run_cli("simulate", str(traj), "--duration", "0.1", "--out", str(tmp_path / "run"))
+    assert loose.returncode == 0
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["n_clipped_targets"] == 1
+
+
+def test_model_files_are_current():
+    out = run_cli("model", "--check")
+    assert out.returncode == 0, out.stderr

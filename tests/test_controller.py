@@ -1,0 +1,117 @@
+"""Controller: closed-form chamber map, calibration, feasibility clipping."""
+
+import numpy as np
+import pytest
+
+from stiffflop_sim import calibration, kinematics, model
+from stiffflop_sim.controller import CCController, ControllerGains, InfeasibleTargetError
+from stiffflop_sim.robot import model_fingerprint
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return model.load_model()
+
+
+@pytest.fixture(scope="module")
+def controller(scene):
+    return CCController(scene)
+
+
+def test_chamber_map_produces_the_requested_force_and_moment(controller):
+    cmap = controller.map
+    cc = np.array([[0.07, 0.4, 0.9], [0.068, -2.0, 0.5]])
+    p = cmap.pressures(kinematics.bending_vector(cc))
+    area, d, theta = cmap.chamber_area, cmap.chamber_offset, cmap.chamber_angle
+    force = (area * p).sum(-1)
+    moment = np.stack(
+        [(area * d * p * np.cos(theta)).sum(-1), (area * d * p * np.sin(theta)).sum(-1)], -1
+    )
+    np.testing.assert_allclose(force, cmap.axial_stiffness * (cc[:, 0] - cmap.rest_length))
+    beta = cc[:, 2]
+    m_expected = cmap.bend_stiffness * beta + cmap.bend_stiffness3 * beta**3
+    # the moment points away from the bending direction: the inflated side lengthens
+    direction = np.stack([np.cos(cc[:, 1]), np.sin(cc[:, 1])], -1)
+    # (chamber sites are rounded to 6 digits in the XML, hence rtol 1e-6)
+    np.testing.assert_allclose(moment, -m_expected[:, None] * direction, rtol=1e-6)
+
+
+def test_identified_stiffness_matches_beam_theory(controller):
+    from stiffflop_sim.params import DEFAULT
+
+    cmap = controller.map
+    np.testing.assert_allclose(cmap.axial_stiffness, DEFAULT.axial_stiffness, rtol=0.01)
+    np.testing.assert_allclose(cmap.bend_stiffness, DEFAULT.bending_stiffness, rtol=0.03)
+    np.testing.assert_allclose(cmap.rest_length, DEFAULT.module.rest_length, rtol=1e-9)
+
+
+def test_committed_calibration_is_current(scene):
+    committed = calibration.ChamberMap.from_json(
+        __import__("json").loads(calibration.COMMITTED_CALIBRATION.read_text())
+    )
+    assert committed.fingerprint == model_fingerprint(scene), (
+        "models/stiffflop/calibration.json is stale: run 'stiffflop calibrate --write'"
+    )
+    fresh = calibration.identify(scene)
+    for name in ("axial_stiffness", "bend_stiffness", "bend_stiffness3", "rest_length"):
+        np.testing.assert_allclose(getattr(fresh, name), getattr(committed, name), rtol=1e-6)
+
+
+def test_load_or_identify_uses_the_committed_file_without_simulating(scene, monkeypatch):
+    def fail(*_args, **_kwargs):
+        raise AssertionError("identify() must not run when the committed calibration matches")
+
+    monkeypatch.setattr(calibration, "identify", fail)
+    cmap = calibration.load_or_identify(scene)
+    assert cmap.fingerprint == model_fingerprint(scene)
+
+
+def test_infeasible_targets_are_clipped_and_counted(controller):
+    cc = np.array(
+        [
+            [[0.052, 0.0, 0.8], [0.06, 0.0, 0.2]],  # beta=0.8 at L=1.04 L0: needs negative pressure
+            [[0.12, 0.0, 0.2], [0.06, 0.0, 3.0]],  # L > 1.8 L0 and beta > 2 pi/3
+            [[0.07, 0.3, 0.4], [0.07, 0.3, 0.4]],  # feasible
+        ]
+    )
+    feasible, n = controller.make_feasible(cc)
+    assert n == 3
+    np.testing.assert_allclose(feasible[2], cc[2])
+    rest = controller.map.rest_length[:, None]
+    assert np.all(feasible[..., 0] <= 1.8 * rest.T + 1e-12)
+    assert np.all(feasible[..., 2] <= 2 * np.pi / 3 + 1e-12)
+    lo, hi = controller._pressure_bounds()
+    for row in feasible:
+        p = controller.map.pressures(kinematics.bending_vector(row)) + controller.gravity_pressures(
+            row
+        )
+        assert np.all(p >= lo - 1e-6) and np.all(p <= hi + 1e-6)
+
+
+def test_strict_mode_raises_on_infeasible_target(scene):
+    ctl = CCController(scene, strict=True)
+    with pytest.raises(InfeasibleTargetError, match=r"cc\[0, 0\].*kPa"):
+        ctl.make_feasible(np.array([[[0.052, 0.0, 0.8], [0.06, 0.0, 0.2]]]))
+    with pytest.raises(ValueError, match="beta"):
+        ctl.make_feasible(np.array([[[0.07, 0.0, 2.5], [0.07, 0.0, 0.2]]]))
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("ki", -1.0), ("kp", float("nan")), ("control_period", 0.0), ("pressure_margin", 0.6)],
+)
+def test_bad_gains_are_rejected(field, value):
+    with pytest.raises(ValueError, match=field):
+        ControllerGains(**{field: value}).validate()
+
+
+def test_prepare_rejects_bad_trajectories(controller):
+    cc = np.tile([0.07, 0.0, 0.5], (3, 2, 1))
+    with pytest.raises(ValueError, match="shape"):
+        controller.prepare(np.arange(3.0), cc[:, :1])
+    with pytest.raises(ValueError, match="increasing"):
+        controller.prepare(np.array([0.0, 1.0, 1.0]), cc)
+    with pytest.raises(ValueError, match="finite"):
+        controller.prepare(np.array([0.0, np.nan, 2.0]), cc)
+    with pytest.raises(ValueError, match="duration"):
+        controller.prepare(np.arange(3.0), cc, duration=-1.0)
