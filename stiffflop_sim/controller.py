@@ -115,14 +115,16 @@ def _joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
     for i in range(layout.n_modules):
         length, alpha, beta = cc[i]
         phi = beta / n_seg
-        # Rx(a) Ry(b) e3 must equal the tangent (sin phi cos alpha, sin phi sin alpha, cos phi)
-        bend_a = np.arctan2(-np.sin(phi) * np.sin(alpha), np.cos(phi))
-        bend_b = np.arcsin(np.clip(np.sin(phi) * np.cos(alpha), -1, 1))
-        for j in range(n_seg):
-            adr = layout.slide_qpos[i, j]
-            qpos[adr] = (length - layout.rest_length[i]) / n_seg
-            qpos[adr + 1] = bend_a
-            qpos[adr + 2] = bend_b
+        # each hinge pair must turn e3 into the tangent t = (s cos alpha, s sin alpha, c),
+        # s = sin phi, c = cos phi. Rx(a) Ry(b) e3 = (sin b, -sin a cos b, cos a cos b);
+        # Ry(b) Rx(a) e3 = (cos a sin b, -sin a, cos a cos b).
+        sx, sy, c = np.sin(phi) * np.cos(alpha), np.sin(phi) * np.sin(alpha), np.cos(phi)
+        xy = (np.arctan2(-sy, c), np.arcsin(np.clip(sx, -1, 1)))
+        yx = (np.arcsin(np.clip(-sy, -1, 1)), np.arctan2(sx, c))
+        first = layout.x_before_y[i]
+        qpos[layout.slide_qpos[i]] = (length - layout.rest_length[i]) / n_seg
+        qpos[layout.bend_x_qpos[i]] = np.where(first, xy[0], yx[0])
+        qpos[layout.bend_y_qpos[i]] = np.where(first, xy[1], yx[1])
     return qpos
 
 

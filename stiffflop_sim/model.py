@@ -128,6 +128,7 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
 
     angles = mod.chamber_angles
     d = mod.chamber_offset
+    site_gap = 0.05 * seg  # distance of the chamber sites from each joint
 
     def chamber_sites(body, prefix: str, z: float) -> None:
         body.add_site(name=f"{prefix}", pos=[0.0, 0.0, z], size=[0.0015, 0, 0])
@@ -147,9 +148,27 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
             last = j == n_seg - 1
             pos_z = base_z + seg / 2.0 if j == 0 else seg
             body = parent.add_body(name=f"m{i}_link{j}", pos=[0.0, 0.0, pos_z])
-            body.add_joint(name=f"m{i}_j{j}_axial", default=axial)
-            body.add_joint(name=f"m{i}_j{j}_bend_x", default=bend, axis=[1.0, 0.0, 0.0])
-            body.add_joint(name=f"m{i}_j{j}_bend_y", default=bend, axis=[0.0, 1.0, 0.0])
+            # Even joints: slide, hinge x, hinge y. Odd joints: hinge y, hinge x, slide.
+            # Reversing the order (1) cancels the small twist of each composed hinge pair
+            # pairwise instead of letting it accumulate, and (2) makes odd slides stretch
+            # the link after the joint, even ones the link before it, so the elongation
+            # is placed symmetrically along the module (N even).
+            group = [
+                ("axial", axial, None),
+                ("bend_x", bend, [1.0, 0.0, 0.0]),
+                ("bend_y", bend, [0.0, 1.0, 0.0]),
+            ]
+            for name, cls, axis in group if j % 2 == 0 else group[::-1]:
+                extra = {} if axis is None else {"axis": axis}
+                body.add_joint(name=f"m{i}_j{j}_{name}", default=cls, **extra)
+            # chamber sites just either side of the joint: the tendon's moment arm about
+            # the joint is then d cos(phi/2) - h sin(phi/2), within 1 % of d at full bend
+            for k, theta in enumerate(angles):
+                xy = [d * math.cos(theta), d * math.sin(theta)]
+                z_in = (base_z + seg / 2.0 if j == 0 else seg) - site_gap
+                parent.add_site(name=f"m{i}_j{j}_c{k}_in", default=chamber_site, pos=[*xy, z_in])
+                body.add_site(name=f"m{i}_j{j}_c{k}_out", default=chamber_site, pos=[*xy, site_gap])
+                tendon_sites[k] += [f"m{i}_j{j}_c{k}_in", f"m{i}_j{j}_c{k}_out"]
             # the last link of a module also carries the next module's base half
             length = seg / 2.0 if (last and i == n_mod) else seg
             mass, inertia = _link_inertia(params, length)
@@ -169,14 +188,6 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
                 chamber_sites(body, f"m{i}_tip", seg / 2.0)
                 for k in range(3):
                     tendon_sites[k].append(f"m{i}_tip_c{k}")
-            else:
-                for k, theta in enumerate(angles):
-                    body.add_site(
-                        name=f"m{i}_l{j}_c{k}",
-                        default=chamber_site,
-                        pos=[d * math.cos(theta), d * math.sin(theta), seg / 2.0],
-                    )
-                    tendon_sites[k].append(f"m{i}_l{j}_c{k}")
             parent = body
         base_z = seg / 2.0
         for k in range(3):
@@ -248,7 +259,7 @@ _SCENE_TEMPLATE = """\
     <geom name="floor" size="0.5 0.5 0.05" type="plane" material="groundplane"/>
     <camera name="front" pos="0 -0.45 {center_z:.4f}" xyaxes="1 0 0 0 0 1"/>
     <camera name="side" pos="0.45 0 {center_z:.4f}" xyaxes="0 1 0 0 0 1"/>
-    <camera name="perspective" pos="0.32 -0.32 {persp_z:.4f}" xyaxes="0.707 0.707 0 -0.25 0.25 0.935"/>
+    <camera name="perspective" pos="{persp_xy:.4f} -{persp_xy:.4f} {persp_z:.4f}" xyaxes="0.707 0.707 0 -0.183 0.183 0.966"/>
     <camera name="below" pos="0 0 0.02" xyaxes="1 0 0 0 1 0"/>
     <body name="tip_target" mocap="true" pos="0 0 {tip_z:.4f}">
       <geom name="tip_target" type="sphere" size="0.003" rgba="0.1 0.9 0.2 0.8" contype="0"
@@ -271,7 +282,9 @@ def scene_xml(params: RobotParams = DEFAULT, robot_file: str = "stiffflop.xml") 
     tip_z = params.sim.mount_height - length
     text = _SCENE_TEMPLATE.format(
         center_z=params.sim.mount_height - 0.6 * length,
-        persp_z=params.sim.mount_height + 0.05,
+        # looks at 0.85 L below the mount from 3.2 L away, azimuth 135 deg, elevation -15 deg
+        persp_xy=3.2 * length * 0.683,
+        persp_z=params.sim.mount_height - 0.85 * length + 3.2 * length * 0.259,
         tip_z=tip_z,
         qpos=" ".join(["0"] * nq),
     )

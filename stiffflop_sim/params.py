@@ -142,9 +142,12 @@ class SimParams:
     """Discretisation and integration: modelling choices, each shown in a study."""
 
     # Links per module. Chosen by the segment-count convergence study
-    # (scripts/convergence_study.py; models/stiffflop/README.md): the tip under
-    # a fixed load is within 1 % of a 4x finer chain.
-    segments_per_module: int = 10
+    # (scripts/convergence_study.py; models/stiffflop/README.md): 12 is the
+    # smallest count whose tip, under each fixed load (one chamber at p_max;
+    # hanging arm; an oblique two-module bend), is within 1 % (of the tip
+    # displacement) of a 4x finer chain: 0.84 / 0.23 / 0.94 %. Even, because the
+    # joint order alternates (see model.py).
+    segments_per_module: int = 12
     # 1 ms with implicitfast (damping implicit); see the timestep study.
     timestep: float = 0.001  # s
     integrator: str = "implicitfast"

@@ -88,11 +88,23 @@ class ArmLayout:
                 for i in range(1, n_modules + 1)
             ]
         )
-        slide_ids = [
-            [find(mujoco.mjtObj.mjOBJ_JOINT, f"m{i}_j{j}_axial") for j in range(n_seg)]
-            for i in range(1, n_modules + 1)
-        ]
-        self.slide_dof = model.jnt_dofadr[np.array(slide_ids)]  # (K, N); bend_x, bend_y follow
+
+        def joint_ids(kind):
+            return np.array(
+                [
+                    [find(mujoco.mjtObj.mjOBJ_JOINT, f"m{i}_j{j}_{kind}") for j in range(n_seg)]
+                    for i in range(1, n_modules + 1)
+                ]
+            )
+
+        slide_ids, bend_x_ids, bend_y_ids = (joint_ids(k) for k in ("axial", "bend_x", "bend_y"))
+        self.slide_dof = model.jnt_dofadr[slide_ids]  # (K, N)
+        self.bend_x_dof = model.jnt_dofadr[bend_x_ids]
+        self.bend_y_dof = model.jnt_dofadr[bend_y_ids]
+        self.bend_x_qpos = model.jnt_qposadr[bend_x_ids]
+        self.bend_y_qpos = model.jnt_qposadr[bend_y_ids]
+        # hinge order within each joint group (the generator alternates x-y and y-x)
+        self.x_before_y = bend_x_ids < bend_y_ids
         self.actuators = np.array(
             [
                 [find(mujoco.mjtObj.mjOBJ_ACTUATOR, f"m{i}_chamber{k}") for k in range(3)]
@@ -125,7 +137,7 @@ class ArmLayout:
         # index arrays for the per-update read-outs
         self._frame_sites = np.concatenate([self.module_base_sites, self.module_tip_sites])
         self._rate_dofs = np.stack(
-            [self.slide_dof, self.slide_dof + 2, self.slide_dof + 1], axis=1
+            [self.slide_dof, self.bend_y_dof, self.bend_x_dof], axis=1
         )  # (K, 3, N): slide, bend_y, bend_x
         self._rate_sign = np.array([1.0, 1.0, -1.0])
         # ctrl vector order is model actuator order; this maps (K, 3) -> nu

@@ -25,7 +25,7 @@
     <geom name="floor" size="0.5 0.5 0.05" type="plane" material="groundplane"/>
     <camera name="front" pos="0 -0.45 0.2400" xyaxes="1 0 0 0 0 1"/>
     <camera name="side" pos="0.45 0 0.2400" xyaxes="0 1 0 0 0 1"/>
-    <camera name="perspective" pos="0.32 -0.32 0.3500" xyaxes="0.707 0.707 0 -0.25 0.25 0.935"/>
+    <camera name="perspective" pos="0.2186 -0.2186 0.2979" xyaxes="0.707 0.707 0 -0.183 0.183 0.966"/>
     <camera name="below" pos="0 0 0.02" xyaxes="1 0 0 0 1 0"/>
     <body name="tip_target" mocap="true" pos="0 0 0.2000">
       <geom name="tip_target" type="sphere" size="0.003" rgba="0.1 0.9 0.2 0.8" contype="0"
@@ -34,6 +34,6 @@
   </worldbody>
 
   <keyframe>
-    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0" mpos="0 0 0.2000"/>
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0" mpos="0 0 0.2000"/>
   </keyframe>
 </mujoco>

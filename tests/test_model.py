@@ -1,0 +1,277 @@
+"""Tests of the generated STIFF-FLOP model: files, names, beam-theory numbers, stability.
+
+The committed ``models/stiffflop/{stiffflop.xml,scene.xml}`` are the default output
+of ``stiffflop_sim.model``; the first tests fail if the two drift apart. The
+stiffness, damping, mass and actuator checks recompute every number from
+``RobotParams`` (beam theory, ``l = L0 / N``), not from the generator. The stability
+smoke test follows mujoco_menagerie: step the scene under bang-bang and random
+chamber pressures and fail on any MuJoCo warning or non-finite state.
+"""
+
+import itertools
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from mujoco import rollout
+
+from stiffflop_sim import model
+from stiffflop_sim.params import DEFAULT, RobotParams
+
+MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "stiffflop"
+SCENE = MODEL_DIR / "scene.xml"
+REGENERATE = 'python -c "from stiffflop_sim import model; model.write_model_files()"'
+OBJECT_TYPES = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "joint": mujoco.mjtObj.mjOBJ_JOINT,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+    "tendon": mujoco.mjtObj.mjOBJ_TENDON,
+    "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
+    "sensor": mujoco.mjtObj.mjOBJ_SENSOR,
+    "camera": mujoco.mjtObj.mjOBJ_CAMERA,
+}
+COUNTS = {
+    "body": "nbody",
+    "joint": "njnt",
+    "geom": "ngeom",
+    "site": "nsite",
+    "tendon": "ntendon",
+    "actuator": "nu",
+    "sensor": "nsensor",
+    "camera": "ncam",
+}
+
+
+@pytest.fixture(scope="module")
+def scene() -> mujoco.MjModel:
+    """The committed scene, loaded with plain MuJoCo (no project code)."""
+    return mujoco.MjModel.from_xml_path(str(SCENE))
+
+
+def names(m: mujoco.MjModel, kind: str) -> list[str]:
+    n = getattr(m, COUNTS[kind])
+    return [mujoco.mj_id2name(m, OBJECT_TYPES[kind], i) or "" for i in range(n)]
+
+
+def joints_of_type(m: mujoco.MjModel, jtype: mujoco.mjtJoint) -> np.ndarray:
+    return np.flatnonzero(m.jnt_type == jtype)
+
+
+def full_state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    return state
+
+
+def assert_stable(m: mujoco.MjModel, ctrls: np.ndarray, duration: float, *, nthread: int = 2):
+    """Roll out each constant ``ctrl`` (nbatch, nu) from ``home`` for ``duration`` s.
+
+    Fails on any MuJoCo warning or non-finite state. ``mujoco.rollout`` clears
+    ``data.warning`` at the start of each trajectory, so the batch runs ``nthread``
+    trajectories at a time and the warnings are read after each call; on top of
+    that the recorded time must advance by dt every step, because MuJoCo resets
+    the data (time -> 0) whenever it flags bad qpos, qvel or qacc.
+    """
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+    home = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, home, key)
+    state0 = full_state(m, home)
+    nstep = round(duration / m.opt.timestep)
+    expected_time = m.opt.timestep * np.arange(1, nstep + 1)
+    datas = [mujoco.MjData(m) for _ in range(nthread)]
+    failures = []
+    with rollout.Rollout(nthread=nthread) as pool:
+        for start in range(0, len(ctrls), nthread):
+            batch = ctrls[start : start + nthread]
+            control = np.repeat(batch[:, None, :], nstep, axis=1)  # (nbatch, nstep, nu)
+            states, _ = pool.rollout(m, datas, np.tile(state0, (len(batch), 1)), control)
+            warned = {
+                mujoco.mjtWarning(w).name: d.warning[w].number
+                for d in datas
+                for w in range(mujoco.mjtWarning.mjNWARNING)
+                if d.warning[w].number
+            }
+            for row, ctrl in enumerate(batch):
+                finite = np.isfinite(states[row]).all()
+                advanced = np.allclose(states[row, :, 0], expected_time, rtol=0, atol=1e-9)
+                if warned or not finite or not advanced:
+                    failures.append(
+                        f"ctrl={ctrl.tolist()} Pa: warnings={warned}, "
+                        f"finite={finite}, time advanced={advanced}"
+                    )
+    assert not failures, "unstable rollouts:\n" + "\n".join(failures)
+
+
+# ---------------------------------------------------------------------------- files
+
+
+def test_generator_matches_committed_robot_xml():
+    committed = (MODEL_DIR / "stiffflop.xml").read_text()
+    assert model.robot_xml() == committed, (
+        f"models/stiffflop/stiffflop.xml differs from the generator output; run {REGENERATE}"
+    )
+
+
+def test_generator_matches_committed_scene_xml():
+    committed = (MODEL_DIR / "scene.xml").read_text()
+    assert model.scene_xml() == committed, (
+        f"models/stiffflop/scene.xml differs from the generator output; run {REGENERATE}"
+    )
+
+
+def test_committed_scene_loads_with_plain_mujoco(scene):
+    n = DEFAULT.n_modules * DEFAULT.sim.segments_per_module
+    assert scene.njnt == 3 * n and scene.nv == 3 * n
+    assert scene.nu == 3 * DEFAULT.n_modules
+
+
+# ---------------------------------------------------------------------------- names
+
+
+@pytest.mark.parametrize("kind", list(OBJECT_TYPES))
+def test_every_element_is_named(scene, kind):
+    found = names(scene, kind)
+    if kind == "body":
+        assert found[0] == "world"
+        found = found[1:]
+    assert found, f"the scene has no {kind}"
+    unnamed = [i for i, name in enumerate(found) if not name]
+    assert not unnamed, f"{kind} ids {unnamed} have no name"
+    assert len(set(found)) == len(found), f"duplicate {kind} names"
+
+
+def test_names_follow_the_scheme(scene):
+    chambers = [f"m{i}_chamber{k}" for i in (1, 2) for k in range(3)]
+    assert names(scene, "actuator") == chambers
+    assert names(scene, "tendon") == chambers
+    sites = set(names(scene, "site"))
+    assert {"base", "m1_base", "m1_tip", "m2_base", "m2_tip"} <= sites
+    assert {f"m{i}_tip_c{k}" for i in (1, 2) for k in range(3)} <= sites
+    n_seg = DEFAULT.sim.segments_per_module
+    bodies = set(names(scene, "body"))
+    assert {"mount"} | {f"m{i}_link{j}" for i in (1, 2) for j in range(n_seg)} <= bodies
+    joints = names(scene, "joint")
+    # the joint order reverses on odd joints (see model.py) so that twists cancel
+    expected = [
+        f"m{i}_j{j}_{kind}"
+        for i in (1, 2)
+        for j in range(n_seg)
+        for kind in (("axial", "bend_x", "bend_y") if j % 2 == 0 else ("bend_y", "bend_x", "axial"))
+    ]
+    assert joints == expected
+
+
+def test_scene_has_cameras_and_home_keyframe(scene):
+    cameras = [name for name in names(scene, "camera") if name]
+    assert len(cameras) >= 2
+    assert mujoco.mj_name2id(scene, mujoco.mjtObj.mjOBJ_KEY, "home") >= 0
+
+
+# ------------------------------------------------------------------------ beam theory
+
+
+def test_hinge_stiffness_is_EI_over_link_length(scene):
+    mod = DEFAULT.module
+    link = mod.rest_length / DEFAULT.sim.segments_per_module
+    k_bend = DEFAULT.material.youngs_modulus * mod.second_moment / link  # E I / l
+    hinges = joints_of_type(scene, mujoco.mjtJoint.mjJNT_HINGE)
+    assert len(hinges) == 2 * DEFAULT.n_modules * DEFAULT.sim.segments_per_module
+    np.testing.assert_allclose(scene.jnt_stiffness[hinges], k_bend, rtol=1e-6)
+    # N joints in series give the module's E I / L0
+    np.testing.assert_allclose(
+        k_bend / DEFAULT.sim.segments_per_module, DEFAULT.bending_stiffness, rtol=1e-12
+    )
+
+
+def test_slide_stiffness_is_EA_over_link_length(scene):
+    mod = DEFAULT.module
+    link = mod.rest_length / DEFAULT.sim.segments_per_module
+    k_axial = DEFAULT.material.youngs_modulus * mod.matrix_area / link  # E A_m / l
+    slides = joints_of_type(scene, mujoco.mjtJoint.mjJNT_SLIDE)
+    assert len(slides) == DEFAULT.n_modules * DEFAULT.sim.segments_per_module
+    np.testing.assert_allclose(scene.jnt_stiffness[slides], k_axial, rtol=1e-6)
+
+
+def test_damping_is_stiffness_times_tau(scene):
+    dof_stiffness = scene.jnt_stiffness[scene.dof_jntid]
+    np.testing.assert_allclose(
+        scene.dof_damping, dof_stiffness * DEFAULT.material.damping_time, rtol=1e-6
+    )
+
+
+def test_arm_mass_is_rho_A_m_L0_per_module(scene):
+    mod, rho = DEFAULT.module, DEFAULT.material.density
+    link = mod.rest_length / DEFAULT.sim.segments_per_module
+    bodies = [i for i, name in enumerate(names(scene, "body")) if "_link" in name]
+    moving = scene.body_mass[bodies].sum()
+    # The half segment between the base and the first joint is clamped to the mount
+    # (it cannot move), so the links carry rho A_m (n L0 - l/2).
+    clamped = rho * mod.matrix_area * link / 2.0
+    total = DEFAULT.n_modules * rho * mod.matrix_area * mod.rest_length
+    np.testing.assert_allclose(moving + clamped, total, rtol=1e-6)
+    np.testing.assert_allclose(total, DEFAULT.n_modules * DEFAULT.module_mass, rtol=1e-12)
+
+
+def test_actuator_gear_is_chamber_area_and_ctrl_is_pressure(scene):
+    mod = DEFAULT.module
+    np.testing.assert_allclose(
+        scene.actuator_gear[:, 0], math.pi * mod.chamber_bore_radius**2, rtol=1e-6
+    )
+    np.testing.assert_allclose(scene.actuator_gear[:, 1:], 0.0)
+    np.testing.assert_allclose(scene.actuator_ctrlrange, [[0.0, mod.max_pressure]] * scene.nu)
+    assert scene.actuator_ctrllimited.all()
+    assert (scene.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON).all()
+
+
+# -------------------------------------------------------------------------- stability
+
+
+def test_scene_is_stable_under_every_bang_bang_pressure_and_random_ctrl(scene):
+    """2 s from home, gravity on: all 2^6 chamber combinations in {0, p_max}, 4 random."""
+    low, high = scene.actuator_ctrlrange[:, 0], scene.actuator_ctrlrange[:, 1]
+    corners = np.array(list(itertools.product(*zip(low, high, strict=True))))
+    rng = np.random.default_rng(0)
+    random = rng.uniform(low, high, size=(4, scene.nu))
+    assert len(corners) == 2**scene.nu == 64
+    assert np.linalg.norm(scene.opt.gravity) > 9.0
+    assert_stable(scene, np.vstack([corners, random]), duration=2.0)
+
+
+# ------------------------------------------------------------------- params validation
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"module__rest_length": -0.05}, "rest_length=-0.05"),
+        ({"module__chamber_bore_radius": 0.006}, "chambers span"),
+        ({"module__chamber_offset": 0.012}, "outer_radius=0.015"),
+        ({"n_modules": 0}, "n_modules=0"),
+        ({"sim__segments_per_module": 1}, "segments_per_module=1"),
+        ({"sim__timestep": 0.0}, "timestep=0.0"),
+        ({"sim__integrator": "verlet"}, "integrator='verlet'"),
+        ({"material__youngs_modulus": -1.0}, "youngs_modulus=-1.0"),
+        ({"material__damping_time": -0.01}, "damping_time=-0.01"),
+        ({"module__max_pressure": 0.0}, "max_pressure=0.0"),
+    ],
+)
+def test_bad_params_raise_value_error_naming_the_value(changes, message):
+    params = RobotParams().replace(**changes)
+    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+        model.build_model(params)
+
+
+@pytest.mark.parametrize("n_modules", [1, 3])
+def test_other_module_counts_build_and_are_stable_at_max_pressure(n_modules):
+    m = model.build_model(RobotParams(n_modules=n_modules))
+    assert m.nu == 3 * n_modules
+    for i in range(1, n_modules + 1):
+        assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"m{i}_tip") >= 0
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"m{n_modules + 1}_tip") < 0
+    ctrl = np.zeros((2, m.nu))
+    ctrl[0, 0] = m.actuator_ctrlrange[0, 1]  # m1_chamber0 at p_max
+    ctrl[1, -1] = m.actuator_ctrlrange[-1, 1]  # last module's chamber2 at p_max
+    assert_stable(m, ctrl, duration=0.5)
