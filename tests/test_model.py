@@ -179,7 +179,9 @@ def test_hinge_stiffness_is_EI_over_link_length(scene):
     k_bend = DEFAULT.material.youngs_modulus * mod.second_moment / link  # E I / l
     hinges = joints_of_type(scene, mujoco.mjtJoint.mjJNT_HINGE)
     assert len(hinges) == 2 * DEFAULT.n_modules * DEFAULT.sim.segments_per_module
-    np.testing.assert_allclose(scene.jnt_stiffness[hinges], k_bend, rtol=1e-6)
+    np.testing.assert_allclose(
+        scene.jnt_stiffness[hinges], k_bend, rtol=5e-6
+    )  # the XML keeps 6 significant digits
     # N joints in series give the module's E I / L0
     np.testing.assert_allclose(
         k_bend / DEFAULT.sim.segments_per_module, DEFAULT.bending_stiffness, rtol=1e-12
@@ -192,13 +194,15 @@ def test_slide_stiffness_is_EA_over_link_length(scene):
     k_axial = DEFAULT.material.youngs_modulus * mod.matrix_area / link  # E A_m / l
     slides = joints_of_type(scene, mujoco.mjtJoint.mjJNT_SLIDE)
     assert len(slides) == DEFAULT.n_modules * DEFAULT.sim.segments_per_module
-    np.testing.assert_allclose(scene.jnt_stiffness[slides], k_axial, rtol=1e-6)
+    np.testing.assert_allclose(
+        scene.jnt_stiffness[slides], k_axial, rtol=5e-6
+    )  # the XML keeps 6 significant digits
 
 
 def test_damping_is_stiffness_times_tau(scene):
     dof_stiffness = scene.jnt_stiffness[scene.dof_jntid]
     np.testing.assert_allclose(
-        scene.dof_damping, dof_stiffness * DEFAULT.material.damping_time, rtol=1e-6
+        scene.dof_damping, dof_stiffness * DEFAULT.material.damping_time, rtol=5e-6
     )
 
 
@@ -211,7 +215,9 @@ def test_arm_mass_is_rho_A_m_L0_per_module(scene):
     # (it cannot move), so the links carry rho A_m (n L0 - l/2).
     clamped = rho * mod.matrix_area * link / 2.0
     total = DEFAULT.n_modules * rho * mod.matrix_area * mod.rest_length
-    np.testing.assert_allclose(moving + clamped, total, rtol=1e-6)
+    np.testing.assert_allclose(
+        moving + clamped, total, rtol=5e-6
+    )  # the XML keeps 6 significant digits
     np.testing.assert_allclose(total, DEFAULT.n_modules * DEFAULT.module_mass, rtol=1e-12)
 
 
