@@ -59,6 +59,7 @@ class ChamberMap:
     chamber_offset: np.ndarray  # (K, 3) m
     chamber_angle: np.ndarray  # (K, 3) rad
     max_pressure: np.ndarray  # (K, 3) Pa
+    max_bend: np.ndarray  # rad, beta at p_max in one chamber: the largest bend measured
     fit_rms: dict  # residuals of the identification fits, for the record
 
     # ---- closed-form map -------------------------------------------------------------
@@ -183,6 +184,7 @@ def identify(model: mujoco.MjModel, *, settle_time: float = 1.5, levels: int = 6
         chamber_offset=offset,
         chamber_angle=layout.chamber_angle,
         max_pressure=layout.max_pressure,
+        max_bend=betas[-1],
         fit_rms=rms,
     )
 

@@ -199,6 +199,18 @@ class CCController:
         clipped, moved = kinematics.clip_cc(
             cc, rest_length=rest, max_elongation=self.max_elongation, max_beta=self.max_beta
         )
+        # no bend beyond what the identification measured (the map is not extrapolated)
+        bend_cap = self.map.max_bend * (1.0 - self.gains.pressure_margin)
+        over = clipped[..., 2] > bend_cap
+        if over.any():
+            if self.strict:
+                n, i = (int(v) for v in np.argwhere(over)[0])
+                raise InfeasibleTargetError(
+                    f"target cc[{n}, {i}] beta = {cc[n, i, 2]:.4f} rad exceeds the largest bend "
+                    f"the chambers produce, {bend_cap[i]:.4f} rad"
+                )
+            clipped[..., 2] = np.minimum(clipped[..., 2], bend_cap)
+            moved = moved + int(over.sum())
         changed = np.zeros(cc.shape[:-1], dtype=bool)
         if moved:
             if self.strict:
