@@ -42,7 +42,8 @@ def test_identified_stiffness_matches_beam_theory(controller):
     cmap = controller.map
     np.testing.assert_allclose(cmap.axial_stiffness, DEFAULT.axial_stiffness, rtol=0.01)
     np.testing.assert_allclose(cmap.bend_stiffness, DEFAULT.bending_stiffness, rtol=0.03)
-    np.testing.assert_allclose(cmap.rest_length, DEFAULT.module.rest_length, rtol=1e-9)
+    # link offsets are stored to 6 significant digits in the XML (l = L0/12)
+    np.testing.assert_allclose(cmap.rest_length, DEFAULT.module.rest_length, rtol=2e-6)
 
 
 def test_committed_calibration_is_current(scene):
