@@ -62,6 +62,7 @@ class ControllerGains:
     ki_tip: float = 6.0  # 1/s, integral on the tip error through J^+
     tip_trim_length: float = 0.002  # m, bound on the tip loop's length correction
     tip_trim_bend: float = 0.1  # rad, bound on its bending correction
+    ramp_time: float = 0.5  # s, minimum-jerk blend from the measured start into the target
     control_period: float = 0.004  # s: 250 Hz, a realistic pneumatic valve rate
     tip_damping: float = 0.05  # relative damping of the tip pseudo-inverse
     pressure_margin: float = 0.05  # fraction of p_max kept free at both ends for feedback
@@ -78,6 +79,7 @@ class ControllerGains:
             "tip_trim_length",
             "tip_trim_bend",
             "rate_filter",
+            "ramp_time",
         )
         for name in names:
             value = getattr(self, name)
@@ -105,7 +107,25 @@ class Reference:
     gain_inv: np.ndarray  # (M, K, 3, 3) ds/dp
     tip_pinv: np.ndarray  # (M, K, 3, 3) damped J^+ split per module
     n_clipped: int  # module targets moved to the nearest feasible one
-    interpolant: PchipInterpolator  # bending vectors as a function of time
+    interpolant: PchipInterpolator  # bending vectors of the trajectory vs time
+    ramp_offset: np.ndarray | None = None  # (K, 3) start state minus first target
+    ramp_time: float = 0.0  # s
+
+    def bending_at(self, t: np.ndarray) -> np.ndarray:
+        """Reference bending vectors (N, K, 3) at times t (N,) s from the start."""
+        t = np.asarray(t, dtype=float)
+        out = self.interpolant(np.clip(t, 0.0, self.interpolant.x[-1]))
+        if self.ramp_offset is not None:
+            out = out + _ramp_weight(t, self.ramp_time)[0][:, None, None] * self.ramp_offset
+        return out
+
+
+def _ramp_weight(t: np.ndarray, ramp_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """w(t) = 1 - minimum jerk(t / T) and dw/dt: 1 at t = 0, 0 from t = T on."""
+    tau = np.clip(np.asarray(t, dtype=float) / ramp_time, 0.0, 1.0)
+    weight = 1.0 - tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    rate = -30.0 * tau**2 * (1.0 - tau) ** 2 / ramp_time
+    return weight, rate
 
 
 def _joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
@@ -188,6 +208,38 @@ class CCController:
             (moment[act] * weight).T, data.qfrc_bias * weight, rcond=None
         )
         return pressure.reshape(self.layout.n_modules, 3)
+
+    def static_stability(self, cc: np.ndarray) -> float:
+        """Smallest eigenvalue of the arm's static stiffness at target ``cc`` (K, 3).
+
+        The arm is put in the target shape with the feed-forward pressures; the
+        stiffness H = -d(qfrc_passive + qfrc_actuator - qfrc_bias)/dq (central
+        differences), symmetrised and scaled by the joint stiffnesses, is 1 for a
+        bare spring chain. A negative value means the pose cannot be held open
+        loop: gravity (e.g. a module held out past the horizontal) pulls it away
+        faster than the silicone pushes it back.
+        """
+        model, data = self.model, self._scratch
+        q0 = _joint_targets(self.layout, cc, model.nq)
+        pressures = self.map.pressures(kinematics.bending_vector(cc)) + self.gravity_pressures(cc)
+        data.ctrl[:] = self.layout.ctrl_from_pressures(np.clip(pressures, 0, self.map.max_pressure))
+
+        def net_force(q):
+            data.qpos[:] = q
+            data.qvel[:] = 0.0
+            mujoco.mj_forward(model, data)
+            return data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias
+
+        step = 1e-6
+        stiffness = np.empty((model.nv, model.nv))
+        for j in range(model.nv):
+            dq = np.zeros(model.nq)
+            dq[j] = step  # hinge and slide joints only: qpos and qvel indices coincide
+            stiffness[:, j] = -(net_force(q0 + dq) - net_force(q0 - dq)) / (2 * step)
+        data.ctrl[:] = 0.0
+        scale = np.sqrt(model.jnt_stiffness[model.dof_jntid])
+        sym = 0.5 * (stiffness + stiffness.T) / np.outer(scale, scale)
+        return float(np.linalg.eigvalsh(sym)[0])
 
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
         """Clip targets (T, K, 3) to the workspace and to the pressure limits.
@@ -272,9 +324,19 @@ class CCController:
 
     # ---- reference -------------------------------------------------------------------
     def prepare(
-        self, times: np.ndarray, cc: np.ndarray, duration: float | None = None
+        self,
+        times: np.ndarray,
+        cc: np.ndarray,
+        duration: float | None = None,
+        *,
+        start: np.ndarray | None = None,
     ) -> Reference:
-        """Sample the trajectory (t (T,), cc (T, K, 3)) at the control instants."""
+        """Sample the trajectory (t (T,), cc (T, K, 3)) at the control instants.
+
+        With ``start`` (the measured bending state (K, 3)), the reference blends from
+        it into the trajectory by a minimum-jerk ramp of ``gains.ramp_time`` seconds,
+        instead of asking for a step from wherever the arm is.
+        """
         times = np.asarray(times, dtype=float)
         cc = np.asarray(cc, dtype=float)
         k = self.layout.n_modules
@@ -302,6 +364,12 @@ class CCController:
         s_ref = interp(t_eval)
         rate = interp.derivative()(t_eval)
         rate[t_ctrl > times[-1] - times[0]] = 0.0
+        offset = None
+        if start is not None and self.gains.ramp_time > 0:
+            offset = np.asarray(start, dtype=float) - bending[0]
+            weight, weight_rate = _ramp_weight(t_ctrl, self.gains.ramp_time)
+            s_ref = s_ref + weight[:, None, None] * offset
+            rate = rate + weight_rate[:, None, None] * offset
         cc_ref = kinematics.cc_from_bending_vector(s_ref)
         tip, _ = kinematics.tip_pose(cc_ref)
         p_ff = self.map.pressures(s_ref + self.tau * rate)
@@ -330,6 +398,8 @@ class CCController:
             tip_pinv=pinv,
             n_clipped=n_clipped,
             interpolant=interp,
+            ramp_offset=offset,
+            ramp_time=self.gains.ramp_time,
         )
 
     def _gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:

@@ -3,7 +3,9 @@
 - ``random_feasible_targets``: seeded per-module targets [L, alpha, beta] drawn
   uniformly in the paper's workspace (L0 <= L <= 1.8 L0, 0 <= beta <= 2 pi/3,
   any alpha), kept only if the controller would not clip them (pressures within
-  [0, p_max] with its margin, gravity included).
+  [0, p_max] with its margin, gravity included) and if the pose is statically
+  stable under those pressures (``CCController.static_stability`` > 0): a pose
+  that gravity tips over cannot be held, whatever the controller.
 - ``static_tip_errors``: each target held from the straight home pose for
   ``hold`` seconds, gravity on; the final tip error in mm.
 - ``dynamic_tip_error``: the ``sweep`` demo (both modules sweep alpha through
@@ -41,7 +43,7 @@ def random_feasible_targets(controller: CCController, n: int, *, seed: int) -> n
             ],
             axis=-1,
         )
-        if controller.make_feasible(cc[None])[1] == 0:
+        if controller.make_feasible(cc[None])[1] == 0 and controller.static_stability(cc) > 0:
             out.append(cc)
             if len(out) == n:
                 return np.array(out)

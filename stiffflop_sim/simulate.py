@@ -196,8 +196,7 @@ def derive_record(model, layout, times, ctrl, qpos, qpos0, qvel0, reference, sum
     r_rel = np.swapaxes(rot[:, 1 : 1 + k_mod], -1, -2) @ rot[:, 1 + k_mod :]
     lengths = layout.rest_length + qpos[:, layout.slide_qpos].sum(axis=-1)
     cc_meas = kinematics.cc_from_rotation(r_rel, lengths)
-    t_rel = np.clip(times - times[0], 0.0, reference.interpolant.x[-1])
-    cc_target = kinematics.cc_from_bending_vector(reference.interpolant(t_rel))
+    cc_target = kinematics.cc_from_bending_vector(reference.bending_at(times - times[0]))
     tip_target, _ = kinematics.tip_pose(cc_target)
     err_mm = 1e3 * np.linalg.norm(tips - tip_target, axis=-1)
     summary = {
@@ -239,9 +238,12 @@ def run_trajectory(
 ) -> RunRecord:
     """Run the controller along (t, cc) for ``duration`` s (default: the trajectory's span).
 
-    The arm starts from ``keyframe`` (straight, at rest). With ``settle`` > 0 it is
-    first held at the trajectory's first target for that long, unrecorded, and the
-    record starts (time 0, ``qpos0``/``qvel0``) from that settled state.
+    The arm starts from ``keyframe`` (straight, at rest) and the reference blends
+    from that measured state into the trajectory over ``gains.ramp_time``
+    (minimum jerk); ``tip_target`` records that blended reference. With ``settle``
+    > 0 the arm is first brought to the trajectory's first target and held there
+    for that long, unrecorded, and the record starts (time 0, ``qpos0``/``qvel0``)
+    from that settled state.
     """
     if not (np.isfinite(settle) and settle >= 0):
         raise ValueError(f"settle={settle} s must be finite and >= 0")
@@ -252,26 +254,30 @@ def run_trajectory(
     layout = ctl.layout
     span = float(np.asarray(t)[-1] - np.asarray(t)[0]) if np.size(t) > 1 else 0.0
     duration = span if duration is None else float(duration)
-    ref = ctl.prepare(t, cc, duration)
     data = mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
     if key >= 0:
         mujoco.mj_resetDataKeyframe(model, data, key)
     else:
         mujoco.mj_resetData(model, data)
+    mujoco.mj_forward(model, data)
     n_steps = int(round(duration / model.opt.timestep))
     spc = ctl.steps_per_control
     if settle > 0:
         first = np.asarray(cc, float)[:1]
-        hold = ctl.prepare(np.zeros(1), first, settle)
+        hold = ctl.prepare(np.zeros(1), first, settle, start=layout.bending_states(data))
         for n in range(int(round(settle / ctl.control_period))):
             data.ctrl[:] = layout.ctrl_from_pressures(ctl.update(data, hold, n))
             mujoco.mj_step(model, data, nstep=spc)
         if _unstable(data, layout):
             raise SimulationUnstableError("simulation went unstable while settling", None, 0)
         data.time = 0.0
+        mujoco.mj_forward(model, data)
         # the feedback state carries over; only the bookkeeping restarts
         ctl.saturated_updates = 0
+    # from rest, blend into the first target; after settling, the arm is already there
+    start = layout.bending_states(data) if settle == 0 else None
+    ref = ctl.prepare(t, cc, duration, start=start)
     qpos0, qvel0 = data.qpos.copy(), data.qvel.copy()
     times = np.empty(n_steps)
     ctrl_rec = np.empty((n_steps, model.nu))

@@ -11,6 +11,7 @@ import pytest
 
 from stiffflop_sim import model as model_lib
 from stiffflop_sim import render, simulate
+from stiffflop_sim.controller import ControllerGains
 
 
 @pytest.fixture(scope="module")
@@ -30,11 +31,15 @@ def gl(scene):
 
 @pytest.fixture(scope="module")
 def run_dir(scene, tmp_path_factory):
-    """0.3 s of the static demo: the target tip stays put, 25-85 mm from the tip."""
+    """0.3 s of the static demo: the target tip stays put, 25-85 mm from the tip.
+
+    No reference ramp (ramp_time=0): the target is a step away from the start pose.
+    """
     record = simulate.run_trajectory(
         scene,
         *simulate.demo_trajectory("static"),
         duration=0.3,
+        gains=ControllerGains(ramp_time=0.0),
         model_file=model_lib.SCENE_XML,
     )
     path = tmp_path_factory.mktemp("run")
