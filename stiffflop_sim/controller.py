@@ -33,11 +33,11 @@ metric |dL|^2 + (L0 |db|)^2) and counted; ``strict=True`` raises instead.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import mujoco
 import numpy as np
 from scipy.interpolate import PchipInterpolator
-from scipy.optimize import lsq_linear
 
 from . import kinematics
 from .calibration import ChamberMap, load_or_identify
@@ -295,7 +295,10 @@ class CCController:
                         f" allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
                     )
                 for i in np.flatnonzero(bad):
-                    bending[i] = self._project_module(i, bending[i], p_grav[i], lo[i], hi[i])
+                    # aim 1 Pa inside the bounds so the re-linearised check passes
+                    bending[i] = self._project_module(
+                        i, bending[i], p_grav[i], lo[i] + 1.0, hi[i] - 1.0
+                    )
                     changed[n, i] = True
                 clipped[n] = kinematics.cc_from_bending_vector(bending)
         return clipped, int(changed.sum())
@@ -313,8 +316,7 @@ class CCController:
             inv = np.linalg.inv(jac)
             a_mat = scale[:, None] * inv
             b_vec = scale * (target - current) + a_mat @ p0
-            res = lsq_linear(a_mat, b_vec, bounds=(lo, hi))
-            current = current + inv @ (res.x - p0)
+            current = current + inv @ (_box_lstsq(a_mat, b_vec, lo, hi) - p0)
         # keep inside the kinematic workspace too
         current[0] = np.clip(current[0], rest, (1 + self.max_elongation) * rest)
         norm = np.hypot(current[1], current[2])
@@ -448,6 +450,30 @@ class CCController:
             self.z_tip += (g.ki_tip * dt) * (ref.tip_pinv[n] @ tip_err)
             np.clip(self.z_tip, -self._trim, self._trim, out=self.z_tip)
         return clipped
+
+
+_ACTIVE_SETS = np.array(list(itertools.product((0, 1, 2), repeat=3)))  # free, at lo, at hi
+
+
+def _box_lstsq(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """argmin |A x - b| subject to lo <= x <= hi, for 3 variables, exactly.
+
+    The problem is a strictly convex QP (A invertible), so its solution is the best
+    feasible candidate among the 27 active sets (each variable free, at lo or at hi).
+    """
+    best, best_cost = None, np.inf
+    for active in _ACTIVE_SETS:
+        x = np.where(active == 1, lo, np.where(active == 2, hi, 0.0))
+        free = active == 0
+        if free.any():
+            rhs = b_vec - a_mat[:, ~free] @ x[~free]
+            x[free] = np.linalg.lstsq(a_mat[:, free], rhs, rcond=None)[0]
+            if np.any(x < lo - 1e-9) or np.any(x > hi + 1e-9):
+                continue
+        cost = float(np.sum((a_mat @ x - b_vec) ** 2))
+        if cost < best_cost:
+            best, best_cost = x, cost
+    return best
 
 
 class _SubMap:

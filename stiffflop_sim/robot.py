@@ -140,6 +140,10 @@ class ArmLayout:
             [self.slide_dof, self.bend_y_dof, self.bend_x_dof], axis=1
         )  # (K, 3, N): slide, bend_y, bend_x
         self._rate_sign = np.array([1.0, 1.0, -1.0])
+        # ctrl[a] = pressures.ravel()[ctrl_order[a]] (every actuator is a chamber)
+        order = np.empty(model.nu, dtype=int)
+        order[self.actuators.ravel()] = np.arange(self.actuators.size)
+        self.ctrl_order = order
         # ctrl vector order is model actuator order; this maps (K, 3) -> nu
         self.nu = model.nu
 

@@ -168,13 +168,20 @@ def demo_trajectory(name: str, *, n_modules: int = 2, rest_length: float = 0.05)
 
 
 # ---- running ---------------------------------------------------------------------------
+_BAD_STATE = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
 def _unstable(data: mujoco.MjData, layout: ArmLayout) -> bool:
-    if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+    """MuJoCo flagged (and reset) a non-finite state, or the chain diverged."""
+    warning = data.warning
+    if any(warning[w].number for w in _BAD_STATE):
         return True
-    if not np.isfinite(data.qpos).all():
-        return True
-    # a slide longer than its link or a joint bent past pi is a diverged chain
-    return bool(np.abs(data.qpos).max() > np.pi)
+    # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged
+    return not np.abs(data.qpos).max() <= np.pi
 
 
 def derive_record(model, layout, times, ctrl, qpos, qpos0, qvel0, reference, summary_extra):
@@ -293,7 +300,7 @@ def run_trajectory(
     while step < n_steps:
         chunk = min(spc, n_steps - step)
         pressures = ctl.update(data, ref, step // spc)
-        data.ctrl[:] = layout.ctrl_from_pressures(pressures)
+        data.ctrl[:] = pressures.ravel()[layout.ctrl_order]
         times[step : step + chunk] = data.time + model.opt.timestep * np.arange(chunk)
         ctrl_rec[step : step + chunk] = data.ctrl
         for _ in range(chunk):
