@@ -309,7 +309,7 @@ class CCController:
         target = bending.copy()
         current = bending.copy()
         sub = _SubMap(self.map, i)
-        for _ in range(4):  # re-linearise the mildly non-linear map
+        for _ in range(3):  # re-linearise the mildly non-linear map
             p0 = sub.pressures(current) + p_extra
             jac = sub.jacobian(current)  # dp/ds (3, 3)
             # p(s) ~ p0 + jac (s - current); variables x = p, s = current + jac^-1 (p - p0)
@@ -459,18 +459,26 @@ def _box_lstsq(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndar
     """argmin |A x - b| subject to lo <= x <= hi, for 3 variables, exactly.
 
     The problem is a strictly convex QP (A invertible), so its solution is the best
-    feasible candidate among the 27 active sets (each variable free, at lo or at hi).
+    feasible candidate among the 27 active sets (each variable free, at lo or at hi);
+    each candidate solves the normal equations M_FF x_F = c_F - M_FB x_B.
     """
+    x = np.linalg.solve(a_mat, b_vec)
+    if np.all(x >= lo) and np.all(x <= hi):
+        return x
+    gram, rhs = a_mat.T @ a_mat, a_mat.T @ b_vec
     best, best_cost = None, np.inf
-    for active in _ACTIVE_SETS:
+    for active in _ACTIVE_SETS[1:]:  # the all-free set was tried above
         x = np.where(active == 1, lo, np.where(active == 2, hi, 0.0))
         free = active == 0
         if free.any():
-            rhs = b_vec - a_mat[:, ~free] @ x[~free]
-            x[free] = np.linalg.lstsq(a_mat[:, free], rhs, rcond=None)[0]
-            if np.any(x < lo - 1e-9) or np.any(x > hi + 1e-9):
+            fixed = ~free
+            x[free] = np.linalg.solve(
+                gram[np.ix_(free, free)], rhs[free] - gram[np.ix_(free, fixed)] @ x[fixed]
+            )
+            if np.any(x < lo) or np.any(x > hi):
                 continue
-        cost = float(np.sum((a_mat @ x - b_vec) ** 2))
+        residual = a_mat @ x - b_vec
+        cost = residual @ residual
         if cost < best_cost:
             best, best_cost = x, cost
     return best
