@@ -30,9 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -44,6 +42,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stiffflop_sim import model  # noqa: E402
+from stiffflop_sim.atomic import atomic_write  # noqa: E402
 from stiffflop_sim.params import DEFAULT, RobotParams  # noqa: E402
 from stiffflop_sim.robot import ArmLayout  # noqa: E402
 
@@ -319,21 +318,8 @@ def plot(result: dict, path: Path) -> None:
     axes[2].set_title("released bend, dt = 1 ms")
     axes[2].legend(fontsize=7)
     fig.tight_layout()
-    _atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
     plt.close(fig)
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write through ``write(tmp_path)`` into a temporary file, then os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -347,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print_tables(result)
     text = json.dumps(result, indent=2)
-    _atomic_write(args.out / "timestep_study.json", lambda tmp: Path(tmp).write_text(text))
+    atomic_write(args.out / "timestep_study.json", lambda tmp: Path(tmp).write_text(text))
     plot(result, args.out / "timestep_study.png")
     print(f"wrote {args.out / 'timestep_study.json'} and {args.out / 'timestep_study.png'}")
     return 0

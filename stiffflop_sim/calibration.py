@@ -37,6 +37,7 @@ import pathlib
 import mujoco
 import numpy as np
 
+from .atomic import atomic_write_json
 from .robot import ArmLayout, model_fingerprint
 
 __all__ = ["ChamberMap", "identify", "load_or_identify", "COMMITTED_CALIBRATION"]
@@ -203,10 +204,7 @@ def _read(path: pathlib.Path) -> ChamberMap | None:
 
 def write_calibration(cmap: ChamberMap, path: pathlib.Path) -> None:
     """Write atomically (temp file + rename), so a kill never leaves half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps(cmap.to_json(), indent=2) + "\n")
-    os.replace(tmp, path)
+    atomic_write_json(path, cmap.to_json())
 
 
 def load_or_identify(model: mujoco.MjModel, *, cache: bool = True) -> ChamberMap:

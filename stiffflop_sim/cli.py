@@ -189,11 +189,9 @@ def _cmd_render(args) -> int:
 
 
 def _write_json(path, blob) -> None:
-    from .simulate import atomic_write_text
+    from .atomic import atomic_write_json
 
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(blob, indent=2) + "\n")
+    atomic_write_json(path, blob)
 
 
 def _cmd_bench(args) -> int:

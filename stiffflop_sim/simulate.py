@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 import pathlib
 import time
 
@@ -24,6 +23,7 @@ import mujoco
 import numpy as np
 
 from . import kinematics
+from .atomic import atomic_write_npz, atomic_write_text
 from .controller import CCController, ControllerGains
 from .robot import ArmLayout
 
@@ -71,19 +71,6 @@ class RunRecord:
         }
         atomic_write_npz(run_dir / "run.npz", **arrays)
         atomic_write_text(run_dir / "summary.json", json.dumps(self.summary, indent=2) + "\n")
-
-
-def atomic_write_npz(path: pathlib.Path, **arrays) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as handle:
-        np.savez_compressed(handle, **arrays)
-    os.replace(tmp, path)
-
-
-def atomic_write_text(path: pathlib.Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def file_sha256(path: str | pathlib.Path) -> str:
