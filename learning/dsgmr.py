@@ -246,11 +246,13 @@ class DSGMR:
         kp: float = DEFAULT_KP,
         kv: float | None = None,
         reg: float = 1e-4,
+        n_init: int = 1,
         seed: int | None = None,
     ) -> None:
         self.kp, self.kv = _check_gains(kp, kv)
         self.n_components = n_components
         self.reg = reg
+        self.n_init = n_init
         self.seed = seed
         self.gmm: GMM | None = None
 
@@ -295,7 +297,7 @@ class DSGMR:
         n_demos, n_ch = demos.shape[0], demos.shape[3]
         inputs = np.broadcast_to(np.stack([grid_t, grid_s], axis=-1), (n_demos, t.size, s.size, 2))
         xi = np.concatenate([inputs, y], axis=-1).reshape(-1, 2 + n_ch)  # xi = [t, s, y]
-        self.gmm = GMM(self.n_components, reg=self.reg, seed=self.seed).fit(xi)
+        self.gmm = GMM(self.n_components, reg=self.reg, n_init=self.n_init, seed=self.seed).fit(xi)
         return self
 
     def _gmr_grid(self, t: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

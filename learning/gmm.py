@@ -148,8 +148,11 @@ class GMM:
         tol: float = 1e-4,
         min_iter: int = 5,
         max_iter: int = 100,
+        n_init: int = 1,
         seed: int | None = None,
     ) -> None:
+        if not (isinstance(n_init, (int, np.integer)) and n_init >= 1):
+            raise ValueError(f"n_init={n_init!r}; must be an int >= 1 (EM restarts)")
         if isinstance(n_components, str):
             if n_components != "bic":
                 raise ValueError(f"n_components={n_components!r}; allowed: a positive int or 'bic'")
@@ -171,6 +174,7 @@ class GMM:
         self.tol = float(tol)
         self.min_iter = int(min_iter)
         self.max_iter = int(max_iter)
+        self.n_init = int(n_init)
         self.seed = seed
         self.priors: np.ndarray | None = None
         self.means: np.ndarray | None = None
@@ -285,6 +289,18 @@ class GMM:
                 f"the rule is N >= K*(D+1) = {n_comp * (dim + 1)}"
             )
         rng = np.random.default_rng(self.seed)
+        # n_init restarts (k-means++ seeds drawn in turn from one rng): keep the best
+        # final log-likelihood. EM only finds a local optimum; restarts make it less
+        # dependent on the seed. n_init = 1 is the plain algorithm.
+        best = None
+        for _ in range(self.n_init):
+            model = self._fit_once(X, n_comp, rng)
+            if best is None or model.log_likelihood_history_[-1] > best.log_likelihood_history_[-1]:
+                best = model
+        return best
+
+    def _fit_once(self, X: np.ndarray, n_comp: int, rng: np.random.Generator) -> GMM:
+        n_points, dim = X.shape
         eye = np.eye(dim)
         # k-means initialisation (+ reg I, as PbDlib)
         centres, labels = kmeans(X, n_comp, rng)

@@ -74,12 +74,13 @@ __all__ = [
 # Synthetic reach (see module docstring). Angles in rad, lengths relative to arm_length.
 ARM_LENGTH = 0.20  # m; order of an O. vulgaris arm in the cited lab studies (rescaled away)
 BEND_START, BEND_END = 0.15, 0.90  # bend-point arm index at t = 0 and t = 1
-BEND_WIDTH = 0.15  # std of the Gaussian bend, in arm index
+BEND_WIDTH = 0.22  # std of the Gaussian bend, in arm index
 BEND_TURN = (1.30, 1.00)  # total turn of the bend (rad) at t = 0 and t = 1
 DISTAL_CURL = 1.2  # curvature of the distal part, rad per unit arm index
 TILT = (0.10, 0.35)  # bending-plane tilt psi0 + psi1 u (rad): the out-of-plane component
 MAX_STRETCH = 0.40  # final elongation of the part proximal to the bend (40 %)
 BASE_TURN = 0.35  # rad; the whole arm pivots at its base towards the target during the reach
+BASE_PIVOT_WIDTH = 0.15  # arm index: the pivot is spread over the proximal arm (half-Gaussian)
 
 # Pre-processing.
 ROBOT_LENGTH = 0.11  # m; default initial length: 2 modules of L0 = 0.05 m, 10 % inflated
@@ -142,7 +143,9 @@ def generate_reach(
     angles = np.zeros((n_frames, n_links, 3))
     angles[..., 2] = kappa * np.cos(tilt) * du  # theta_x: in-plane bend (y-z plane)
     angles[..., 1] = kappa * np.sin(tilt) * du  # theta_y: out-of-plane bend
-    angles[:, 0, 2] += BASE_TURN * progress[:, 0]  # the arm orients towards the target
+    # the arm orients towards the target: a pivot spread over the proximal part
+    pivot = np.exp(-0.5 * (u / BASE_PIVOT_WIDTH) ** 2)
+    angles[..., 2] += BASE_TURN * progress * (pivot / pivot.sum())
     stretch = 1.0 + MAX_STRETCH * progress * (1.0 - distal)  # proximal elongation
     points = from_surfaces(angles, arm_length * du * stretch)
 

@@ -168,3 +168,17 @@ def test_bad_n_components_is_rejected(bad):
 def test_unfitted_model_refuses_inference():
     with pytest.raises(ValueError, match="not fitted"):
         GMM(2).predict_proba(np.zeros((3, 2)))
+
+
+def test_restarts_keep_the_best_likelihood_and_stay_deterministic():
+    rng = np.random.default_rng(3)
+    centres = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0], [4.0, 4.0], [2.0, 8.0]])
+    X = np.concatenate([c + 0.4 * rng.standard_normal((200, 2)) for c in centres])
+    single = [GMM(5, seed=s).fit(X).log_likelihood(X) for s in range(4)]
+    multi = GMM(5, n_init=4, seed=0).fit(X)
+    again = GMM(5, n_init=4, seed=0).fit(X)
+    # restarts draw their k-means++ seeds from one rng: never worse than the first start
+    assert multi.log_likelihood(X) >= single[0] - 1e-12
+    np.testing.assert_array_equal(multi.means, again.means)
+    with pytest.raises(ValueError, match="n_init"):
+        GMM(3, n_init=0)

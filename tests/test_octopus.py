@@ -78,7 +78,11 @@ def test_bend_point_follows_the_minimum_jerk_profile():
     expected = octopus.BEND_START + (octopus.BEND_END - octopus.BEND_START) * octopus.minimum_jerk(
         t
     )
-    assert np.abs(bend - expected).max() < 0.06
+    # the distal curl shifts the curvature peak distally by a constant (about 0.08 of the
+    # arm for the default widths); the peak must follow the minimum-jerk path up to it
+    offset = np.mean(bend - expected)
+    assert 0.0 <= offset < 0.12
+    assert np.abs(bend - expected - offset).max() < 0.03
     # bell-shaped speed: the middle third of the movement carries most of the travel
     thirds = np.diff(np.interp([0.0, 1 / 3, 2 / 3, 1.0], t, bend))
     assert thirds[1] > 2.0 * max(thirds[0], thirds[2]) > 0.0
