@@ -1,0 +1,269 @@
+"""The paper's octopus-imitation experiment as data: demonstration, policy, goal (pure numpy).
+
+Implements "Imitation of octopus motion by the STIFF-FLOP robot" of Malekzadeh, Calinon et al.
+(2014) up to the robot: everything here is numpy/scipy (no mujoco); the rollouts that measure a
+policy on the robot live in ``stiffflop_sim.evaluate``.
+
+Chain (``build_demonstration``)
+-------------------------------
+1. ``octopus.generate_reach`` -> ``octopus.preprocess(n_s=50, n_t=51, degree=7,
+   robot_length=0.11)``: smoothed, robot-scaled backbone ``points`` (n_t, n_s, 3) m, base at 0.
+   n_t = 51 puts the goal times t = 0.2, 0.5, 1 on grid nodes (10, 25, 50).
+2. ``surfaces.to_surfaces`` -> x (n_t, n_links, 4) = [theta_z, theta_y, theta_x, Delta L]
+   (rad, rad, rad, m) on the grids t = linspace(0, 1, n_t), s = linspace(0, 1, n_links).
+3. DS-GMR (eqs. 1-4) with K = 3 Gaussians over xi = [t, s, y], fitted to the *scaled* surfaces
+   x / c, c (4,) the per-channel scale that gives every channel a standard deviation of
+   ``CHANNEL_STD`` = 3 over the demonstration.  Why scale: the GMM adds reg = 1e-4 I to every
+   covariance (PbDlib), while the raw channels have variances 1e-7 (Delta L, m^2) to 1.5e-3
+   (theta_x per link, rad^2), so unscaled the regulariser swamps them (measured RMS tip error of
+   the reproduction 12.6 % of the arm length, 23 % max).  Std 3 (10x the inputs' 0.29) lets EM
+   split along the surfaces' shape rather than the inputs; measured over GMM seeds 0-3
+   (K = 3, kP = 400): std 3 gives 9.0 % on every seed, std 1 8.9-11.7 %, std 0.3 10.6 %.
+4. Gains: kP = 400 (natural frequency 20 per movement), kV = 2 sqrt(kP) (the paper's critical
+   damping).  Measured reproduction error (std 3, seeds 0-3): kP = 25: 30-37 %, 100: 9.1-14.6 %,
+   400: 9.0 % on every seed, 2500: 10.1 %.  PbDlib's 100 is seed-sensitive here; 400 is not.
+5. ``policy.policy_from_gmm`` -> theta (36,) = [mu_k, u_k] per component (the paper's policy:
+   centres and first eigencomponents), with the template holding the rest.
+
+Policy -> robot (``policy_to_cc``)
+----------------------------------
+theta -> ``gmm_from_policy`` -> ``DSGMR.from_gmm(kP, kV).reproduce(t, s)`` (eq. 4, x0 = the
+GMR attractor at t = 0) -> unscale -> ``retarget.to_modules(clip=True)`` -> cc (n_t, K, 3) rows
+[L, alpha, beta] with the paper's hard limits L0 <= L <= 1.8 L0, beta <= 2 pi / 3 applied to every
+policy tried.  A policy whose reproduction is not finite raises ``ValueError`` (the evaluators
+record it as a failed rollout).
+
+Goal
+----
+The octopus goal is the tip of the smoothed, robot-scaled demonstration at t = 0.2, 0.5, 1,
+stacked into 9-D (m, base frame): zeta^I* of the regression.
+
+Reproduction error
+------------------
+``reproduction_error``: RMS over t of |tip(DS-GMR reproduction) - tip(demonstration)|, the
+reproduced surfaces turned back into a backbone by ``surfaces.from_surfaces``, in % of the arm
+length at t = 0 (0.11 m).  Measured with the defaults on the current reach (base pivot spread
+over the proximal arm, bend width 0.22): 6.5 % RMS (12.1 % max); on the earlier reach (pivot in
+the first link, width 0.15) 9.1 % (15.2 %) -- above the 2 % the learning issue asks.  What
+limits it: three local-linear GMR pieces over (t, s) cannot follow the travelling bend of the
+reach (a bump in theta_x whose peak runs from s = 0.15 to 0.9); earlier reach: with the exact
+attractor the DS alone gave 0.9 %, with K = 5, 8, 12 Gaussians GMR 11.8, 8.9, 6.2 % (kP = 100).
+The channel-scale and kP measurements of points 3 and 4 are from the earlier reach.
+Self-refinement is what closes the gap on the robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+
+from learning import octopus, retarget, surfaces
+from learning.dsgmr import DSGMR, attractor_surfaces, critical_damping
+from learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
+
+__all__ = [
+    "CHANNEL_STD",
+    "GOAL_TIMES",
+    "KP",
+    "N_COMPONENTS",
+    "Demonstration",
+    "PolicyDecoder",
+    "build_demonstration",
+    "default_demonstration",
+    "goal_distances",
+    "goal_from_tip_path",
+    "policy_to_cc",
+    "reproduction_error",
+]
+
+GOAL_TIMES = (0.2, 0.5, 1.0)  # paper: the reward compares the tips at t = 0.2, 0.5 and 1
+N_T = 51  # time samples: 0.2, 0.5, 1 fall on nodes 10, 25, 50
+N_S = 50  # backbone points per frame (paper: 50 x 50 after pre-processing)
+SMOOTHING_DEGREE = 7  # paper: 2-D polynomial of degree 7
+N_COMPONENTS = 3  # paper: three Gaussians, a 36-D policy
+KP = 400.0  # DS stiffness per unit movement time (see module docstring, point 4)
+CHANNEL_STD = 3.0  # std of every scaled surface channel (module docstring, point 3)
+GMM_SEED = 0  # k-means++ seed of the demonstration's GMM
+REST_LENGTH = 0.05  # m, L0 of a STIFF-FLOP module (stiffflop_sim.params.ModuleParams)
+N_MODULES = 2  # paper: a two-module robot
+ROBOT_LENGTH = octopus.ROBOT_LENGTH  # m, arm length at t = 0 after rescaling
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicyDecoder:
+    """Everything that maps a policy vector theta to robot module variables (picklable).
+
+    template: GMM parts the policy does not hold; t (n_t,), s (n_links,): grids;
+    channel_scale (4,): x_scaled = x / channel_scale; kp, kv: DS gains; rest_length (m),
+    n_modules: robot.
+    """
+
+    template: PolicyTemplate
+    t: np.ndarray
+    s: np.ndarray
+    channel_scale: np.ndarray
+    kp: float
+    kv: float
+    rest_length: float = REST_LENGTH
+    n_modules: int = N_MODULES
+
+    @property
+    def policy_dim(self) -> int:
+        return self.template.policy_dim
+
+    def surfaces(self, theta: np.ndarray) -> np.ndarray:
+        """Reproduced surfaces x (n_t, n_links, 4) [theta_z, theta_y, theta_x, Delta L] (rad, m)."""
+        model = DSGMR.from_gmm(gmm_from_policy(theta, self.template), kp=self.kp, kv=self.kv)
+        x = model.reproduce(self.t, self.s) * self.channel_scale  # eq. (4), then unscale
+        if not np.all(np.isfinite(x)):
+            raise ValueError("the DS-GMR reproduction of this policy is not finite")
+        return x
+
+    def cc(self, theta: np.ndarray) -> np.ndarray:
+        """Module variables cc (n_t, K, 3) [L, alpha, beta], clipped to the hard limits."""
+        x = self.surfaces(theta)
+        offsets = np.maximum(x[..., 3], 0.0)  # a link length cannot be negative
+        return retarget.to_modules(
+            x[..., :3], offsets, self.n_modules, rest_length=self.rest_length, clip=True
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Demonstration:
+    """The octopus demonstration and its DS-GMR encoding (see the module docstring).
+
+    points (n_t, n_s, 3) m: smoothed robot-scaled backbone; x (n_t, n_links, 4): its surfaces;
+    policy (36,): theta of the fitted GMM; goal (9,) m: octopus tips at GOAL_TIMES;
+    natural_scale (36,): the spread of the GMM data in each policy dimension (the std of
+    xi = [t, s, y] along that dimension, for centres and main axes alike);
+    cc_retargeted (n_t, K, 3): the demonstration retargeted directly (no DS-GMR).
+    """
+
+    points: np.ndarray
+    x: np.ndarray
+    decoder: PolicyDecoder
+    policy: np.ndarray
+    goal: np.ndarray
+    natural_scale: np.ndarray
+    cc_retargeted: np.ndarray
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.decoder.t
+
+    @property
+    def arm_length(self) -> float:
+        """Arm length at t = 0 (m)."""
+        return float(np.sum(np.linalg.norm(np.diff(self.points[0], axis=0), axis=-1)))
+
+    @property
+    def tip_path(self) -> np.ndarray:
+        """Octopus tip (n_t, 3) m."""
+        return self.points[:, -1]
+
+
+def goal_from_tip_path(tip_path: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Goal (9,) = tips at GOAL_TIMES stacked, from a tip path (n, 3) sampled at t (n,)."""
+    tip_path = np.asarray(tip_path, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if tip_path.ndim != 2 or tip_path.shape != (t.size, 3):
+        raise ValueError(f"tip_path must be ({t.size}, 3) to match t; got {tip_path.shape}")
+    tips = np.stack([np.interp(GOAL_TIMES, t, tip_path[:, i]) for i in range(3)], axis=-1)
+    return tips.ravel()
+
+
+def goal_distances(goal: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """|x_r(t) - x_o(t)| (3,) m at the three goal times, from two 9-D goals."""
+    diff = np.asarray(goal, dtype=float).reshape(-1, 3) - np.asarray(desired).reshape(-1, 3)
+    return np.linalg.norm(diff, axis=-1)
+
+
+def policy_to_cc(
+    theta: np.ndarray, demo: Demonstration | PolicyDecoder | None = None
+) -> np.ndarray:
+    """Policy vector (36,) -> cc (n_t, K, 3) [L, alpha, beta] within the hard limits.
+
+    ``demo`` defaults to ``default_demonstration()``.  Deterministic.
+    """
+    demo = default_demonstration() if demo is None else demo
+    decoder = demo.decoder if isinstance(demo, Demonstration) else demo
+    return decoder.cc(np.asarray(theta, dtype=float))
+
+
+def build_demonstration(
+    *,
+    n_components: int = N_COMPONENTS,
+    kp: float = KP,
+    channel_std: float = CHANNEL_STD,
+    gmm_seed: int = GMM_SEED,
+    rest_length: float = REST_LENGTH,
+    n_modules: int = N_MODULES,
+) -> Demonstration:
+    """Generate, pre-process and encode the octopus reach (module docstring, points 1-5)."""
+    raw = octopus.generate_reach()
+    points = octopus.preprocess(
+        raw, n_s=N_S, n_t=N_T, degree=SMOOTHING_DEGREE, robot_length=ROBOT_LENGTH
+    )
+    angles, offsets = surfaces.to_surfaces(points)
+    x = np.concatenate([angles, offsets[..., None]], axis=-1)  # [theta_z, theta_y, theta_x, dL]
+    t = np.linspace(0.0, 1.0, x.shape[0])
+    s = np.linspace(0.0, 1.0, x.shape[1])
+    channel_scale = x.reshape(-1, 4).std(axis=0) / channel_std
+    kv = critical_damping(kp)  # the paper: critical damping
+    model = DSGMR(n_components, kp=kp, kv=kv, seed=gmm_seed).fit(t, s, x / channel_scale)
+    theta, template = policy_from_gmm(model.gmm)
+    decoder = PolicyDecoder(
+        template=template,
+        t=t,
+        s=s,
+        channel_scale=channel_scale,
+        kp=float(kp),
+        kv=float(kv),
+        rest_length=float(rest_length),
+        n_modules=int(n_modules),
+    )
+    # spread of the GMM data xi = [t, s, y] per dimension (y: the fitted attractor surfaces)
+    y = attractor_surfaces(x / channel_scale, t, kp, kv).reshape(-1, 4)
+    grid_t, grid_s = np.meshgrid(t, s, indexing="ij")
+    xi_std = np.concatenate([[grid_t.std(), grid_s.std()], y.std(axis=0)])
+    natural_scale = np.tile(np.concatenate([xi_std, xi_std]), n_components)  # [mu_k, u_k] * K
+    cc_retargeted = retarget.to_modules(
+        angles, offsets, n_modules, rest_length=rest_length, clip=True
+    )
+    return Demonstration(
+        points=points,
+        x=x,
+        decoder=decoder,
+        policy=theta,
+        goal=goal_from_tip_path(points[:, -1], t),
+        natural_scale=natural_scale,
+        cc_retargeted=cc_retargeted,
+    )
+
+
+@functools.lru_cache(maxsize=1)
+def default_demonstration() -> Demonstration:
+    """``build_demonstration()`` with the defaults, computed once per process."""
+    return build_demonstration()
+
+
+def reproduction_error(demo: Demonstration | None = None) -> dict:
+    """DS-GMR reproduction vs the demonstration: tip error over t (module docstring).
+
+    Returns {"rms_m", "max_m", "rms_percent", "max_percent", "arm_length_m"}; percentages of
+    the arm length at t = 0.
+    """
+    demo = default_demonstration() if demo is None else demo
+    x = demo.decoder.surfaces(demo.policy)
+    points = surfaces.from_surfaces(x[..., :3], x[..., 3])
+    error = np.linalg.norm(points[:, -1] - demo.tip_path, axis=-1)  # (n_t,)
+    rms, worst = float(np.sqrt(np.mean(error**2))), float(error.max())
+    return {
+        "rms_m": rms,
+        "max_m": worst,
+        "rms_percent": 100.0 * rms / demo.arm_length,
+        "max_percent": 100.0 * worst / demo.arm_length,
+        "arm_length_m": demo.arm_length,
+    }

@@ -1,0 +1,73 @@
+"""learning.pipeline: the octopus demonstration, its 36-D policy, the goal and the decoding."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from learning import pipeline, retarget
+
+
+@pytest.fixture(scope="module")
+def demo() -> pipeline.Demonstration:
+    return pipeline.default_demonstration()
+
+
+def test_demo_policy_is_36_dimensional(demo):
+    assert demo.policy.shape == (36,)
+    assert demo.natural_scale.shape == (36,)
+    assert np.all(demo.natural_scale > 0)
+
+
+def test_goal_is_the_octopus_tip_at_the_three_times(demo):
+    assert demo.goal.shape == (9,)
+    nodes = [10, 25, 50]  # t = 0.2, 0.5, 1 on the 51-point grid
+    np.testing.assert_allclose(demo.goal.reshape(3, 3), demo.points[nodes, -1], atol=1e-15)
+
+
+def test_policy_to_cc_is_deterministic_with_two_modules(demo):
+    first = pipeline.policy_to_cc(demo.policy, demo)
+    second = pipeline.policy_to_cc(demo.policy.copy(), demo)
+    assert first.shape == (demo.t.size, 2, 3)
+    np.testing.assert_array_equal(first, second)
+
+
+@pytest.mark.parametrize("spread", [0.3, 3.0])
+def test_policy_to_cc_respects_the_hard_limits_for_wild_policies(demo, spread):
+    rng = np.random.default_rng(7)
+    rest = pipeline.REST_LENGTH
+    decoded = 0
+    for _ in range(8):
+        theta = demo.policy + spread * demo.natural_scale * rng.standard_normal(36)
+        try:
+            cc = pipeline.policy_to_cc(theta, demo)
+        except ValueError:  # a non-finite reproduction is refused, never returned
+            continue
+        decoded += 1
+        assert np.all(np.isfinite(cc))
+        assert np.all(cc[..., 0] >= rest - 1e-12)
+        assert np.all(cc[..., 0] <= (1 + retarget.MAX_ELONGATION) * rest + 1e-12)
+        assert np.all(cc[..., 2] >= 0) and np.all(cc[..., 2] <= retarget.MAX_BETA + 1e-12)
+    assert decoded >= 6
+
+
+def test_goal_distances_are_per_time_point():
+    goal = np.zeros(9)
+    other = np.array([0.003, 0, 0, 0, 0.004, 0, 0, 0, 0])
+    np.testing.assert_allclose(pipeline.goal_distances(other, goal), [0.003, 0.004, 0.0])
+
+
+def test_reproduction_error_is_measured_in_percent_of_arm_length(demo):
+    error = pipeline.reproduction_error(demo)
+    assert error["arm_length_m"] == pytest.approx(0.11)
+    assert error["rms_percent"] == pytest.approx(100 * error["rms_m"] / 0.11)
+    assert 0.0 < error["rms_percent"] <= error["max_percent"] < 100.0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="3-Gaussian DS-GMR cannot follow the travelling bend: 6.5 % RMS on the current "
+    "reach (learning.pipeline docstring); the issue's target is 2 %",
+)
+def test_reproduction_error_meets_the_two_percent_target(demo):
+    assert pipeline.reproduction_error(demo)["rms_percent"] <= 2.0
