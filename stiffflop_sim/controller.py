@@ -332,12 +332,13 @@ class CCController:
         duration: float | None = None,
         *,
         start: np.ndarray | None = None,
+        ramp_time: float | None = None,
     ) -> Reference:
         """Sample the trajectory (t (T,), cc (T, K, 3)) at the control instants.
 
         With ``start`` (the measured bending state (K, 3)), the reference blends from
-        it into the trajectory by a minimum-jerk ramp of ``gains.ramp_time`` seconds,
-        instead of asking for a step from wherever the arm is.
+        it into the trajectory by a minimum-jerk ramp of ``ramp_time`` seconds (default
+        ``gains.ramp_time``), instead of asking for a step from wherever the arm is.
         """
         times = np.asarray(times, dtype=float)
         cc = np.asarray(cc, dtype=float)
@@ -367,9 +368,10 @@ class CCController:
         rate = interp.derivative()(t_eval)
         rate[t_ctrl > times[-1] - times[0]] = 0.0
         offset = None
-        if start is not None and self.gains.ramp_time > 0:
+        ramp_time = self.gains.ramp_time if ramp_time is None else float(ramp_time)
+        if start is not None and ramp_time > 0:
             offset = np.asarray(start, dtype=float) - bending[0]
-            weight, weight_rate = _ramp_weight(t_ctrl, self.gains.ramp_time)
+            weight, weight_rate = _ramp_weight(t_ctrl, ramp_time)
             s_ref = s_ref + weight[:, None, None] * offset
             rate = rate + weight_rate[:, None, None] * offset
         cc_ref = kinematics.cc_from_bending_vector(s_ref)
@@ -401,7 +403,7 @@ class CCController:
             n_clipped=n_clipped,
             interpolant=interp,
             ramp_offset=offset,
-            ramp_time=self.gains.ramp_time,
+            ramp_time=ramp_time,
         )
 
     def _gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:

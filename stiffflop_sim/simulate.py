@@ -259,7 +259,14 @@ def run_trajectory(
     spc = ctl.steps_per_control
     if settle > 0:
         first = np.asarray(cc, float)[:1]
-        hold = ctl.prepare(np.zeros(1), first, settle, start=layout.bending_states(data))
+        # ramp in over at most half the settle time, then hold
+        hold = ctl.prepare(
+            np.zeros(1),
+            first,
+            settle,
+            start=layout.bending_states(data),
+            ramp_time=min(ctl.gains.ramp_time, 0.5 * settle),
+        )
         for n in range(int(round(settle / ctl.control_period))):
             data.ctrl[:] = layout.ctrl_from_pressures(ctl.update(data, hold, n))
             mujoco.mj_step(model, data, nstep=spc)
