@@ -138,7 +138,7 @@ def build_report(
         "seed": options["seed"],
         "options": {**options, "iterations": iterations, "workers": workers},
         "demonstration": {
-            "reproduction_error": pipeline.reproduction_error(demo),
+            "reproduction_error": pipeline.reproduction_error(),
             "goal_m": demo.goal.tolist(),
             "goal_times": list(pipeline.GOAL_TIMES),
             "arm_length_m": demo.arm_length,
