@@ -63,7 +63,7 @@ class ControllerGains:
     tip_trim_length: float = 0.002  # m, bound on the tip loop's length correction
     tip_trim_bend: float = 0.1  # rad, bound on its bending correction
     ramp_time: float = 0.5  # s, minimum-jerk blend from the measured start into the target
-    control_period: float = 0.004  # s: 250 Hz, a realistic pneumatic valve rate
+    control_period: float = 0.005  # s: 200 Hz, a realistic pneumatic valve rate
     tip_damping: float = 0.05  # relative damping of the tip pseudo-inverse
     pressure_margin: float = 0.05  # fraction of p_max kept free at both ends for feedback
     velocity_feedforward: bool = True
@@ -435,7 +435,7 @@ class CCController:
         tip_err = ref.tip[n] - layout.tip_position(data)
         err = ref.bending[n] + self.z_tip - layout.bending_states(data)
         # first-order low-pass on the measured rate: keeps the D term off the chain's
-        # fast internal modes, which a 250 Hz zero-order hold would otherwise excite
+        # fast internal modes, which a 200 Hz zero-order hold would otherwise excite
         self.rate_f += self._blend * (layout.bending_rates(data) - self.rate_f)
         command = self.z_tip + g.kp * err + g.kd * (ref.rate[n] - self.rate_f) + self.z_int
         pressures = ref.p_ff[n] + (ref.gain[n] @ command[:, :, None])[:, :, 0]

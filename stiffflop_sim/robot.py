@@ -181,10 +181,12 @@ class ArmLayout:
         control update, so it is written for few numpy calls.
         """
         frames = data.site_xmat[self._frame_sites].reshape(2, self.n_modules, 3, 3)
-        tangent = np.einsum("kji,kj->ki", frames[0], frames[1][:, :, 2])
+        # c = R_base^T (R_tip e3): the tip's z column expressed in the base frame
+        tangent = (np.swapaxes(frames[0], 1, 2) @ frames[1][:, :, 2:3])[:, :, 0]
         lateral = np.hypot(tangent[:, 0], tangent[:, 1])
         beta = np.arctan2(lateral, tangent[:, 2])
-        scale = np.divide(beta, lateral, out=np.ones_like(beta), where=lateral > 1e-12)
+        scale = beta / np.maximum(lateral, 1e-300)  # beta / sin(beta) -> 1 as beta -> 0
+        scale[lateral < 1e-12] = 1.0
         out = np.empty((self.n_modules, 3))
         out[:, 0] = self.rest_length + data.qpos[self.slide_qpos].sum(axis=-1)
         out[:, 1:] = tangent[:, :2] * scale[:, None]
