@@ -116,3 +116,23 @@ def test_prepare_rejects_bad_trajectories(controller):
         controller.prepare(np.array([0.0, np.nan, 2.0]), cc)
     with pytest.raises(ValueError, match="duration"):
         controller.prepare(np.arange(3.0), cc, duration=-1.0)
+
+
+def test_box_least_squares_matches_a_reference_solver():
+    """The exact 27-active-set solver of the pressure projection vs scipy's lsq_linear."""
+    from scipy.optimize import lsq_linear
+
+    from stiffflop_sim.controller import _box_lstsq
+
+    rng = np.random.default_rng(11)
+    n_constrained = 0
+    for _ in range(300):
+        a_mat = rng.normal(size=(3, 3)) + 2.0 * np.eye(3)
+        b_vec = 3.0 * rng.normal(size=3)
+        lo, hi = -rng.random(3), rng.random(3)
+        x = _box_lstsq(a_mat, b_vec, lo, hi)
+        ref = lsq_linear(a_mat, b_vec, bounds=(lo, hi), method="bvls", tol=1e-14).x
+        assert np.all(x >= lo) and np.all(x <= hi)
+        np.testing.assert_allclose(x, ref, atol=1e-9)
+        n_constrained += not np.allclose(x, np.linalg.solve(a_mat, b_vec))
+    assert n_constrained > 200  # most draws exercise the bounds
