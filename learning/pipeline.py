@@ -7,7 +7,7 @@ policy on the robot live in ``stiffflop_sim.evaluate``.
 Chain (``build_demonstration``)
 -------------------------------
 1. ``octopus.generate_reach`` -> ``octopus.preprocess(n_s=50, n_t=51, degree=7,
-   robot_length=0.11)``: smoothed, robot-scaled backbone ``points`` (n_t, n_s, 3) m, base at 0.
+   robot_length=0.118)``: smoothed, robot-scaled backbone ``points`` (n_t, n_s, 3) m, base at 0.
    n_t = 51 puts the goal times t = 0.2, 0.5, 1 on grid nodes (10, 25, 50).
 2. ``surfaces.to_surfaces`` -> x (n_t, n_links, 4) = [theta_z, theta_y, theta_x, Delta L]
    (rad, rad, rad, m) on the grids t = linspace(0, 1, n_t), s = linspace(0, 1, n_links).
@@ -42,7 +42,7 @@ Reproduction error
 ------------------
 ``reproduction_error``: RMS over t of |tip(DS-GMR reproduction) - tip(demonstration)|, the
 reproduced surfaces turned back into a backbone by ``surfaces.from_surfaces``, in % of the arm
-length at t = 0 (0.11 m). The encoding with 24 Gaussians (best of 8 EM restarts) reproduces the
+length at t = 0 (0.118 m). The encoding with 24 Gaussians (best of 8 EM restarts) reproduces the
 reach to 1.7 % RMS (3.4 % max), within the learning issue's 2 %. The 3-Gaussian model behind
 the paper's 36-D policy (``policy_reproduction_error``) is coarser, 6.5 % RMS: three local-linear
 GMR pieces over (t, s) cannot follow the travelling bend; with the exact attractor the DS alone

@@ -59,8 +59,8 @@ def test_goal_distances_are_per_time_point():
 
 def test_reproduction_error_is_measured_in_percent_of_arm_length(demo):
     error = pipeline.policy_reproduction_error(demo)
-    assert error["arm_length_m"] == pytest.approx(0.11)
-    assert error["rms_percent"] == pytest.approx(100 * error["rms_m"] / 0.11)
+    assert error["arm_length_m"] == pytest.approx(pipeline.ROBOT_LENGTH)
+    assert error["rms_percent"] == pytest.approx(100 * error["rms_m"] / pipeline.ROBOT_LENGTH)
     assert 0.0 < error["rms_percent"] <= error["max_percent"] < 100.0
 
 

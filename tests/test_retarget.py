@@ -113,7 +113,7 @@ def test_default_reach_stays_inside_the_robot_limits():
     cc, n_clipped = to_modules_with_report(angles, offsets, 2, rest_length=REST_LENGTH, clip=True)
     assert n_clipped == 0
     length = cc[..., 0] / REST_LENGTH
-    assert 1.05 <= length.min() and length.max() <= 1.6  # measured: 1.077 to 1.533
+    assert 1.1 <= length.min() and length.max() <= 1.7  # measured: 1.156 to 1.644 (limit 1.8)
     assert cc[..., 2].max() <= MAX_BETA  # measured: 1.52 rad
     assert np.abs(np.diff(cc[..., 1], axis=0)).max() < 0.2  # alpha is continuous
 
