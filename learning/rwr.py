@@ -34,13 +34,25 @@ M.  PbDlib keeps the best 5, which suits G <= 2.  The regression of p on g needs
 samples than goal dims: P=6, G=3 (200 runs): M=5 fails 7, M=6 2, M=9 0; P=36, G=9 (the paper's
 sizes, 30 runs): M=5 fails 29, M=10 12, M=18 0 (median 5 iterations).  Default M = max(5, 2 G).
 
-Backtracking.  A regression step that lands far from the kept samples (extrapolation along a goal
+Step size.  A regression step that lands far from the kept samples (extrapolation along a goal
 direction the kept samples barely span, or nonlinearity) gives a poor sample that does not enter
 the best M; the search distribution is then unchanged and the search can repeat the same poor
-proposal forever (seen in 2/200 runs with M=6).  The step mu_p -> mean_p is therefore scaled by
-backtrack**n_miss, n_miss the number of consecutive regression-phase samples that missed the best
-M (reset to 0 when one enters).  With backtrack=0.5: P=6, G=3, M=6: 0/200 fail (slowest 47
-iterations); P=36, G=9, M=10: 3/30.  backtrack=1 is the paper's plain algorithm.
+proposal forever (seen in 2/200 runs with M=6).  The step mu_p -> mean_p is therefore scaled by a
+factor s in (0, 1], s = 1 at the start of the regression phase: a regression-phase sample that
+misses the best M multiplies s by ``backtrack``, one that enters multiplies it by ``recovery``
+(capped at 1).  The first rule alone (s back to 1 on every entry, as first written) made the
+physics search alternate: the full step missed, the halved one entered, the full one missed
+again.  With a recovery of backtrack**-0.5 the step settles where about 2 in 3 samples enter.
+A sample *enters* when its reward is above the worst of the best M kept so far; while fewer than
+M samples exist that is the worst of all of them (counting every early sample as an entry, as
+first written, let poor regression steps repeat unchecked while the kept set filled up).
+backtrack = recovery = 1 is the paper's plain algorithm.
+
+Trust region (``max_step``, default None = off).  The goal step g* - mu_g can be shortened to at
+most ``max_step`` standard deviations of the kept goals (Mahalanobis length under Sigma_gg^+),
+so the linear regression is only followed near its data.  Measured, it slows the search: here
+(P=36, G=9, M=18, 30 runs) max_step 2 fails 13/30 and 3 fails 0/30 with a median of 10
+iterations against 7 unlimited.
 
 Before ``n_initial`` samples have been told (the paper: 20 random policies), ``ask`` draws from
 N(initial_policy, initial covariance) instead.  Hard limits: ``feasible`` (policy -> bool) makes
@@ -56,7 +68,9 @@ import numpy as np
 
 PBDLIB_N_BEST = 5  # PbDlib demo_search01: keep the best 5 after sorting
 PINV_RCOND = 1e-10  # relative eigenvalue cutoff of the goal-block pseudo-inverse
-DEFAULT_BACKTRACK = 0.5  # regression step factor per consecutive miss (see module docstring)
+DEFAULT_BACKTRACK = 0.5  # regression step factor on a miss (see module docstring)
+DEFAULT_RECOVERY = DEFAULT_BACKTRACK**-0.5  # and on an entry, capped at a full step
+DEFAULT_MAX_STEP = None  # longest goal step in std of the kept goals; None: no limit
 
 
 def default_n_best(goal_dim: int) -> int:
@@ -124,7 +138,8 @@ class RWRSearch:
     n_initial : how many initial random policies ``ask`` draws before regressing (default 20).
     constraint : policy -> projected policy, applied to every policy returned by ``ask``.
     feasible : policy -> bool; ``ask`` redraws up to ``max_resample`` times while it is False.
-    backtrack : factor on the regression step per consecutive miss (default 0.5; 1 = plain).
+    backtrack : factor on the regression step after a miss (default 0.5; 1 = plain).
+    recovery : factor on it after an entry, capped at 1 (default backtrack**-0.5; 1 = plain).
     reward_fn : goal -> reward, used by ``tell`` when no reward is passed.
     seed : numpy.random.default_rng seed.
     """
@@ -143,6 +158,8 @@ class RWRSearch:
         feasible: Callable[[np.ndarray], bool] | None = None,
         max_resample: int = 20,
         backtrack: float = DEFAULT_BACKTRACK,
+        recovery: float | None = None,
+        max_step: float | None = DEFAULT_MAX_STEP,
         reward_fn: Callable[[np.ndarray], float] | None = None,
         seed: int | None = None,
     ) -> None:
@@ -170,7 +187,14 @@ class RWRSearch:
             raise ValueError(f"max_resample={max_resample!r}; must be an int >= 0")
         if not (0.0 < backtrack <= 1.0):
             raise ValueError(f"backtrack={backtrack!r}; allowed 0 < backtrack <= 1 (1 disables it)")
+        recovery = float(backtrack) ** -0.5 if recovery is None else recovery
+        if not (np.isfinite(recovery) and recovery >= 1.0):
+            raise ValueError(f"recovery={recovery!r}; allowed: a finite factor >= 1")
+        if max_step is not None and not (np.isfinite(max_step) and max_step > 0.0):
+            raise ValueError(f"max_step={max_step!r}; allowed: None or a finite value > 0")
+        self.max_step = None if max_step is None else float(max_step)
         self.backtrack = float(backtrack)
+        self.recovery = float(recovery)
         self.n_best = int(n_best)
         self.n_initial = int(n_initial)
         self.max_resample = int(max_resample)
@@ -191,7 +215,7 @@ class RWRSearch:
         self._policies = np.empty((0, n_policy))
         self._goals = np.empty((0, n_goal))
         self._rewards = np.empty(0)
-        self._misses = 0  # consecutive regression-phase samples that missed the best M
+        self._step_scale = 1.0  # s, the factor on the regression step (module docstring)
 
     # ------------------------------------------------------------------ sizes and records
     @property
@@ -251,8 +275,9 @@ class RWRSearch:
             raise ValueError(f"reward={reward:g}; rewards are weights and must be >= 0")
         if self.n_samples >= max(self.n_initial, 1):  # a regression-phase sample
             kept = np.sort(self._rewards)[-self.n_best :]
-            entered = kept.size < self.n_best or reward > kept[0]
-            self._misses = 0 if entered else self._misses + 1
+            entered = reward > kept[0]  # ranks above the worst kept (of all, while n < M)
+            factor = self.recovery if entered else self.backtrack
+            self._step_scale = min(1.0, self._step_scale * factor)
         self._policies = np.vstack([self._policies, policy])
         self._goals = np.vstack([self._goals, goal])
         self._rewards = np.append(self._rewards, reward)
@@ -277,9 +302,15 @@ class RWRSearch:
         s_gg = sigma[:n_goal, :n_goal]
         s_pg = sigma[n_goal:, :n_goal]
         s_pp = sigma[n_goal:, n_goal:]
-        gain = s_pg @ np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)  # S_pg S_gg^+
-        step = gain @ (self.desired_goal - mu[:n_goal])  # Sigma_pg Sigma_gg^+ (g* - mu_g)
-        mean = mu[n_goal:] + self.backtrack**self._misses * step  # conditional mean, backtracked
+        s_gg_pinv = np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)
+        gain = s_pg @ s_gg_pinv  # S_pg S_gg^+
+        goal_step = self.desired_goal - mu[:n_goal]
+        if self.max_step is not None:  # trust the linear regression only near its data
+            length = float(np.sqrt(max(goal_step @ s_gg_pinv @ goal_step, 0.0)))
+            if length > self.max_step:
+                goal_step = goal_step * (self.max_step / length)
+        step = gain @ goal_step  # Sigma_pg Sigma_gg^+ (g* - mu_g)
+        mean = mu[n_goal:] + self._step_scale * step  # conditional mean, step scaled by s
         cov = s_pp - gain @ s_pg.T  # conditional covariance (Schur complement)
         return mean, 0.5 * (cov + cov.T)
 
@@ -327,7 +358,9 @@ class RWRSearch:
             "n_initial": self.n_initial,
             "max_resample": self.max_resample,
             "backtrack": self.backtrack,
-            "n_misses": self._misses,
+            "recovery": self.recovery,
+            "max_step": self.max_step,
+            "step_scale": self._step_scale,
             "policies": self._policies.copy(),
             "goals": self._goals.copy(),
             "rewards": self._rewards.copy(),
@@ -356,11 +389,16 @@ class RWRSearch:
             feasible=feasible,
             max_resample=int(state["max_resample"]),
             backtrack=float(state["backtrack"]),
+            recovery=state.get("recovery", 1.0),
+            max_step=state.get("max_step"),
             reward_fn=reward_fn,
         )
         search._policies = np.array(state["policies"], dtype=float).reshape(-1, search.policy_dim)
         search._goals = np.array(state["goals"], dtype=float).reshape(-1, search.goal_dim)
         search._rewards = np.array(state["rewards"], dtype=float).reshape(-1)
-        search._misses = int(state["n_misses"])
+        if "step_scale" in state:
+            search._step_scale = float(state["step_scale"])
+        else:  # a checkpoint of the first rule: s = backtrack**n_miss, reset on an entry
+            search._step_scale = search.backtrack ** int(state["n_misses"])
         search.rng.bit_generator.state = state["rng_state"]
         return search

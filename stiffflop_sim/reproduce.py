@@ -70,7 +70,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is first imported (he
 
 import numpy as np  # noqa: E402
 
-from learning import pipeline  # noqa: E402
+from learning import pipeline, rwr  # noqa: E402
 from learning.rwr import RWRSearch  # noqa: E402
 
 from . import evaluate  # noqa: E402
@@ -270,6 +270,9 @@ def _settings(evaluator: evaluate._Evaluator) -> dict:
         "initial_spread": INITIAL_SPREAD,
         "sigma0": SIGMA0,
         "n_best": N_BEST,
+        "rwr_backtrack": rwr.DEFAULT_BACKTRACK,
+        "rwr_recovery": rwr.DEFAULT_RECOVERY,
+        "robot_length_m": pipeline.ROBOT_LENGTH,
         "dsgmr_kp": pipeline.KP,
         "channel_std": pipeline.CHANNEL_STD,
         "n_components": pipeline.N_COMPONENTS,
