@@ -85,7 +85,7 @@ BASE_PIVOT_WIDTH = 0.15  # arm index: the pivot is spread over the proximal arm 
 # Pre-processing.
 # m, arm length at t = 0 after rescaling: the octopus scaled to the robot.  All three goal tips
 # (t = 0.2, 0.5, 1) lie in the robot's pressure-feasible workspace for lengths in about
-# [0.1125, 0.124] m (scripts/goal_workspace.py); 0.118 m is the middle of that interval.
+# [0.113, 0.124] m (scripts/goal_workspace.py); 0.118 m is the middle of that interval.
 ROBOT_LENGTH = 0.118
 MIN_FRAMES, MIN_POINTS = 2, 3  # smallest recording: a movement of a bent chain
 CSV_COLUMNS = ("frame", "index", "x", "y", "z")
@@ -353,8 +353,8 @@ def preprocess(
        The default ``ROBOT_LENGTH`` = 0.118 m (2 modules of rest length L0 = 0.05 m, 18 %
        inflated) is the middle of the lengths for which the octopus tip at t = 0.2, 0.5 and
        1 lies in the pressure-feasible workspace of the robot (``scripts/goal_workspace.py``;
-       at 0.11 m the curled t = 0.2 pose is 4.8 mm outside it, at 0.128 m the extended
-       t = 1 pose 4.6 mm); the ~36 % elongation of the default reach keeps both modules
+       at 0.11 m the curled t = 0.2 pose is 1.9 mm outside it, at 0.13 m the extended
+       t = 1 pose 7.2 mm); the ~36 % elongation of the default reach keeps both modules
        inside [L0, 1.8 L0].
 
     Why the Cartesian points are fitted, not the angle/offset surfaces: the paper

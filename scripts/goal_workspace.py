@@ -36,7 +36,7 @@ from stiffflop_sim import model, workspace  # noqa: E402
 from stiffflop_sim.atomic import atomic_write  # noqa: E402
 from stiffflop_sim.controller import CCController  # noqa: E402
 
-DEFAULT_LENGTHS = (0.100, 0.105, 0.110, 0.1125, 0.115, 0.118, 0.120, 0.1225, 0.125, 0.130)
+DEFAULT_LENGTHS = (0.105, 0.110, 0.1125, 0.115, 0.118, 0.1225, 0.125, 0.130)
 
 
 def _plot(path: Path, rows: list[dict]) -> None:

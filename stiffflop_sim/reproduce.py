@@ -22,22 +22,27 @@ Search (``method="rwr"``), the paper's settings and the ones it leaves open
   runs, M = 18 stalled in 1-2 of 5 kinematic runs, M = 30 in 0-1).
 - a failed rollout (unstable physics) gets reward 0 and is told with the goal it aimed at.
 
-How the defaults were chosen (physics, 4 runs, 40 iterations; final mean tip distance over the
-three time points, mean over runs).  Current reach (imitation 24.4, 5.9, 3.3 mm, reward 0.453):
-spread/Sigma0 0.05/0.01 (the default): 7.2 mm, reward rose in 4/4 runs; 0.2/0.05: 9.4 mm, rose in
-2/4.  The earlier reach (base pivot in one link; imitation 15.4 mm) preferred the wide search:
-0.1/0.01 10.6 mm, 0.2/0.02 8.5 mm, 0.2/0.05 7.5 mm.  The kinematic setting prefers a narrow
-search (earlier reach, 0.03/0.002: 1.9 mm over 8 runs, 2/8 runs stall).
+Octopus-to-robot scaling: the octopus arm is rescaled to ``octopus.ROBOT_LENGTH`` = 0.118 m at
+t = 0, the middle of the lengths (about 0.113-0.124 m) for which all three goal tips lie in the
+pressure-feasible static workspace (``stiffflop_sim.workspace``, ``scripts/goal_workspace.py``).
+At the earlier 0.11 m the curled t = 0.2 pose (33 mm along the rest axis, 85 mm to the side) was
+1.9 mm outside it, and the 30-run mean final tip distance was 7.3 mm; at 0.118 m, same search,
+1.6 mm over 4 runs and 2.5 mm over 8.
 
-What limits the physics result: the t = 0.2 octopus tip (18.8, -82.6, 33.3) mm -- only 33 mm
-along the arm's rest axis but 85 mm to the side, the arm curled back -- lies outside the
-pressure-feasible workspace:
-bending a module that far needs chamber pressure that also elongates it, and the controller
-moves every such target to the nearest feasible one.  The closest static pose that the
-controller's feasibility projection allows puts the tip 3.1 mm from it (Nelder-Mead over both
-modules' [L, alpha, beta] from 6 starts; 3.3 mm on the earlier reach); the t = 0.5 and t = 1
-goals are reachable (0.0 mm).  The imitation's target there is 5.4 mm from the goal but is
-projected to a pose 20 mm away.
+How the defaults were chosen (physics, 8 runs, seed 0, 40 iterations, 0.118 m; mean over runs of
+the final mean tip distance over the three time points): spread/Sigma0 0.05/0.01 (the default)
+2.6 mm (2.3 mm after 70 iterations); 0.05/0.02 3.0 mm; 0.05/0.005 2.6 mm; 0.1/0.01 3.4 mm;
+M = 20 2.7 mm; reward bandwidth delta 200 /m 2.8 mm; a goal-step trust region
+(``RWRSearch(max_step=...)``) of 2 std 5.6 mm, of 4 std 2.6 mm.  The kinematic setting prefers
+a narrow search (earlier reach, 0.03/0.002: 1.9 mm over 8 runs, 2/8 runs stall).
+
+What limits the physics result is the search, not the workspace: most runs reach 0.3-1.5 mm,
+but some runs stall after the initial batch.  There the first regression step extrapolates the
+linear goal-to-policy model far beyond the 20 initial policies (8x their spread in the natural
+units), the proposals score below every initial one, and shrinking the step does not recover
+(seed 0's run 6 stays at its initial best, tip distances 12.2, 7.7, 2.3 mm, under most settings
+above).  Limiting the step (trust region) does not rescue them (6.5-6.7 mm) and slows the
+other runs.
 
 Baseline (``method="cma"``): CMA-ES (Hansen's ``cma``) on the same theta in normalised
 coordinates z = (theta - theta_demo) / scale, x0 = 0, sigma0 = INITIAL_SPREAD (so its initial
