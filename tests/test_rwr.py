@@ -190,3 +190,43 @@ def test_ask_without_samples_or_initial_policy_is_an_error():
     search = RWRSearch(desired_goal=np.zeros(3), sigma0_policy=np.full(6, 0.1), seed=0)
     with pytest.raises(ValueError, match="tell at least one sample"):
         search.ask()
+
+
+def test_a_sample_worse_than_all_kept_is_a_miss_even_while_the_kept_set_fills():
+    rng = np.random.default_rng(8)
+    search = RWRSearch(
+        desired_goal=np.ones(3), sigma0_policy=np.full(6, 0.01), n_best=20, n_initial=0, seed=0
+    )
+    for reward, policy in enumerate(rng.normal(size=(6, POLICY_DIM)), start=1):
+        search.tell(policy, policy[:GOAL_DIM], float(reward))  # each a new best: entries
+    assert search.state_dict()["step_scale"] == 1.0
+    search.tell(np.zeros(6), np.zeros(3), 0.5)  # below all six kept, though 7 < M = 20
+    assert search.state_dict()["step_scale"] == pytest.approx(0.5)
+    search.tell(np.ones(6), np.ones(3), 10.0)  # an entry grows the step by 0.5**-0.5 only
+    assert search.state_dict()["step_scale"] == pytest.approx(0.5**0.5)
+    search.tell(np.ones(6), np.ones(3), 11.0)
+    search.tell(np.ones(6), np.ones(3), 12.0)
+    assert search.state_dict()["step_scale"] == 1.0  # capped at a full step
+
+
+def test_max_step_limits_the_goal_step_of_the_regression():
+    rng = np.random.default_rng(9)
+    matrix, offset = rng.normal(size=(GOAL_DIM, POLICY_DIM)), rng.normal(size=GOAL_DIM)
+    policies = rng.normal(size=(12, POLICY_DIM))
+    means = {}
+    for max_step in (None, 1e9, 1e-9):
+        search = RWRSearch(
+            desired_goal=offset + 10.0,  # far outside the spread of the samples' goals
+            sigma0_policy=np.full(6, 0.01),
+            n_best=12,  # all samples kept: mu_p is their mean
+            n_initial=0,
+            max_step=max_step,
+            seed=0,
+        )
+        for policy in policies:
+            search.tell(policy, matrix @ policy + offset, 1.0)
+        means[max_step] = search.search_distribution()[0]
+    np.testing.assert_allclose(means[1e9], means[None], atol=1e-12)  # a loose limit: no change
+    np.testing.assert_allclose(means[1e-9], policies.mean(axis=0), atol=1e-6)  # no step at all
+    with pytest.raises(ValueError, match="max_step"):
+        RWRSearch(desired_goal=np.zeros(3), sigma0_policy=np.full(6, 0.01), max_step=0.0)
