@@ -74,6 +74,7 @@ __all__ = [
     "policy_to_cc",
     "policy_reproduction_error",
     "reproduction_error",
+    "scaled_reach",
 ]
 
 GOAL_TIMES = (0.2, 0.5, 1.0)  # paper: the reward compares the tips at t = 0.2, 0.5 and 1
@@ -195,6 +196,17 @@ def policy_to_cc(
     return decoder.cc(np.asarray(theta, dtype=float))
 
 
+def scaled_reach(robot_length: float = ROBOT_LENGTH) -> np.ndarray:
+    """The octopus reach, pre-processed and scaled to ``robot_length`` m: (N_T, N_S, 3) m."""
+    return octopus.preprocess(
+        octopus.generate_reach(),
+        n_s=N_S,
+        n_t=N_T,
+        degree=SMOOTHING_DEGREE,
+        robot_length=robot_length,
+    )
+
+
 def build_demonstration(
     *,
     n_components: int = N_COMPONENTS,
@@ -205,10 +217,7 @@ def build_demonstration(
     n_modules: int = N_MODULES,
 ) -> Demonstration:
     """Generate, pre-process and encode the octopus reach (module docstring, points 1-5)."""
-    raw = octopus.generate_reach()
-    points = octopus.preprocess(
-        raw, n_s=N_S, n_t=N_T, degree=SMOOTHING_DEGREE, robot_length=ROBOT_LENGTH
-    )
+    points = scaled_reach()
     angles, offsets = surfaces.to_surfaces(points)
     x = np.concatenate([angles, offsets[..., None]], axis=-1)  # [theta_z, theta_y, theta_x, dL]
     t = np.linspace(0.0, 1.0, x.shape[0])

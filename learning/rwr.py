@@ -389,16 +389,13 @@ class RWRSearch:
             feasible=feasible,
             max_resample=int(state["max_resample"]),
             backtrack=float(state["backtrack"]),
-            recovery=state.get("recovery", 1.0),
-            max_step=state.get("max_step"),
+            recovery=float(state["recovery"]),
+            max_step=state["max_step"],
             reward_fn=reward_fn,
         )
         search._policies = np.array(state["policies"], dtype=float).reshape(-1, search.policy_dim)
         search._goals = np.array(state["goals"], dtype=float).reshape(-1, search.goal_dim)
         search._rewards = np.array(state["rewards"], dtype=float).reshape(-1)
-        if "step_scale" in state:
-            search._step_scale = float(state["step_scale"])
-        else:  # a checkpoint of the first rule: s = backtrack**n_miss, reset on an entry
-            search._step_scale = search.backtrack ** int(state["n_misses"])
+        search._step_scale = float(state["step_scale"])
         search.rng.bit_generator.state = state["rng_state"]
         return search

@@ -89,22 +89,15 @@ def goal_reachability(controller, robot_lengths, *, extra_starts: bool = True) -
     "cc" (3, K, 3)}.  Starts: the retargeted demonstration at that goal time, plus (with
     ``extra_starts``) ``default_starts``.
     """
-    from learning import octopus, pipeline, retarget, surfaces
+    from learning import pipeline, retarget, surfaces
 
-    raw = octopus.generate_reach()
     t = np.linspace(0.0, 1.0, pipeline.N_T)
     nodes = [int(round(g * (pipeline.N_T - 1))) for g in pipeline.GOAL_TIMES]
     rest = float(np.mean(controller.map.rest_length))
     n_modules = controller.layout.n_modules
     rows = []
     for robot_length in robot_lengths:
-        points = octopus.preprocess(
-            raw,
-            n_s=pipeline.N_S,
-            n_t=pipeline.N_T,
-            degree=pipeline.SMOOTHING_DEGREE,
-            robot_length=float(robot_length),
-        )
+        points = pipeline.scaled_reach(float(robot_length))
         angles, offsets = surfaces.to_surfaces(points)
         cc_demo = retarget.to_modules(angles, offsets, n_modules, rest_length=rest, clip=True)
         goal = pipeline.goal_from_tip_path(points[:, -1], t).reshape(-1, 3)
