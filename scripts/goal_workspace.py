@@ -65,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    controller = CCController(model.load_model(model.SCENE_XML))
+    # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
+    controller = CCController(model.load_model(model.SCENE_XML), feasibility="module")
     start = time.perf_counter()
     rows = workspace.goal_reachability(controller, args.lengths)
     for row in rows:

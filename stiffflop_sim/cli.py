@@ -65,6 +65,13 @@ def _build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="infeasible targets are an error instead of being clipped",
     )
+    sim.add_argument(
+        "--feasibility",
+        choices=("tip", "module"),
+        default="tip",
+        help="how an infeasible target is moved: 'tip' keeps the tip nearest the requested one"
+        " (all modules jointly), 'module' moves each offending module alone (default: tip)",
+    )
     sim.add_argument("--model", default=None, help="scene.xml to use (default: committed model)")
     sim.add_argument(
         "--video",
@@ -143,6 +150,7 @@ def _cmd_simulate(args) -> int:
             cc,
             duration=args.duration,
             strict=args.strict,
+            feasibility=args.feasibility,
             model_file=model_path,
             settle=args.settle,
             progress=sys.stderr.isatty(),

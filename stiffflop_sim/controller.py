@@ -26,8 +26,17 @@ Everything that depends only on the reference is computed once in ``prepare``,
 so a control update is a handful of small matrix-vector products.
 
 Infeasible targets (outside L0 <= L <= 1.8 L0, beta <= 2 pi/3, or needing a
-pressure outside [0, p_max]) are moved to the nearest feasible target (in the
-metric |dL|^2 + (L0 |db|)^2) and counted; ``strict=True`` raises instead.
+pressure outside the allowed band) are moved to a feasible one and counted;
+``strict=True`` raises instead.  How they move is ``feasibility``:
+
+- ``"tip"`` (default): the modules of that sample move *jointly* to the feasible shape
+  whose CC tip is nearest the requested tip (Gauss-Newton on the linearised map and
+  kinematics, each step an exact box least squares in the pressures).  A tip that a
+  feasible shape reaches is kept: on the octopus imitation the largest tip shift of the
+  41 infeasible module targets drops from 11.5 mm to 0.02 mm, and the physics rollout's
+  tip distance at t = 0.2 from 14.5 to 5.0 mm (kinematics: 5.8 mm).
+- ``"module"``: each offending module alone moves to its nearest feasible target in
+  the metric |dL|^2 + (L0 |db|)^2, whatever that does to the tip (the first version).
 """
 
 from __future__ import annotations
@@ -38,12 +47,29 @@ import itertools
 import mujoco
 import numpy as np
 from scipy.interpolate import PchipInterpolator
+from scipy.optimize import lsq_linear
 
 from . import kinematics
 from .calibration import ChamberMap, load_or_identify
 from .robot import ArmLayout
 
-__all__ = ["ControllerGains", "Reference", "CCController", "InfeasibleTargetError"]
+__all__ = [
+    "FEASIBILITY_MODES",
+    "ControllerGains",
+    "Reference",
+    "CCController",
+    "InfeasibleTargetError",
+]
+
+
+FEASIBILITY_MODES = ("tip", "module")
+# The tip projection's residuals: TIP_WEIGHT * tip error (m) and the module metric (m) to the
+# requested target, so 1 mm of tip error weighs as 100 mm of module change: the metric only
+# picks among the shapes with (nearly) the same tip.  Measured: 10 left 0.26 mm of a
+# reachable tip unreached, 100 leaves 0.003 mm.
+TIP_WEIGHT = 100.0
+TIP_PROJECTION_ITERATIONS = 10
+TIP_PROJECTION_TOL = 1e-5  # m, Gauss-Newton stops when no module moves more
 
 
 class InfeasibleTargetError(ValueError):
@@ -160,8 +186,14 @@ class CCController:
         strict: bool = False,
         max_elongation: float = kinematics.MAX_ELONGATION,
         max_beta: float = kinematics.MAX_BETA,
+        feasibility: str = "tip",
     ):
         gains.validate()
+        if feasibility not in FEASIBILITY_MODES:
+            raise ValueError(
+                f"feasibility={feasibility!r}; allowed: {', '.join(map(repr, FEASIBILITY_MODES))}"
+            )
+        self.feasibility = feasibility
         self.model = model
         self.layout = ArmLayout(model)
         self.map = chamber_map if chamber_map is not None else load_or_identify(model)
@@ -242,9 +274,15 @@ class CCController:
         return float(np.linalg.eigvalsh(sym)[0])
 
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
-        """Clip targets (T, K, 3) to the workspace and to the pressure limits.
+        """Move targets (T, K, 3) into the workspace and the pressure limits.
 
-        Returns the feasible targets and the number of module targets that moved.
+        A target outside the kinematic limits is clipped to them; one that then needs a
+        chamber pressure outside the allowed band is projected (``feasibility``):
+        ``"tip"`` moves all modules of that sample jointly to the feasible shape whose tip
+        is nearest the requested tip (falling back to ``"module"`` if that fails);
+        ``"module"`` moves each offending module alone to its nearest feasible target in
+        the metric |dL|^2 + (L0 |db|)^2.  Returns the feasible targets and the number of
+        module targets that moved.
         """
         cc = np.array(cc, dtype=float)
         rest = self.map.rest_length
@@ -263,45 +301,123 @@ class CCController:
                 )
             clipped[..., 2] = np.minimum(clipped[..., 2], bend_cap)
             moved = moved + int(over.sum())
-        changed = np.zeros(cc.shape[:-1], dtype=bool)
-        if moved:
-            if self.strict:
-                kinematics.check_cc(
-                    cc,
-                    rest_length=rest,
-                    max_elongation=self.max_elongation,
-                    max_beta=self.max_beta,
-                )
-            changed |= np.any(np.abs(clipped - cc) > 1e-12, axis=-1)
+        if moved and self.strict:
+            kinematics.check_cc(
+                cc, rest_length=rest, max_elongation=self.max_elongation, max_beta=self.max_beta
+            )
         lo, hi = self._pressure_bounds()
+        warm = None  # the previous sample's joint projection: a close start for this one
         for n in range(cc.shape[0]):
-            # gravity depends on the shape, so project, re-evaluate gravity, and repeat
-            for _ in range(4):
-                p_grav = (
-                    self.gravity_pressures(clipped[n])
-                    if self.gains.gravity_feedforward
-                    else np.zeros_like(lo)
+            bad = self._outside_bounds(clipped[n], lo, hi)
+            if not bad.any():
+                warm = None
+                continue
+            if self.strict:
+                i = int(np.flatnonzero(bad)[0])
+                pressures = self._pressures(clipped[n])[i]
+                raise InfeasibleTargetError(
+                    f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
+                    f"pressures {np.round(pressures / 1e3, 2).tolist()} kPa, outside the"
+                    f" allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
                 )
-                bending = kinematics.bending_vector(clipped[n])
-                pressures = self.map.pressures(bending) + p_grav
-                bad = np.any((pressures < lo - 1e-6) | (pressures > hi + 1e-6), axis=-1)
-                if not bad.any():
-                    break
-                if self.strict:
-                    i = int(np.flatnonzero(bad)[0])
-                    raise InfeasibleTargetError(
-                        f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
-                        f"pressures {np.round(pressures[i] / 1e3, 2).tolist()} kPa, outside the"
-                        f" allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
-                    )
-                for i in np.flatnonzero(bad):
-                    # aim 1 Pa inside the bounds so the re-linearised check passes
-                    bending[i] = self._project_module(
-                        i, bending[i], p_grav[i], lo[i] + 1.0, hi[i] - 1.0
-                    )
-                    changed[n, i] = True
-                clipped[n] = kinematics.cc_from_bending_vector(bending)
+            joint = None
+            if self.feasibility == "tip":
+                joint = self._keep_tip(cc[n], clipped[n] if warm is None else warm, lo, hi)
+            warm = joint
+            clipped[n] = self._project_modules(clipped[n], lo, hi) if joint is None else joint
+        # compare bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
+        difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
+        changed = np.any(np.abs(difference) > 1e-12, axis=-1)
         return clipped, int(changed.sum())
+
+    def _pressures(self, cc_n: np.ndarray) -> np.ndarray:
+        """Feed-forward chamber pressures (K, 3) that hold shape ``cc_n`` (K, 3) statically."""
+        bending = kinematics.bending_vector(cc_n)
+        if not self.gains.gravity_feedforward:
+            return self.map.pressures(bending)
+        return self.map.pressures(bending) + self.gravity_pressures(cc_n)
+
+    def _outside_bounds(self, cc_n: np.ndarray, lo, hi, tol: float = 1e-6) -> np.ndarray:
+        """Per module (K,): does holding ``cc_n`` need a pressure outside [lo, hi] (+- tol Pa)?"""
+        pressures = self._pressures(cc_n)
+        return np.any((pressures < lo - tol) | (pressures > hi + tol), axis=-1)
+
+    def _project_modules(self, cc_n: np.ndarray, lo, hi) -> np.ndarray:
+        """``feasibility="module"``: each offending module to its nearest feasible target."""
+        clipped = cc_n.copy()
+        # gravity depends on the shape, so project, re-evaluate gravity, and repeat
+        for _ in range(4):
+            p_grav = (
+                self.gravity_pressures(clipped)
+                if self.gains.gravity_feedforward
+                else np.zeros_like(lo)
+            )
+            bending = kinematics.bending_vector(clipped)
+            pressures = self.map.pressures(bending) + p_grav
+            bad = np.any((pressures < lo - 1e-6) | (pressures > hi + 1e-6), axis=-1)
+            if not bad.any():
+                break
+            for i in np.flatnonzero(bad):
+                # aim 1 Pa inside the bounds so the re-linearised check passes
+                bending[i] = self._project_module(
+                    i, bending[i], p_grav[i], lo[i] + 1.0, hi[i] - 1.0
+                )
+            clipped = kinematics.cc_from_bending_vector(bending)
+        return clipped
+
+    def _keep_tip(self, target: np.ndarray, start: np.ndarray, lo, hi) -> np.ndarray | None:
+        """``feasibility="tip"``: feasible targets (K, 3) for all modules jointly whose tip is
+        nearest the tip of ``target`` (K, 3).  Gauss-Newton from ``start`` on the linearised
+        chamber map and tip kinematics, each step an exact box least squares in the
+        pressures; residuals TIP_WEIGHT (y - y_target) and the module metric of
+        ``_project_module`` to the clipped target (which picks the shape among those with
+        the same tip).  None if the result still needs a pressure outside [lo, hi]."""
+        k = start.shape[0]
+        rest = self.map.rest_length
+        metric = np.column_stack([np.ones(k), rest, rest]).ravel()  # |dL|, L0 |db| per module
+        goal_tip = kinematics.tip_pose(target)[0]
+        s_target = kinematics.bending_vector(
+            kinematics.clip_cc(
+                target,
+                rest_length=rest,
+                max_elongation=self.max_elongation,
+                max_beta=self.max_beta,
+            )[0]
+        ).ravel()
+        current = kinematics.bending_vector(start)
+        box = ((lo + 1.0).ravel(), (hi - 1.0).ravel())  # 1 Pa inside, as _project_module
+        inv = np.zeros((3 * k, 3 * k))  # ds/dp, block diagonal
+        moved = np.inf
+        for _ in range(TIP_PROJECTION_ITERATIONS):
+            cc_now = kinematics.cc_from_bending_vector(current)
+            p0 = self._pressures(cc_now).ravel()
+            if moved < TIP_PROJECTION_TOL and np.all((p0 >= lo.ravel()) & (p0 <= hi.ravel())):
+                break  # converged, and the linearisation error left no pressure outside
+            for i, block in enumerate(np.linalg.inv(self.map.pressure_jacobian(current))):
+                inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = block
+            jac = kinematics.tip_jacobian(cc_now) @ inv  # d tip / dp
+            tip_now = kinematics.tip_pose(cc_now)[0]
+            # s = current + inv (x - p0); residuals w (y - y_target), metric (s - s_target)
+            a_mat = np.vstack([TIP_WEIGHT * jac, metric[:, None] * inv])
+            b_vec = np.concatenate(
+                [
+                    TIP_WEIGHT * (goal_tip - tip_now + jac @ p0),
+                    metric * (s_target - current.ravel() + inv @ p0),
+                ]
+            )
+            x = lsq_linear(a_mat, b_vec, bounds=box, method="bvls").x
+            step = (inv @ (x - p0)).reshape(k, 3)
+            current = current + step
+            moved = float(np.max(np.abs(step.ravel() * metric)))
+        result = kinematics.cc_from_bending_vector(current)
+        limited, _ = kinematics.clip_cc(
+            result, rest_length=rest, max_elongation=self.max_elongation, max_beta=self.max_beta
+        )
+        bend_cap = self.map.max_bend * (1.0 - self.gains.pressure_margin)
+        limited[:, 2] = np.minimum(limited[:, 2], bend_cap)
+        if self._outside_bounds(limited, lo, hi).any():
+            return None
+        return limited
 
     def _project_module(self, i, bending, p_extra, lo, hi) -> np.ndarray:
         rest = self.map.rest_length[i]

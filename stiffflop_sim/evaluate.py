@@ -138,8 +138,11 @@ class PhysicsEvaluator(_Evaluator):
     """Controlled MuJoCo rollout; the achieved goal is the measured tip (base frame).
 
     ``model_path`` defaults to the committed scene; ``timestep`` overrides the model's
-    (tests use a too-large one to provoke divergence).  The model and the ``CCController`` are
-    built once per process by ``setup`` (lazily on the first ``evaluate``).
+    (tests use a too-large one to provoke divergence); ``feasibility`` is the controller's
+    projection of infeasible targets (``CCController.make_feasible``: ``"tip"`` keeps the
+    requested tip where a feasible shape reaches it, ``"module"`` moves each module alone).
+    The model and the ``CCController`` are built once per process by ``setup`` (lazily on
+    the first ``evaluate``).
     """
 
     name = "physics"
@@ -153,13 +156,17 @@ class PhysicsEvaluator(_Evaluator):
         settle: float = SETTLE,
         model_path=None,
         timestep: float | None = None,
+        feasibility: str = "tip",
     ):
         super().__init__(desired_goal, delta=delta, motion_duration=motion_duration)
         if not (np.isfinite(settle) and settle >= 0):
             raise ValueError(f"settle={settle!r} s must be finite and >= 0")
         if timestep is not None and not (np.isfinite(timestep) and timestep > 0):
             raise ValueError(f"timestep={timestep!r} s must be finite and > 0")
+        if feasibility not in ("tip", "module"):
+            raise ValueError(f"feasibility={feasibility!r}; allowed: 'tip', 'module'")
         self.settle = float(settle)
+        self.feasibility = feasibility
         self.model_path = None if model_path is None else str(model_path)
         self.timestep = timestep
         self._model = None
@@ -176,6 +183,7 @@ class PhysicsEvaluator(_Evaluator):
             "settle_s": self.settle,
             "model_path": self.model_path,
             "timestep_s": self.timestep,
+            "feasibility": self.feasibility,
         }
 
     def setup(self) -> None:
@@ -188,7 +196,7 @@ class PhysicsEvaluator(_Evaluator):
         self._model = model_module.load_model(path)
         if self.timestep is not None:
             self._model.opt.timestep = self.timestep
-        self._controller = CCController(self._model)
+        self._controller = CCController(self._model, feasibility=self.feasibility)
 
     def run(self, cc: np.ndarray, t: np.ndarray):
         """The raw ``RunRecord`` of the rollout (raises what ``run_trajectory`` raises)."""

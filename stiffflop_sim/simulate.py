@@ -225,6 +225,7 @@ def run_trajectory(
     controller: CCController | None = None,
     gains: ControllerGains | None = None,
     strict: bool = False,
+    feasibility: str = "tip",
     model_file: str | pathlib.Path | None = None,
     keyframe: str | None = "home",
     settle: float = 0.0,
@@ -237,13 +238,16 @@ def run_trajectory(
     (minimum jerk); ``tip_target`` records that blended reference. With ``settle``
     > 0 the arm is first brought to the trajectory's first target and held there
     for that long, unrecorded, and the record starts (time 0, ``qpos0``/``qvel0``)
-    from that settled state.
+    from that settled state.  ``strict`` and ``feasibility`` (how infeasible targets are
+    moved, ``CCController.make_feasible``) apply when no ``controller`` is given.
     """
     if not (np.isfinite(settle) and settle >= 0):
         raise ValueError(f"settle={settle} s must be finite and >= 0")
     if duration is not None and not (np.isfinite(duration) and duration >= 0):
         raise ValueError(f"duration={duration} s must be finite and >= 0")
-    ctl = controller or CCController(model, gains=gains or ControllerGains(), strict=strict)
+    ctl = controller or CCController(
+        model, gains=gains or ControllerGains(), strict=strict, feasibility=feasibility
+    )
     ctl.reset()
     layout = ctl.layout
     span = float(np.asarray(t)[-1] - np.asarray(t)[0]) if np.size(t) > 1 else 0.0

@@ -84,7 +84,21 @@ def test_strict_rejects_an_infeasible_target(tmp_path):
     assert out.returncode == 2 and "kPa" in out.stderr and "Traceback" not in out.stderr
     loose = run_cli("simulate", str(traj), "--duration", "0.1", "--out", str(tmp_path / "run"))
     assert loose.returncode == 0
-    assert json.loads((tmp_path / "run" / "summary.json").read_text())["n_clipped_targets"] == 1
+    # the default projection moves both modules jointly to keep the tip; per module, only one
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["n_clipped_targets"] == 2
+    per_module = run_cli(
+        "simulate",
+        str(traj),
+        "--duration",
+        "0.1",
+        "--feasibility",
+        "module",
+        "--out",
+        str(tmp_path / "run_module"),
+    )
+    assert per_module.returncode == 0
+    summary = json.loads((tmp_path / "run_module" / "summary.json").read_text())
+    assert summary["n_clipped_targets"] == 1
 
 
 def test_model_files_are_current():

@@ -67,26 +67,63 @@ def test_load_or_identify_uses_the_committed_file_without_simulating(scene, monk
     assert cmap.fingerprint == model_fingerprint(scene)
 
 
-def test_infeasible_targets_are_clipped_and_counted(controller):
-    cc = np.array(
-        [
-            [[0.052, 0.0, 0.8], [0.06, 0.0, 0.2]],  # beta=0.8 at L=1.04 L0: needs negative pressure
-            [[0.12, 0.0, 0.2], [0.06, 0.0, 3.0]],  # L > 1.8 L0 and beta > 2 pi/3
-            [[0.07, 0.3, 0.4], [0.07, 0.3, 0.4]],  # feasible
-        ]
-    )
-    feasible, n = controller.make_feasible(cc)
-    assert n == 3
-    np.testing.assert_allclose(feasible[2], cc[2])
-    rest = controller.map.rest_length[:, None]
+INFEASIBLE_CC = np.array(
+    [
+        [[0.052, 0.0, 0.8], [0.06, 0.0, 0.2]],  # beta=0.8 at L=1.04 L0: needs negative pressure
+        [[0.12, 0.0, 0.2], [0.06, 0.0, 3.0]],  # L > 1.8 L0 and beta > 2 pi/3
+        [[0.07, 0.3, 0.4], [0.07, 0.3, 0.4]],  # feasible
+    ]
+)
+
+
+@pytest.fixture(scope="module")
+def module_controller(scene):
+    return CCController(scene, feasibility="module")
+
+
+def _assert_feasible(ctl, feasible):
+    rest = ctl.map.rest_length[:, None]
+    assert np.all(feasible[..., 0] >= rest.T - 1e-12)
     assert np.all(feasible[..., 0] <= 1.8 * rest.T + 1e-12)
     assert np.all(feasible[..., 2] <= 2 * np.pi / 3 + 1e-12)
-    lo, hi = controller._pressure_bounds()
+    lo, hi = ctl._pressure_bounds()
     for row in feasible:
-        p = controller.map.pressures(kinematics.bending_vector(row)) + controller.gravity_pressures(
-            row
-        )
+        p = ctl.map.pressures(kinematics.bending_vector(row)) + ctl.gravity_pressures(row)
         assert np.all(p >= lo - 1e-6) and np.all(p <= hi + 1e-6)
+
+
+@pytest.mark.parametrize("mode", ["tip", "module"])
+def test_infeasible_targets_are_made_feasible_and_counted(
+    scene, controller, module_controller, mode
+):
+    ctl = controller if mode == "tip" else module_controller
+    assert ctl.feasibility == mode
+    feasible, n = ctl.make_feasible(INFEASIBLE_CC)
+    np.testing.assert_allclose(feasible[2], INFEASIBLE_CC[2])  # a feasible target is kept
+    _assert_feasible(ctl, feasible)
+    moved = np.any(np.abs(feasible - INFEASIBLE_CC) > 1e-12, axis=-1)
+    assert n == moved.sum()
+    # per module, only the offending modules move; jointly, the first row's second one too
+    assert moved.tolist() == [[True, mode == "tip"], [True, True], [False, False]]
+
+
+def test_the_tip_projection_keeps_the_tip_nearer_than_the_module_projection(
+    controller, module_controller
+):
+    wanted = kinematics.tip_pose(INFEASIBLE_CC[:2])[0]
+    by_tip = kinematics.tip_pose(controller.make_feasible(INFEASIBLE_CC[:2])[0])[0]
+    by_module = kinematics.tip_pose(module_controller.make_feasible(INFEASIBLE_CC[:2])[0])[0]
+    err_tip = np.linalg.norm(by_tip - wanted, axis=-1)
+    err_module = np.linalg.norm(by_module - wanted, axis=-1)
+    assert np.all(err_module > 2 * err_tip)  # measured: 15.4 / 15.5 mm against 7.2 / 0.03 mm
+    # the second row's tip is reachable (a feasible pose within 0.05 mm proves it); the joint
+    # projection keeps it, the per-module one moves it by 15 mm
+    assert err_tip[1] < 5e-5
+
+
+def test_unknown_feasibility_mode_is_a_clear_error(scene):
+    with pytest.raises(ValueError, match=r"feasibility='nearest'.*'tip', 'module'"):
+        CCController(scene, feasibility="nearest")
 
 
 def test_strict_mode_raises_on_infeasible_target(scene):

@@ -106,6 +106,31 @@ def test_physics_evaluator_turns_divergence_into_a_failed_rollout():
     assert np.all(np.isfinite(rollout.goal))  # the goal it aimed at, for the search
 
 
+def test_the_tip_projection_makes_the_physics_imitation_follow_its_kinematics():
+    """The imitation asks for 41 pressure-infeasible module targets (the curled start).
+    Projected per module they shift the tip by up to 11.5 mm and the physics tip at t = 0.2
+    misses the octopus by 14.5 mm; projected jointly to keep the tip, it is within 1 mm of
+    the CC kinematics' 5.8 mm (measured 5.0 mm)."""
+    from learning import pipeline
+
+    demo = pipeline.default_demonstration()
+    kinematic = evaluate.evaluate_policy(
+        demo.policy, demo.decoder, evaluate.KinematicEvaluator(demo.goal)
+    )
+    by_tip, by_module = (
+        evaluate.evaluate_policy(
+            demo.policy, demo.decoder, evaluate.PhysicsEvaluator(demo.goal, feasibility=mode)
+        )
+        for mode in ("tip", "module")
+    )
+    assert by_tip.ok and by_module.ok
+    gap_tip = np.abs(by_tip.distances - kinematic.distances)
+    gap_module = np.abs(by_module.distances - kinematic.distances)
+    assert np.all(gap_tip < 1e-3)  # m, at every goal time
+    assert gap_module[0] > 5e-3
+    assert by_tip.reward > by_module.reward
+
+
 def test_unstable_rollouts_get_reward_zero_and_the_search_continues(tmp_path, monkeypatch):
     calls = {"n": 0}
 

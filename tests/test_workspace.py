@@ -12,7 +12,8 @@ from stiffflop_sim.controller import CCController
 
 @pytest.fixture(scope="module")
 def controller() -> CCController:
-    return CCController(model.load_model(model.SCENE_XML))
+    # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
+    return CCController(model.load_model(model.SCENE_XML), feasibility="module")
 
 
 def test_a_tip_of_a_feasible_pose_is_found_again(controller):
