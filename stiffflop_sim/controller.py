@@ -132,7 +132,7 @@ class Reference:
     gain: np.ndarray  # (M, K, 3, 3) dp/ds
     gain_inv: np.ndarray  # (M, K, 3, 3) ds/dp
     tip_pinv: np.ndarray  # (M, K, 3, 3) damped J^+ split per module
-    n_clipped: int  # module targets moved to the nearest feasible one
+    n_clipped: int  # module targets moved to a feasible one (``make_feasible``)
     interpolant: PchipInterpolator  # bending vectors of the trajectory vs time
     ramp_offset: np.ndarray | None = None  # (K, 3) start state minus first target
     ramp_time: float = 0.0  # s

@@ -60,7 +60,7 @@ TAIL = 0.01  # s simulated past T_motion so the tip at t = 1 is interpolated, no
 class Rollout:
     """Outcome of one policy: achieved goal (9,) m, tip_path (n_t, 3) m on the t grid,
     distances (3,) m to the octopus goal, reward, ok, message, n_clipped (module targets the
-    controller moved to the nearest pressure-feasible one)."""
+    controller moved to a pressure-feasible one, ``CCController.make_feasible``)."""
 
     ok: bool
     reward: float

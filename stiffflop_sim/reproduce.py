@@ -29,20 +29,28 @@ At the earlier 0.11 m the curled t = 0.2 pose (33 mm along the rest axis, 85 mm 
 1.9 mm outside it, and the 30-run mean final tip distance was 7.3 mm; at 0.118 m, same search,
 1.6 mm over 4 runs and 2.5 mm over 8.
 
-How the defaults were chosen (physics, 8 runs, seed 0, 40 iterations, 0.118 m; mean over runs of
-the final mean tip distance over the three time points): spread/Sigma0 0.05/0.01 (the default)
-2.6 mm (2.3 mm after 70 iterations); 0.05/0.02 3.0 mm; 0.05/0.005 2.6 mm; 0.1/0.01 3.4 mm;
-M = 20 2.7 mm; reward bandwidth delta 200 /m 2.8 mm; a goal-step trust region
-(``RWRSearch(max_step=...)``) of 2 std 5.6 mm, of 4 std 2.6 mm.  The kinematic setting prefers
-a narrow search (earlier reach, 0.03/0.002: 1.9 mm over 8 runs, 2/8 runs stall).
+What limited the physics result was the controller, not the search.  The imitation asks for
+41 pressure-infeasible module targets (the curled start, t < 0.4).  The controller first moved
+each offending module alone to its nearest feasible target (``CCController(feasibility=
+"module")``), which shifted the tip by up to 11.5 mm: the physics tip at t = 0.2 missed the
+octopus by 14.5 mm where the CC kinematics of the same trajectory miss by 5.8 mm.  The goal map
+the search saw was flat along saturated chambers and kinked where they saturate, the linear
+goal-to-policy regression extrapolated far beyond the initial policies, and some runs stalled
+(30 runs, 80 iterations: mean final tip distance 2.23 mm, 18 of 30 runs within 20 iterations).
+The controller now moves all modules of such a sample jointly to the feasible shape whose tip is
+nearest the requested tip (``feasibility="tip"``, the default): the physics imitation starts at
+5.0, 6.3, 3.4 mm (kinematics 5.8, 6.2, 3.6 mm) and the search sees nearly the kinematic
+landscape.
 
-What limits the physics result is the search, not the workspace: most runs reach 0.3-1.5 mm,
-but some runs stall after the initial batch.  There the first regression step extrapolates the
-linear goal-to-policy model far beyond the 20 initial policies (8x their spread in the natural
-units), the proposals score below every initial one, and shrinking the step does not recover
-(seed 0's run 6 stays at its initial best, tip distances 12.2, 7.7, 2.3 mm, under most settings
-above).  Limiting the step (trust region) does not rescue them (6.5-6.7 mm) and slows the
-other runs.
+How the defaults were chosen (physics, tip projection, 16 runs, seed 0, 40 iterations; mean over
+runs of the final mean tip distance over the three time points; runs reaching 90 % of their
+final reward within 20 iterations): spread/Sigma0 0.05/0.01 (the earlier default) 0.71 mm,
+13/16 (0.41 mm, 12/16 after 80 iterations); 0.03/0.005 (the default) 0.59 mm, 14/16;
+0.03/0.002 0.55 mm, 13/16; 0.03/0.005 with M = 20 0.98 mm, 5 runs stalled.  In all of them the
+same two runs (runs 3 and 12 of seed 0) stop at 1.5-3 mm.  Before the tip projection (8 runs,
+0.05/0.01 2.6 mm): 0.05/0.02 3.0 mm; 0.05/0.005 2.6 mm; 0.1/0.01 3.4 mm; M = 20 2.7 mm; delta
+200 /m 2.8 mm; a goal-step trust region (``RWRSearch(max_step=...)``) of 2 std 5.6 mm, of
+4 std 2.6 mm.
 
 Baseline (``method="cma"``): CMA-ES (Hansen's ``cma``) on the same theta in normalised
 coordinates z = (theta - theta_demo) / scale, x0 = 0, sigma0 = INITIAL_SPREAD (so its initial
@@ -94,12 +102,12 @@ __all__ = [
 ]
 
 # The paper converges after 10-20 iterations (kinematic rollouts).  On physics rollouts the reward
-# still rises after 40: over 30 seeded runs the mean final tip distance is 2.92 mm at 40
-# iterations and 2.23 mm at 80.
+# still rises after 40 (16 runs: mean final tip distance 0.71 mm at 40 iterations, 0.41 mm at
+# 80, with the earlier spread 0.05 / Sigma0 0.01).
 DEFAULT_ITERATIONS = 80
 N_INITIAL = 20  # paper: 20 random initial policies
-INITIAL_SPREAD = 0.05  # std of the initial policies, in units of each dimension's natural scale
-SIGMA0 = 0.01  # minimal exploration std, same units
+INITIAL_SPREAD = 0.03  # std of the initial policies, in units of each dimension's natural scale
+SIGMA0 = 0.005  # minimal exploration std, same units
 N_BEST = 30  # M, best samples kept by the importance sampling of eq. (5)
 METHODS = ("rwr", "cma", "both")
 EVALUATORS = ("physics", "kinematic")
