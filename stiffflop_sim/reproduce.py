@@ -40,17 +40,22 @@ goal-to-policy regression extrapolated far beyond the initial policies, and some
 The controller now moves all modules of such a sample jointly to the feasible shape whose tip is
 nearest the requested tip (``feasibility="tip"``, the default): the physics imitation starts at
 5.0, 6.3, 3.4 mm (kinematics 5.8, 6.2, 3.6 mm) and the search sees nearly the kinematic
-landscape.
+landscape: over 30 runs of 80 iterations the mean final tip distance is 0.26 mm (kinematic
+rollouts: 0.30 mm), and the worst run ends at 1.2 mm.
 
 How the defaults were chosen (physics, tip projection, 16 runs, seed 0, 40 iterations; mean over
 runs of the final mean tip distance over the three time points; runs reaching 90 % of their
 final reward within 20 iterations): spread/Sigma0 0.05/0.01 (the earlier default) 0.71 mm,
 13/16 (0.41 mm, 12/16 after 80 iterations); 0.03/0.005 (the default) 0.59 mm, 14/16;
 0.03/0.002 0.55 mm, 13/16; 0.03/0.005 with M = 20 0.98 mm, 5 runs stalled.  In all of them the
-same two runs (runs 3 and 12 of seed 0) stop at 1.5-3 mm.  Before the tip projection (8 runs,
-0.05/0.01 2.6 mm): 0.05/0.02 3.0 mm; 0.05/0.005 2.6 mm; 0.1/0.01 3.4 mm; M = 20 2.7 mm; delta
-200 /m 2.8 mm; a goal-step trust region (``RWRSearch(max_step=...)``) of 2 std 5.6 mm, of
-4 std 2.6 mm.
+same two runs (runs 3 and 12 of seed 0) are still at 1.5-3 mm after 40 iterations (0.87 and
+0.95 mm after 80, with the default).  What is left slow: 7 of 30 runs are at 1.6-3.8 mm after
+iteration 20 and keep improving (to 0.1-1.2 mm), so they reach 90 % of their 80-iteration reward
+later than iteration 20, though the mean reward curve does so at iteration 9.
+
+Before the tip projection (8 runs, 0.05/0.01 2.6 mm): 0.05/0.02 3.0 mm; 0.05/0.005 2.6 mm;
+0.1/0.01 3.4 mm; M = 20 2.7 mm; delta 200 /m 2.8 mm; a goal-step trust region
+(``RWRSearch(max_step=...)``) of 2 std 5.6 mm, of 4 std 2.6 mm.
 
 Baseline (``method="cma"``): CMA-ES (Hansen's ``cma``) on the same theta in normalised
 coordinates z = (theta - theta_demo) / scale, x0 = 0, sigma0 = INITIAL_SPREAD (so its initial
@@ -102,8 +107,8 @@ __all__ = [
 ]
 
 # The paper converges after 10-20 iterations (kinematic rollouts).  On physics rollouts the reward
-# still rises after 40 (16 runs: mean final tip distance 0.71 mm at 40 iterations, 0.41 mm at
-# 80, with the earlier spread 0.05 / Sigma0 0.01).
+# still rises after 40: over 30 seeded runs the mean final tip distance is 0.59 mm at 40
+# iterations and 0.26 mm at 80.
 DEFAULT_ITERATIONS = 80
 N_INITIAL = 20  # paper: 20 random initial policies
 INITIAL_SPREAD = 0.03  # std of the initial policies, in units of each dimension's natural scale

@@ -94,6 +94,17 @@ def test_physics_run_writes_every_output_with_finite_numbers(tmp_path, monkeypat
     assert cc.shape == (t.size, 2, 3) and t[-1] == pytest.approx(evaluate.T_MOTION)
     with np.load(tmp_path / "policy.npz") as blob:
         assert blob["policy"].shape == (36,) and blob["goal"].shape == (9,)
+        achieved = blob["achieved_goal"]
+    # `stiffflop simulate policy.npz --settle 0.3 --duration 2.01` replays it to the same tips
+    from learning import pipeline
+    from stiffflop_sim import model
+
+    record = simulate.run_trajectory(
+        model.load_model(), t, cc, settle=evaluate.SETTLE, duration=evaluate.T_MOTION + 0.01
+    )
+    times = evaluate.T_MOTION * np.asarray(pipeline.GOAL_TIMES)
+    tips = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)
+    np.testing.assert_allclose(tips.ravel(), achieved, atol=1e-6)
 
 
 def test_physics_evaluator_turns_divergence_into_a_failed_rollout():
