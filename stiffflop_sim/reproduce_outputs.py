@@ -98,6 +98,7 @@ def _method_summary(run_reports: list[dict], imitation_reward: float) -> dict:
     finals = np.array([r["final"]["reward"] for r in run_reports])
     mean_mm = np.array([r["final"]["mean_distance_mm"] for r in run_reports])
     conv = np.array([r["convergence_iteration"] for r in run_reports])
+    curves = np.array([[it["reward"] for it in r["iterations"]] for r in run_reports])
     return {
         "reward_rose_in_every_run": bool(np.all(finals > imitation_reward)),
         "final_reward_mean": float(finals.mean()),
@@ -106,6 +107,8 @@ def _method_summary(run_reports: list[dict], imitation_reward: float) -> dict:
         "final_mean_distance_mm_worst": float(mean_mm.max()),
         "convergence_iterations": conv.tolist(),
         "fraction_converged_within_20": float(np.mean(conv <= 20)),
+        # the paper's reading of its Fig. 13: the mean best-so-far curve across runs
+        "mean_curve_convergence_iteration": convergence_iteration(curves.mean(axis=0)),
         "n_failed_rollouts": int(sum(r["n_failed_rollouts"] for r in run_reports)),
     }
 
@@ -167,7 +170,8 @@ def summary_text(report: dict) -> str:
         lines.append(
             f"{name}: final reward {s['final_reward_mean']:.3f} +- {s['final_reward_std']:.3f}, "
             f"mean tip distance {s['final_mean_distance_mm_mean']:.2f} mm, 90 % of final by "
-            f"iteration {s['convergence_iterations']}"
+            f"iteration {s['convergence_iterations']} (mean curve: "
+            f"{s['mean_curve_convergence_iteration']})"
         )
     lines.append(
         f"{report['rollouts']} rollouts in {report['wall_time_s']:.1f} s "

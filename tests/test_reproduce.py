@@ -46,6 +46,11 @@ def test_report_holds_every_iteration_of_every_run(uninterrupted):
             rewards = [it["reward"] for it in run["iterations"]]
             assert rewards == sorted(rewards)  # best so far
             assert len(run["iterations"][-1]["distances_mm"]) == 3
+        mean_curve = np.mean([[it["reward"] for it in r["iterations"]] for r in runs], axis=0)
+        expected = int(np.argmax(mean_curve >= 0.9 * mean_curve[-1]))
+        assert uninterrupted["methods"][name]["summary"]["mean_curve_convergence_iteration"] == (
+            expected
+        )
 
 
 def test_resume_with_more_iterations_equals_an_uninterrupted_run(uninterrupted, tmp_path):
