@@ -165,7 +165,8 @@ def _cmd_simulate(args) -> int:
     print(
         f"wrote {out}/run.npz: {s['n_steps']} steps, tip error rms {s['tip_error_mm']['rms']:.3f}"
         f" mm, max {s['tip_error_mm']['max']:.3f} mm, final {s['tip_error_mm']['final']:.3f} mm,"
-        f" clipped targets {s['n_clipped_targets']}, {s['real_time_factor']:.1f}x real time"
+        f" clipped targets {s['n_clipped_targets']} (tip moved by up to"
+        f" {s['projection_tip_shift_mm']:.2f} mm), {s['real_time_factor']:.1f}x real time"
     )
     if args.video:
         video = pathlib.Path(args.video)

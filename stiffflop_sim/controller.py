@@ -133,6 +133,7 @@ class Reference:
     gain_inv: np.ndarray  # (M, K, 3, 3) ds/dp
     tip_pinv: np.ndarray  # (M, K, 3, 3) damped J^+ split per module
     n_clipped: int  # module targets moved to a feasible one (``make_feasible``)
+    projection_tip_shift: float  # m, the largest tip shift that moving them caused
     interpolant: PchipInterpolator  # bending vectors of the trajectory vs time
     ramp_offset: np.ndarray | None = None  # (K, 3) start state minus first target
     ramp_time: float = 0.0  # s
@@ -472,6 +473,9 @@ class CCController:
         if duration < 0:
             raise ValueError(f"duration={duration} s must be >= 0")
         feasible, n_clipped = self.make_feasible(cc)
+        shift = np.linalg.norm(
+            kinematics.tip_pose(feasible)[0] - kinematics.tip_pose(cc)[0], axis=-1
+        )
         bending = kinematics.bending_vector(feasible)
         if times.size == 1:
             times = np.array([times[0], times[0] + 1.0])
@@ -517,6 +521,7 @@ class CCController:
             gain_inv=np.linalg.inv(gain),
             tip_pinv=pinv,
             n_clipped=n_clipped,
+            projection_tip_shift=float(shift.max()),
             interpolant=interp,
             ramp_offset=offset,
             ramp_time=ramp_time,

@@ -316,6 +316,7 @@ def run_trajectory(
     n_done = step
     extra = {
         "n_clipped_targets": int(ref.n_clipped),
+        "projection_tip_shift_mm": 1e3 * ref.projection_tip_shift,
         "saturated_control_updates": int(ctl.saturated_updates),
         "wall_time_s": wall,
         "real_time_factor": (n_done * model.opt.timestep / wall) if wall > 0 else None,

@@ -37,6 +37,8 @@ def test_record_has_documented_keys_and_shapes(circle_record, scene, tmp_path):
     assert summary["timestep_s"] == scene.opt.timestep
     assert len(summary["model_sha256"]) == 64
     assert summary["real_time_factor"] > 0 and summary["wall_time_s"] > 0
+    # the circle demo is feasible throughout: nothing moved, so the tip did not move either
+    assert summary["n_clipped_targets"] == 0 and summary["projection_tip_shift_mm"] < 1e-9
 
 
 def test_ctrl_respects_ctrlrange(circle_record, scene):
