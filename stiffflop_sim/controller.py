@@ -29,12 +29,14 @@ Infeasible targets (outside L0 <= L <= 1.8 L0, beta <= 2 pi/3, or needing a
 pressure outside the allowed band) are moved to a feasible one and counted;
 ``strict=True`` raises instead.  How they move is ``feasibility``:
 
-- ``"tip"`` (default): the modules of that sample move *jointly* to the feasible shape
-  whose CC tip is nearest the requested tip (Gauss-Newton on the linearised map and
-  kinematics, each step an exact box least squares in the pressures).  A tip that a
-  feasible shape reaches is kept: on the octopus imitation the largest tip shift of the
-  41 infeasible module targets drops from 11.5 mm to 0.02 mm, and the physics rollout's
-  tip distance at t = 0.2 from 14.5 to 5.0 mm (kinematics: 5.8 mm).
+- ``"tip"`` (default): the modules of that sample move *jointly* to a feasible shape
+  whose CC tip is locally nearest the requested tip (Gauss-Newton on the linearised map
+  and kinematics, each step an exact box least squares in the pressures, started from
+  the clipped target or the previous sample's answer).  Local, not global: it keeps a
+  reachable tip when the start lies in its basin (on the octopus imitation the largest
+  tip shift of its 41 infeasible module targets drops from 11.5 mm to 0.02 mm, and the
+  physics tip distance at t = 0.2 from 14.5 to 5.0 mm; kinematics: 5.8 mm), but a planar
+  request can stay in its plane and miss a tip that an out-of-plane shape reaches.
 - ``"module"``: each offending module alone moves to its nearest feasible target in
   the metric |dL|^2 + (L0 |db|)^2, whatever that does to the tip (the first version).
 """
@@ -279,8 +281,9 @@ class CCController:
 
         A target outside the kinematic limits is clipped to them; one that then needs a
         chamber pressure outside the allowed band is projected (``feasibility``):
-        ``"tip"`` moves all modules of that sample jointly to the feasible shape whose tip
-        is nearest the requested tip (falling back to ``"module"`` if that fails);
+        ``"tip"`` moves all modules of that sample jointly to a feasible shape whose tip
+        is locally nearest the requested tip (if its last step is not feasible: the nearer-
+        tipped of its best feasible iterate and the ``"module"`` projection);
         ``"module"`` moves each offending module alone to its nearest feasible target in
         the metric |dL|^2 + (L0 |db|)^2.  Returns the feasible targets and the number of
         module targets that moved.
@@ -301,7 +304,6 @@ class CCController:
                     f"the chambers produce, {bend_cap[i]:.4f} rad"
                 )
             clipped[..., 2] = np.minimum(clipped[..., 2], bend_cap)
-            moved = moved + int(over.sum())
         if moved and self.strict:
             kinematics.check_cc(
                 cc, rest_length=rest, max_elongation=self.max_elongation, max_beta=self.max_beta
@@ -321,11 +323,19 @@ class CCController:
                     f"pressures {np.round(pressures / 1e3, 2).tolist()} kPa, outside the"
                     f" allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
                 )
-            joint = None
+            joint, converged = None, False
             if self.feasibility == "tip":
-                joint = self._keep_tip(cc[n], clipped[n] if warm is None else warm, lo, hi)
-            warm = joint
-            clipped[n] = self._project_modules(clipped[n], lo, hi) if joint is None else joint
+                start = clipped[n] if warm is None else warm
+                joint, converged = self._keep_tip(cc[n], start, lo, hi)
+            if not converged:  # per module, or whichever of the two keeps the tip nearer
+                per_module = self._project_modules(clipped[n], lo, hi)
+                goal_tip = kinematics.tip_pose(cc[n])[0]
+                if joint is None or np.linalg.norm(
+                    kinematics.tip_pose(per_module)[0] - goal_tip
+                ) < np.linalg.norm(kinematics.tip_pose(joint)[0] - goal_tip):
+                    joint = per_module
+            warm = joint if converged else None
+            clipped[n] = joint
         # compare bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
         difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
         changed = np.any(np.abs(difference) > 1e-12, axis=-1)
@@ -366,13 +376,15 @@ class CCController:
             clipped = kinematics.cc_from_bending_vector(bending)
         return clipped
 
-    def _keep_tip(self, target: np.ndarray, start: np.ndarray, lo, hi) -> np.ndarray | None:
+    def _keep_tip(self, target: np.ndarray, start: np.ndarray, lo, hi) -> tuple:
         """``feasibility="tip"``: feasible targets (K, 3) for all modules jointly whose tip is
-        nearest the tip of ``target`` (K, 3).  Gauss-Newton from ``start`` on the linearised
+        locally nearest the tip of ``target`` (K, 3).  Gauss-Newton from ``start`` on the linearised
         chamber map and tip kinematics, each step an exact box least squares in the
         pressures; residuals TIP_WEIGHT (y - y_target) and the module metric of
         ``_project_module`` to the clipped target (which picks the shape among those with
-        the same tip).  None if the result still needs a pressure outside [lo, hi]."""
+        the same tip).  Returns (targets, True) when the last iterate is feasible; if it leaves
+        a pressure outside [lo, hi], (the lowest-cost iterate that was feasible as it stood,
+        False), or (None, False) if there was none."""
         k = start.shape[0]
         rest = self.map.rest_length
         metric = np.column_stack([np.ones(k), rest, rest]).ravel()  # |dL|, L0 |db| per module
@@ -389,15 +401,23 @@ class CCController:
         box = ((lo + 1.0).ravel(), (hi - 1.0).ravel())  # 1 Pa inside, as _project_module
         inv = np.zeros((3 * k, 3 * k))  # ds/dp, block diagonal
         moved = np.inf
+        best, best_cost = None, np.inf  # lowest-cost iterate that is feasible as it stands
         for _ in range(TIP_PROJECTION_ITERATIONS):
             cc_now = kinematics.cc_from_bending_vector(current)
             p0 = self._pressures(cc_now).ravel()
-            if moved < TIP_PROJECTION_TOL and np.all((p0 >= lo.ravel()) & (p0 <= hi.ravel())):
+            tip_now = kinematics.tip_pose(cc_now)[0]
+            inside = np.all((p0 >= lo.ravel()) & (p0 <= hi.ravel()))
+            if inside and self._within_limits(cc_now):
+                cost = TIP_WEIGHT**2 * np.sum((tip_now - goal_tip) ** 2) + np.sum(
+                    (metric * (current.ravel() - s_target)) ** 2
+                )
+                if cost < best_cost:
+                    best, best_cost = cc_now, cost
+            if moved < TIP_PROJECTION_TOL and inside:
                 break  # converged, and the linearisation error left no pressure outside
             for i, block in enumerate(np.linalg.inv(self.map.pressure_jacobian(current))):
                 inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = block
             jac = kinematics.tip_jacobian(cc_now) @ inv  # d tip / dp
-            tip_now = kinematics.tip_pose(cc_now)[0]
             # s = current + inv (x - p0); residuals w (y - y_target), metric (s - s_target)
             a_mat = np.vstack([TIP_WEIGHT * jac, metric[:, None] * inv])
             b_vec = np.concatenate(
@@ -417,8 +437,19 @@ class CCController:
         bend_cap = self.map.max_bend * (1.0 - self.gains.pressure_margin)
         limited[:, 2] = np.minimum(limited[:, 2], bend_cap)
         if self._outside_bounds(limited, lo, hi).any():
-            return None
-        return limited
+            return best, False  # the last step overshot: the best feasible iterate, if any
+        return limited, True
+
+    def _within_limits(self, cc_n: np.ndarray) -> bool:
+        """Inside L0 <= L <= (1 + max_elongation) L0 and beta <= min(max_beta, bend cap)?"""
+        rest = self.map.rest_length
+        cap = np.minimum(self.max_beta, self.map.max_bend * (1.0 - self.gains.pressure_margin))
+        length, beta = cc_n[:, 0], cc_n[:, 2]
+        return bool(
+            np.all(length >= rest)
+            and np.all(length <= (1.0 + self.max_elongation) * rest)
+            and np.all(beta <= cap)
+        )
 
     def _project_module(self, i, bending, p_extra, lo, hi) -> np.ndarray:
         rest = self.map.rest_length[i]

@@ -30,7 +30,8 @@ At the earlier 0.11 m the curled t = 0.2 pose (33 mm along the rest axis, 85 mm 
 1.6 mm over 4 runs and 2.5 mm over 8.
 
 What limited the physics result was the controller, not the search.  The imitation asks for
-41 pressure-infeasible module targets (the curled start, t < 0.4).  The controller first moved
+41 pressure-infeasible module targets (21 of module 1 at t <= 0.4, the curled start, and 20 of
+module 2 at t = 0.62-1).  The controller first moved
 each offending module alone to its nearest feasible target (``CCController(feasibility=
 "module")``), which shifted the tip by up to 11.5 mm: the physics tip at t = 0.2 missed the
 octopus by 14.5 mm where the CC kinematics of the same trajectory miss by 5.8 mm.  The goal map

@@ -99,8 +99,8 @@ def test_strict_rejects_an_infeasible_target(tmp_path):
     assert per_module.returncode == 0
     summary = json.loads((tmp_path / "run_module" / "summary.json").read_text())
     assert summary["n_clipped_targets"] == 1
-    # how far moving the target moved its tip: 7.2 mm jointly (this tip is out of reach),
-    # 15.4 mm per module
+    # how far moving the target moved its tip: 7.2 mm jointly (a local optimum: an out-of-plane
+    # shape reaches this tip), 15.4 mm per module
     by_tip = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert 0 < by_tip["projection_tip_shift_mm"] < 0.6 * summary["projection_tip_shift_mm"]
 

@@ -86,6 +86,7 @@ def _assert_feasible(ctl, feasible):
     assert np.all(feasible[..., 0] >= rest.T - 1e-12)
     assert np.all(feasible[..., 0] <= 1.8 * rest.T + 1e-12)
     assert np.all(feasible[..., 2] <= 2 * np.pi / 3 + 1e-12)
+    assert np.all(feasible[..., 2] <= ctl.map.max_bend * (1 - ctl.gains.pressure_margin) + 1e-12)
     lo, hi = ctl._pressure_bounds()
     for row in feasible:
         p = ctl.map.pressures(kinematics.bending_vector(row)) + ctl.gravity_pressures(row)
@@ -119,6 +120,36 @@ def test_the_tip_projection_keeps_the_tip_nearer_than_the_module_projection(
     # the second row's tip is reachable (a feasible pose within 0.05 mm proves it); the joint
     # projection keeps it, the per-module one moves it by 15 mm
     assert err_tip[1] < 5e-5
+
+
+def test_an_overshooting_tip_projection_keeps_its_best_feasible_iterate(
+    controller, module_controller
+):
+    # random knot (seed 0, trial 261) whose last Gauss-Newton step leaves the pressure band
+    cc = np.array([[[0.0684, 2.5525, 1.763], [0.0807, -0.6714, 1.3247]]])
+    wanted = kinematics.tip_pose(cc[0])[0]
+    by_tip = controller.make_feasible(cc)[0]
+    _assert_feasible(controller, by_tip)
+    by_module = module_controller.make_feasible(cc)[0]
+    assert np.linalg.norm(kinematics.tip_pose(by_tip[0])[0] - wanted) < 1e-3  # measured 0.06 mm
+    assert np.linalg.norm(kinematics.tip_pose(by_module[0])[0] - wanted) > 2e-2  # 54.5 mm
+
+
+def test_a_failed_tip_projection_falls_back_to_the_module_one(
+    controller, module_controller, monkeypatch
+):
+    monkeypatch.setattr(controller, "_keep_tip", lambda *args: (None, False))
+    np.testing.assert_array_equal(
+        controller.make_feasible(INFEASIBLE_CC)[0],
+        module_controller.make_feasible(INFEASIBLE_CC)[0],
+    )
+
+
+def test_only_moved_modules_count_however_their_angles_are_written(module_controller):
+    # the second module is feasible; alpha + 2 pi (and any alpha at beta = 0) is the same target
+    for second in ([0.06, 0.3 + 2 * np.pi, 0.2], [0.06, 1.0, 0.0]):
+        cc = np.array([[[0.052, 0.0, 0.8], second]])
+        assert module_controller.make_feasible(cc)[1] == 1
 
 
 def test_unknown_feasibility_mode_is_a_clear_error(scene):

@@ -123,7 +123,7 @@ def test_physics_evaluator_turns_divergence_into_a_failed_rollout():
 
 
 def test_the_tip_projection_makes_the_physics_imitation_follow_its_kinematics():
-    """The imitation asks for 41 pressure-infeasible module targets (the curled start).
+    """The imitation asks for 41 pressure-infeasible module targets (t <= 0.4 and 0.62-1).
     Projected per module they shift the tip by up to 11.5 mm and the physics tip at t = 0.2
     misses the octopus by 14.5 mm; projected jointly to keep the tip, it is within 1 mm of
     the CC kinematics' 5.8 mm (measured 5.0 mm)."""
