@@ -71,6 +71,10 @@ FEASIBILITY_MODES = ("tip", "module")
 # reachable tip unreached, 100 leaves 0.003 mm.
 TIP_WEIGHT = 100.0
 TIP_PROJECTION_ITERATIONS = 10
+# the previous sample's answer starts the next solve only within this module-metric distance of
+# its target (octopus trajectories move at most 4 mm per sample; random knots gave worse local
+# optima from a far warm start)
+WARM_RADIUS = 0.01  # m
 TIP_PROJECTION_TOL = 1e-5  # m, Gauss-Newton stops when no module moves more
 
 
@@ -310,6 +314,7 @@ class CCController:
             )
         lo, hi = self._pressure_bounds()
         warm = None  # the previous sample's joint projection: a close start for this one
+        warm_target = None  # and the target it was projected from
         for n in range(cc.shape[0]):
             bad = self._outside_bounds(clipped[n], lo, hi)
             if not bad.any():
@@ -324,6 +329,9 @@ class CCController:
                     f" allowed [{lo[i].min() / 1e3:.1f}, {hi[i].max() / 1e3:.1f}] kPa"
                 )
             joint, converged = None, False
+            if warm is not None and self._metric_distance(clipped[n], warm_target) > WARM_RADIUS:
+                warm = None  # a jump in the trajectory: the last answer is no better a start
+            warm_target = clipped[n].copy()
             if self.feasibility == "tip":
                 start = clipped[n] if warm is None else warm
                 joint, converged = self._keep_tip(cc[n], start, lo, hi)
@@ -340,6 +348,14 @@ class CCController:
         difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
         changed = np.any(np.abs(difference) > 1e-12, axis=-1)
         return clipped, int(changed.sum())
+
+    def _metric_distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Largest module-metric difference (m) between targets a and b (K, 3)."""
+        scale = np.column_stack(
+            [np.ones_like(self.map.rest_length), self.map.rest_length, self.map.rest_length]
+        )
+        diff = kinematics.bending_vector(a) - kinematics.bending_vector(b)
+        return float(np.max(np.abs(diff * scale)))
 
     def _pressures(self, cc_n: np.ndarray) -> np.ndarray:
         """Feed-forward chamber pressures (K, 3) that hold shape ``cc_n`` (K, 3) statically."""

@@ -135,6 +135,14 @@ def test_an_overshooting_tip_projection_keeps_its_best_feasible_iterate(
     assert np.linalg.norm(kinematics.tip_pose(by_module[0])[0] - wanted) > 2e-2  # 54.5 mm
 
 
+def test_after_a_jump_the_tip_projection_starts_afresh(controller):
+    # two infeasible knots far apart: the second is projected as if it came alone
+    first = INFEASIBLE_CC[1]
+    second = np.array([[0.0684, 2.5525, 1.763], [0.0807, -0.6714, 1.3247]])
+    both = controller.make_feasible(np.stack([first, second]))[0]
+    np.testing.assert_array_equal(both[1], controller.make_feasible(second[None])[0][0])
+
+
 def test_a_failed_tip_projection_falls_back_to_the_module_one(
     controller, module_controller, monkeypatch
 ):
