@@ -23,26 +23,39 @@ from .robot import ArmLayout
 __all__ = ["Statics", "joint_targets"]
 
 STIFFNESS_STEP = 1e-6  # rad or m: central-difference step of the static stiffness
+GRAVITY_BLOCK = 256  # poses per vectorised block of ``gravity_along`` (bounds its memory)
 
 
 def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
-    """qpos (nq,) that bends every joint of a module equally: the chain's CC shape."""
-    qpos = np.zeros(nq)
+    """qpos (..., nq) that bends every joint of a module equally: the chain's CC shape, for
+    targets cc (..., K, 3) (one shape (K, 3) or a stack of them)."""
+    cc = np.asarray(cc, dtype=float)
+    qpos = np.zeros((*cc.shape[:-2], nq))
     n_seg = layout.segments_per_module
-    for i in range(layout.n_modules):
-        length, alpha, beta = cc[i]
-        phi = beta / n_seg
-        # each hinge pair must turn e3 into the tangent t = (s cos alpha, s sin alpha, c),
-        # s = sin phi, c = cos phi. Rx(a) Ry(b) e3 = (sin b, -sin a cos b, cos a cos b);
-        # Ry(b) Rx(a) e3 = (cos a sin b, -sin a, cos a cos b).
-        sx, sy, c = np.sin(phi) * np.cos(alpha), np.sin(phi) * np.sin(alpha), np.cos(phi)
-        xy = (np.arctan2(-sy, c), np.arcsin(np.clip(sx, -1, 1)))
-        yx = (np.arcsin(np.clip(-sy, -1, 1)), np.arctan2(sx, c))
-        first = layout.x_before_y[i]
-        qpos[layout.slide_qpos[i]] = (length - layout.rest_length[i]) / n_seg
-        qpos[layout.bend_x_qpos[i]] = np.where(first, xy[0], yx[0])
-        qpos[layout.bend_y_qpos[i]] = np.where(first, xy[1], yx[1])
+    length, alpha, beta = cc[..., 0], cc[..., 1], cc[..., 2]  # (..., K)
+    phi = beta / n_seg
+    # each hinge pair must turn e3 into the tangent t = (s cos alpha, s sin alpha, c),
+    # s = sin phi, c = cos phi. Rx(a) Ry(b) e3 = (sin b, -sin a cos b, cos a cos b);
+    # Ry(b) Rx(a) e3 = (cos a sin b, -sin a, cos a cos b).
+    sx, sy, c = np.sin(phi) * np.cos(alpha), np.sin(phi) * np.sin(alpha), np.cos(phi)
+    first = layout.x_before_y  # (K, n_seg) per joint pair: is bend_x the outer hinge?
+    angle_x = np.where(
+        first, np.arctan2(-sy, c)[..., None], np.arcsin(np.clip(-sy, -1, 1))[..., None]
+    )
+    angle_y = np.where(
+        first, np.arcsin(np.clip(sx, -1, 1))[..., None], np.arctan2(sx, c)[..., None]
+    )
+    qpos[..., layout.slide_qpos] = ((length - layout.rest_length) / n_seg)[..., None]
+    qpos[..., layout.bend_x_qpos] = angle_x
+    qpos[..., layout.bend_y_qpos] = angle_y
     return qpos
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the first axis (3, ...), broadcast."""
+    return np.stack(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 class Statics:
@@ -57,44 +70,124 @@ class Statics:
         self._weight = np.sqrt(compliance)  # C^(1/2) of the weighted fit
         self._moment = np.zeros((model.nu, model.nv))
         self._act = self.layout.actuators.ravel()  # (K * 3,) actuator of module i, chamber c
+        self._gear = model.actuator_gear[self._act, 0]  # the chamber areas, m^2
+        self._hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
+        self._tendons = self._chamber_tendons()
 
-    def _pose(self, cc: np.ndarray) -> mujoco.MjData:
-        data = self._data
-        data.qpos[:] = joint_targets(self.layout, cc, self.model.nq)
+    def _chamber_tendons(self) -> tuple[np.ndarray, np.ndarray]:
+        """The chambers' spatial tendons: sites (C, S) each runs through in order (a shorter one
+        padded with its last site: segments of length 0) and first (C, njnt): the first of the
+        sites that joint j moves (those between it and the tip; S: none)."""
+        model = self.model
+        if not np.all(model.actuator_trntype[self._act] == mujoco.mjtTrn.mjTRN_TENDON):
+            raise ValueError("every chamber actuator must pull a tendon")
+        joints = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        if not np.all(np.isin(model.jnt_type, joints)):
+            raise ValueError("statics handles hinge and slide joints only")
+        paths = []
+        for tendon in model.actuator_trnid[self._act, 0]:
+            first = model.tendon_adr[tendon]
+            wraps = slice(first, first + model.tendon_num[tendon])
+            if not np.all(model.wrap_type[wraps] == mujoco.mjtWrap.mjWRAP_SITE):
+                raise ValueError("a chamber's tendon must run through sites only")
+            paths.append(model.wrap_objid[wraps])
+        n_sites = max(path.size for path in paths)
+        sites = np.array([np.pad(path, (0, n_sites - path.size), mode="edge") for path in paths])
+        moves = np.zeros((*sites.shape, model.njnt))
+        for index, site in np.ndenumerate(sites):
+            body = model.site_bodyid[site]
+            while body > 0:
+                first = model.body_jntadr[body]
+                moves[(*index, slice(first, first + model.body_jntnum[body]))] = 1.0
+                body = model.body_parentid[body]
+        # a serial chain, routed from the base out: the sites that a joint moves are the
+        # tendon's last ones, from site first[c, j] (S: none) on
+        count = moves.sum(axis=1).astype(int)  # (C, njnt)
+        first = sites.shape[1] - count
+        suffix = np.arange(sites.shape[1])[None, :, None] >= first[:, None, :]
+        if not np.array_equal(moves.astype(bool), suffix):
+            raise ValueError("a chamber's tendon must run from the base outwards along the chain")
+        return sites, first
+
+    def _gravity_systems(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The weighted fit's matrices (M, nv, C) and right-hand sides (M, nv) at rest at
+        every row of ``qpos`` (M, nq); C = K * 3 chambers.
+
+        The right-hand side is qfrc_bias from MuJoCo's own stages (kinematics, centre-of-mass
+        frames, recursive Newton-Euler at qvel = 0): the very numbers ``mj_forward`` gives,
+        without its collision detection, constraints and solver.  The chambers' moments are
+        the derivatives of their spatial tendons' lengths, L = sum |x_(s+1) - x_s| over the
+        tendon's sites, by the chain rule, for all rows at once: with f_s = u_(s-1) - u_s (the
+        unit directions of the segments into and out of site s), dL/dq_j = a_j . sum_s
+        (x_s - p_j) x f_s over the sites that hinge j (axis a_j, anchor p_j) moves, a_j . sum_s
+        f_s for a slide; times the gear (the chamber area).  Equal to ``mj_forward``'s
+        actuator_moment to round-off (tested); ``mj_tendon`` would build a dense Jacobian per
+        site, most of the cost.
+        """
+        model, data = self.model, self._data
+        n = qpos.shape[0]
+        bias = np.empty((n, model.nv))
+        xpos = np.empty((n, model.nsite, 3))
+        frame = np.empty((n, 2, model.njnt, 3))  # joint anchors and axes, world frame
         data.qvel[:] = 0.0
-        mujoco.mj_forward(self.model, data)
-        return data
+        for row in range(n):
+            data.qpos[:] = qpos[row]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_comVel(model, data)  # zero at rest; the recursion reads it
+            mujoco.mj_rne(model, data, 0, bias[row])
+            xpos[row], frame[row, 0], frame[row, 1] = data.site_xpos, data.xanchor, data.xaxis
+        sites, first = self._tendons
+        # component first, (3, M, C, S): every operation below runs over contiguous rows
+        x = np.moveaxis(xpos, -1, 0)[:, :, sites]
+        seg = x[..., 1:] - x[..., :-1]  # exactly 0 between padding sites
+        norm = np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
+        unit = seg / np.where(norm > 0, norm, 1.0)
+        force = np.zeros_like(x)
+        force[..., 1:] += unit
+        force[..., :-1] -= unit
+        # a . ((x - p) x f) = [a, -(a x p)] . [x x f, f] for a hinge, [0, a] . [x x f, f] for a
+        # slide: one 6-vector per joint (6, M, njnt) and one per site (6, M, C, S)
+        anchor, axis = np.moveaxis(frame[:, 0], -1, 0), np.moveaxis(frame[:, 1], -1, 0)
+        joint = np.concatenate([axis * self._hinge, -_cross(axis, anchor) * self._hinge])
+        joint[3:] += axis * ~self._hinge
+        site = np.concatenate([_cross(x, force), force])
+        # summed over the sites that joint j moves: from site first[c, j] to the tip
+        tail = np.zeros((*site.shape[:-1], site.shape[-1] + 1))
+        np.cumsum(site, axis=-1, out=tail[..., 1:])
+        tail = tail[..., -1:] - tail  # tail[..., s]: the sum from site s to the last
+        summed = tail[:, :, np.arange(sites.shape[0])[:, None], first]  # (6, M, C, njnt)
+        per_joint = np.einsum("kmcj,kmj->mjc", summed, joint)
+        moment = np.zeros((n, model.nv, sites.shape[0]))
+        moment[:, model.jnt_dofadr] = per_joint * self._gear
+        return moment * self._weight[:, None], bias * self._weight
+
+    def gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:
+        """Chamber pressures (M, K, 3) Pa that hold the static gravity load at every row of
+        ``cc_ref`` (M, K, 3), exactly (the weighted fit of the module docstring, solved by its
+        normal equations: the weighted moments are near orthogonal, condition number ~1.2).
+
+        A row equal to an earlier one (a hold) reuses its answer, so a trajectory of holds
+        costs one evaluation per distinct target; the rest is computed in blocks of rows.
+        """
+        cc_ref = np.asarray(cc_ref, dtype=float)
+        flat = cc_ref.reshape(cc_ref.shape[0], -1)
+        if flat.shape[0] == 1:
+            distinct, inverse = flat, np.zeros(1, dtype=int)
+        else:
+            distinct, inverse = np.unique(flat, axis=0, return_inverse=True)
+        qpos = joint_targets(self.layout, distinct.reshape(-1, *cc_ref.shape[1:]), self.model.nq)
+        out = np.empty((distinct.shape[0], self._act.size))
+        for first in range(0, distinct.shape[0], GRAVITY_BLOCK):
+            rows = slice(first, first + GRAVITY_BLOCK)
+            a_mat, b_vec = self._gravity_systems(qpos[rows])
+            a_t = np.swapaxes(a_mat, -1, -2)
+            out[rows] = np.linalg.solve(a_t @ a_mat, (a_t @ b_vec[:, :, None]))[:, :, 0]
+        return out[inverse.reshape(-1)].reshape(cc_ref.shape)
 
     def gravity_pressures(self, cc: np.ndarray) -> np.ndarray:
         """Chamber pressures (K, 3) Pa that hold the static gravity load at shape ``cc`` (K, 3)."""
-        data = self._pose(cc)
-        mujoco.mju_sparse2dense(
-            self._moment,
-            data.actuator_moment,
-            data.moment_rownnz,
-            data.moment_rowadr,
-            data.moment_colind,
-        )
-        # actuator_moment includes the gear (= chamber area), so the solution is in Pa
-        pressure, *_ = np.linalg.lstsq(
-            (self._moment[self._act] * self._weight).T, data.qfrc_bias * self._weight, rcond=None
-        )
-        return pressure.reshape(self.layout.n_modules, 3)
-
-    def gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:
-        """``gravity_pressures`` (M, K, 3) at every row of ``cc_ref`` (M, K, 3), exactly.
-
-        A row equal to an earlier one (a hold) reuses its answer, so a trajectory of
-        holds costs one evaluation per distinct target.
-        """
-        cache: dict[bytes, np.ndarray] = {}
-        out = np.empty(cc_ref.shape)
-        for n, row in enumerate(cc_ref):
-            key = row.tobytes()
-            if key not in cache:
-                cache[key] = self.gravity_pressures(row)
-            out[n] = cache[key]
-        return out
+        return self.gravity_along(np.asarray(cc, dtype=float)[None])[0]
 
     def _apply(self, pressures: np.ndarray) -> None:
         """Hold ``pressures`` (K, 3) Pa: as valve command and as chamber state (the lag's)."""

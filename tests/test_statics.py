@@ -1,0 +1,92 @@
+"""The static gravity pressures: the fast path against a full ``mj_forward`` and a plain
+least-squares fit, pose by pose."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from stiffflop_sim import model
+from stiffflop_sim.robot import ArmLayout
+from stiffflop_sim.statics import Statics, joint_targets
+
+
+@pytest.fixture(scope="module")
+def statics():
+    return Statics(model.load_model())
+
+
+def _random_shapes(layout: ArmLayout, n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    k = layout.n_modules
+    return np.stack(
+        [
+            layout.rest_length * rng.uniform(1.0, 1.3, (n, k)),
+            rng.uniform(-np.pi, np.pi, (n, k)),
+            rng.uniform(0.0, 1.5, (n, k)),
+        ],
+        axis=-1,
+    )
+
+
+def _forward_fit(statics: Statics, cc: np.ndarray):
+    """The fit's matrix, right-hand side and solution from a full ``mj_forward``."""
+    m = statics.model
+    data = mujoco.MjData(m)
+    data.qpos[:] = joint_targets(statics.layout, cc, m.nq)
+    mujoco.mj_forward(m, data)
+    moment = np.zeros((m.nu, m.nv))
+    mujoco.mju_sparse2dense(
+        moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind
+    )
+    weight = statics._weight  # noqa: SLF001
+    a_mat = (moment[statics.layout.actuators.ravel()] * weight).T
+    b_vec = data.qfrc_bias * weight
+    solution, *_ = np.linalg.lstsq(a_mat, b_vec, rcond=None)
+    return a_mat, b_vec, solution.reshape(-1, 3)
+
+
+def test_the_fit_matches_a_full_forward_pass(statics):
+    shapes = _random_shapes(statics.layout, 6)
+    qpos = joint_targets(statics.layout, shapes, statics.model.nq)
+    a_fast, b_fast = statics._gravity_systems(qpos)  # noqa: SLF001
+    for n, cc in enumerate(shapes):
+        a_mat, b_vec, _ = _forward_fit(statics, cc)
+        np.testing.assert_array_equal(b_fast[n], b_vec)  # MuJoCo's own bias stages
+        # the tendon moments by the chain rule: round-off only (measured 1.5e-14)
+        assert np.abs(a_fast[n] - a_mat).max() <= 1e-12 * np.abs(a_mat).max()
+
+
+def test_gravity_pressures_match_the_least_squares_fit(statics):
+    shapes = _random_shapes(statics.layout, 20, seed=1)
+    fast = statics.gravity_along(shapes)
+    for n, cc in enumerate(shapes):
+        _, _, reference = _forward_fit(statics, cc)
+        np.testing.assert_allclose(fast[n], reference, rtol=0, atol=1e-6)  # Pa
+        np.testing.assert_allclose(statics.gravity_pressures(cc), fast[n], rtol=0, atol=1e-9)
+
+
+def test_a_repeated_target_costs_one_solve_and_gets_the_same_answer(statics, monkeypatch):
+    shapes = _random_shapes(statics.layout, 3, seed=2)
+    rows = shapes[[0, 1, 1, 1, 2, 0]]
+    solved = []
+    original = statics._gravity_systems  # noqa: SLF001
+
+    def counting(qpos):
+        solved.append(qpos.shape[0])
+        return original(qpos)
+
+    monkeypatch.setattr(statics, "_gravity_systems", counting)
+    out = statics.gravity_along(rows)
+    assert sum(solved) == 3
+    np.testing.assert_array_equal(out[1], out[3])
+    np.testing.assert_array_equal(out[0], out[5])
+    np.testing.assert_array_equal(out[2], statics.gravity_along(shapes[1:2])[0])
+
+
+def test_joint_targets_of_a_stack_are_those_of_each_shape(statics):
+    shapes = _random_shapes(statics.layout, 4, seed=3)
+    stacked = joint_targets(statics.layout, shapes, statics.model.nq)
+    for n, cc in enumerate(shapes):
+        np.testing.assert_array_equal(
+            stacked[n], joint_targets(statics.layout, cc, statics.model.nq)
+        )
