@@ -136,7 +136,7 @@ class CCController:
         self.strict = strict
         self.max_elongation, self.max_beta = max_elongation, max_beta
         self.statics = Statics(model, self.layout)
-        gravity = self.statics.gravity_pressures if gains.gravity_feedforward else None
+        gravity = self.statics.gravity_along if gains.gravity_feedforward else None
         self.limits = Limits.from_map(
             self.map,
             max_elongation=max_elongation,

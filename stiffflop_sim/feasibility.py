@@ -9,8 +9,9 @@ holds these bounds; ``Projector.make_feasible`` moves infeasible targets to feas
 
 - ``"tip"``: all modules of a sample move jointly to a feasible shape whose CC tip is locally
   nearest the requested tip: Gauss-Newton on the linearised chamber map and tip kinematics,
-  each step a box least squares in the pressures.  Local, not global: a planar request can
-  stay in its plane and miss a tip an out-of-plane shape reaches.
+  each step a box least squares in the pressures, for all infeasible samples at once.  Local,
+  not global: a planar request can stay in its plane and miss a tip an out-of-plane shape
+  reaches.
 - ``"module"``: each offending module alone moves to its nearest feasible target in the
   metric |dL|^2 + (L0 |db|)^2, whatever that does to the tip.
 
@@ -48,7 +49,14 @@ BAND_INSET = 1.0  # Pa: projections aim this far inside the band, so the re-chec
 
 
 def box_lstsq(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """argmin |A x - b|^2 subject to lo <= x <= hi, exactly, for A (m, n) of rank n.
+    """argmin |A x - b|^2 subject to lo <= x <= hi, exactly, for A (m, n) of rank n
+    (``box_lstsq_batch`` of one problem)."""
+    return box_lstsq_batch(a_mat[None], b_vec[None], lo, hi)[0]
+
+
+def box_lstsq_batch(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """argmin |A_b x - b_b|^2 subject to lo <= x <= hi, exactly, for each of the problems
+    A (B, m, n) of rank n, b (B, m); bounds (n,) or (B, n).  Returns x (B, n).
 
     The strictly convex case of BVLS (Stark & Parker 1995) on the normal equations
     G x = c, G = A^T A, c = A^T b: a primal active-set method.  The free set F starts as
@@ -57,42 +65,53 @@ def box_lstsq(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarr
     meets its bound (which then leaves F); once z is inside, a bound variable whose multiplier
     has the wrong sign (gradient g = G x - c pointing out of the box: g_j < 0 at lo, > 0 at hi)
     joins F.  Strict convexity makes every step decrease |A x - b|, so no active set repeats
-    and the loop ends at the KKT point, the unique minimiser.
+    and the loop ends at the KKT point, the unique minimiser.  All problems step together,
+    each on its own active set (the bound rows of G_FF z_F = ... become identity rows, so one
+    batched solve serves every free set); a finished problem stays as it is.
     """
-    gram, rhs = a_mat.T @ a_mat, a_mat.T @ b_vec
-    x = np.linalg.solve(gram, rhs)
-    if np.all(x >= lo) and np.all(x <= hi):
-        return x
-    n = x.size
-    x = np.clip(x, lo, hi)
+    gram = np.swapaxes(a_mat, -1, -2) @ a_mat
+    rhs = (np.swapaxes(a_mat, -1, -2) @ b_vec[..., None])[..., 0]
+    n_batch, n = rhs.shape
+    lo, hi = np.broadcast_to(lo, rhs.shape), np.broadcast_to(hi, rhs.shape)
+    x = np.linalg.solve(gram, rhs[..., None])[..., 0]
+    done = np.all((x >= lo) & (x <= hi), axis=-1)
+    x = np.where(done[:, None], x, np.clip(x, lo, hi))
     free = (x > lo) & (x < hi)
     # multipliers below this are round-off: |G x - c| is a difference of terms of this size
-    tol = 1e-12 * (np.abs(rhs).max() + np.abs(gram).max() * np.abs(x).max())
+    tol = 1e-12 * (
+        np.abs(rhs).max(axis=-1) + np.abs(gram).max(axis=(-1, -2)) * np.abs(x).max(axis=-1)
+    )
+    eye = np.eye(n, dtype=bool)
     for _ in range(4 * n * n + 4):  # each free set appears at most once; a cap against round-off
-        z = x.copy()
-        if free.any():
-            z[free] = np.linalg.solve(
-                gram[np.ix_(free, free)], rhs[free] - gram[np.ix_(free, ~free)] @ x[~free]
-            )
+        if done.all():
+            break
+        both = free[:, :, None] & free[:, None, :]
+        system = np.where(both, gram, eye)
+        reduced = rhs - (gram @ np.where(free, 0.0, x)[..., None])[..., 0]
+        z = np.linalg.solve(system, np.where(free, reduced, x)[..., None])[..., 0]
         below, above = free & (z < lo), free & (z > hi)
-        if below.any() or above.any():
+        walk = ~done & (below | above).any(axis=-1)
+        if walk.any():
             # the largest step from x towards z that keeps every variable in the box
-            step = np.ones(n)
-            step[below] = (lo[below] - x[below]) / (z[below] - x[below])
-            step[above] = (hi[above] - x[above]) / (z[above] - x[above])
-            first = float(step.min())
-            x = x + first * (z - x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(below, (lo - x) / (z - x), np.where(above, (hi - x) / (z - x), 1))
+            first = step.min(axis=-1, keepdims=True)
+            moved = x + first * (z - x)
             blocked = (below | above) & (step <= first)
-            x[blocked & below], x[blocked & above] = lo[blocked & below], hi[blocked & above]
-            free &= ~blocked
-            continue
-        x = z
-        grad = gram @ x - rhs
-        wrong_sign = np.where(free, 0.0, np.where(x <= lo, -grad, grad))
-        j = int(np.argmax(wrong_sign))
-        if wrong_sign[j] <= tol:
-            return x
-        free[j] = True
+            moved = np.where(blocked & below, lo, np.where(blocked & above, hi, moved))
+            x = np.where(walk[:, None], moved, x)
+            free = np.where(walk[:, None], free & ~blocked, free)
+        inside = ~done & ~walk
+        if inside.any():
+            x = np.where(inside[:, None], z, x)
+            grad = (gram @ x[..., None])[..., 0] - rhs
+            wrong_sign = np.where(free, 0.0, np.where(x <= lo, -grad, grad))
+            j = np.argmax(wrong_sign, axis=-1)
+            worst = wrong_sign[np.arange(n_batch), j]
+            finished = inside & (worst <= tol)
+            done |= finished
+            joins = inside & ~finished
+            free[np.flatnonzero(joins), j[joins]] = True
     return x
 
 
@@ -188,8 +207,8 @@ class Limits:
 class Projector:
     """Moves targets into the ``Limits`` (``make_feasible``), in mode ``"tip"`` or ``"module"``.
 
-    ``gravity`` (cc_n (K, 3) -> Pa (K, 3)) is the gravity feed-forward that the holding pressures
-    include, or None when the controller applies none.
+    ``gravity`` (cc (M, K, 3) -> Pa (M, K, 3), ``statics.Statics.gravity_along``) is the gravity
+    feed-forward that the holding pressures include, or None when the controller applies none.
     """
 
     def __init__(
@@ -206,10 +225,13 @@ class Projector:
         rest = cmap.rest_length
         self._metric = np.column_stack([np.ones_like(rest), rest, rest])  # |dL|, L0 |db|
 
-    def pressures(self, cc_n: np.ndarray) -> np.ndarray:
-        """Chamber pressures (K, 3) that hold shape ``cc_n`` (K, 3) statically."""
-        p = self.map.pressures(kinematics.bending_vector(cc_n))
-        return p if self.gravity is None else p + self.gravity(cc_n)
+    def pressures(self, cc: np.ndarray) -> np.ndarray:
+        """Chamber pressures (..., K, 3) that hold shapes ``cc`` (..., K, 3) statically."""
+        cc = np.asarray(cc, dtype=float)
+        p = self.map.pressures(kinematics.bending_vector(cc))
+        if self.gravity is None:
+            return p
+        return p + self.gravity(cc.reshape(-1, *cc.shape[-2:])).reshape(cc.shape)
 
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
         """Feasible targets for ``cc`` (T, K, 3), and how many module targets moved.
@@ -217,46 +239,64 @@ class Projector:
         A target outside the kinematic limits or the bend cap is clipped to them; one that
         then needs a pressure outside the band is projected (``mode``); if the tip
         projection's last step is not feasible, it keeps the nearer-tipped of its best
-        feasible iterate and the per-module projection.  ``strict`` raises instead.
+        feasible iterate and the per-module projection.  ``strict`` raises instead.  The band
+        is checked for all samples at once, and the tip projections of all infeasible samples
+        run as one batch, each from its clipped target; one that does not converge is tried
+        once more from the converged answer of the sample before it when that lies within
+        ``WARM_RADIUS`` (the warm start), before the fallbacks.
         """
         cc = np.array(cc, dtype=float)
         limits = self.limits
         if self.strict:
             limits.check(cc)
         clipped = limits.clip(cc)
-        warm = warm_target = None  # the previous sample's joint projection, and its target
-        for n in range(cc.shape[0]):
-            bad = limits.outside_band(self.pressures(clipped[n]))
-            if not bad.any():
-                warm = None
-                continue
-            if self.strict:
-                i = int(np.flatnonzero(bad)[0])
-                raise InfeasibleTargetError(
-                    f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
-                    f"pressures {np.round(self.pressures(clipped[n])[i] / 1e3, 2).tolist()} kPa,"
-                    f" outside the allowed [{limits.lo[i].min() / 1e3:.1f}, "
-                    f"{limits.hi[i].max() / 1e3:.1f}] kPa"
-                )
-            if warm is not None and self._metric_distance(clipped[n], warm_target) > WARM_RADIUS:
-                warm = None  # a jump in the trajectory: the last answer is no better a start
-            warm_target = clipped[n].copy()
-            joint, converged = None, False
-            if self.mode == "tip":
-                start = clipped[n] if warm is None else warm
-                joint, converged = self._keep_tip(cc[n], clipped[n], start)
-            if not converged:  # per module, or whichever of the two keeps the tip nearer
-                per_module = self._project_modules(clipped[n])
-                goal_tip = kinematics.tip_pose(cc[n])[0]
-                if joint is None or np.linalg.norm(
-                    kinematics.tip_pose(per_module)[0] - goal_tip
-                ) < np.linalg.norm(kinematics.tip_pose(joint)[0] - goal_tip):
-                    joint = per_module
-            warm = joint if converged else None
-            clipped[n] = joint
+        holding = self.pressures(clipped)
+        bad = limits.outside_band(holding)  # (T, K)
+        rows = np.flatnonzero(bad.any(axis=-1))
+        if rows.size and self.strict:
+            n = int(rows[0])
+            i = int(np.flatnonzero(bad[n])[0])
+            raise InfeasibleTargetError(
+                f"target cc[{n}, {i}] = {np.round(cc[n, i], 5).tolist()} needs chamber "
+                f"pressures {np.round(holding[n, i] / 1e3, 2).tolist()} kPa,"
+                f" outside the allowed [{limits.lo[i].min() / 1e3:.1f}, "
+                f"{limits.hi[i].max() / 1e3:.1f}] kPa"
+            )
+        if rows.size:
+            clipped[rows] = self._project_rows(cc[rows], clipped[rows], rows)
         # compare bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
         difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
         return clipped, int(np.any(np.abs(difference) > 1e-12, axis=-1).sum())
+
+    def _project_rows(self, target, clipped, rows) -> np.ndarray:
+        """The projections (R, K, 3) of the infeasible samples ``rows`` (R,) (targets and
+        clipped targets (R, K, 3)): ``make_feasible``'s recipe."""
+        out = np.full_like(clipped, np.nan)
+        converged = np.zeros(rows.size, dtype=bool)
+        if self.mode == "tip":
+            out, converged = self._keep_tip(target, clipped, clipped)
+            # warm start: from the previous sample's converged answer, if it is near
+            retry = [
+                r
+                for r in range(1, rows.size)
+                if not converged[r]
+                and converged[r - 1]
+                and rows[r - 1] == rows[r] - 1
+                and self._metric_distance(clipped[r], clipped[r - 1]) <= WARM_RADIUS
+            ]
+            if retry:
+                idx = np.array(retry)
+                warm, warm_ok = self._keep_tip(target[idx], clipped[idx], out[idx - 1])
+                take = warm_ok | np.isnan(out[idx]).any(axis=(-1, -2))
+                out[idx[take]], converged[idx[take]] = warm[take], warm_ok[take]
+        for r in np.flatnonzero(~converged):  # per module, or whichever keeps the tip nearer
+            per_module = self._project_modules(clipped[r])
+            goal_tip = kinematics.tip_pose(target[r])[0]
+            if np.isnan(out[r]).any() or np.linalg.norm(
+                kinematics.tip_pose(per_module)[0] - goal_tip
+            ) < np.linalg.norm(kinematics.tip_pose(out[r])[0] - goal_tip):
+                out[r] = per_module
+        return out
 
     def _metric_distance(self, a: np.ndarray, b: np.ndarray) -> float:
         """Largest module-metric difference (m) between targets a and b (K, 3)."""
@@ -264,55 +304,82 @@ class Projector:
         return float(np.max(np.abs(diff * self._metric)))
 
     def _keep_tip(self, target: np.ndarray, clipped: np.ndarray, start: np.ndarray) -> tuple:
-        """Mode ``"tip"``: feasible targets (K, 3) whose tip is locally nearest that of ``target``.
+        """Mode ``"tip"``: feasible targets (B, K, 3) whose tips are locally nearest those of
+        ``target`` (B, K, 3), for B samples at once.
 
         Gauss-Newton from ``start``: each step linearises p(s) and the tip y(s) and solves a box
         least squares in the pressures x, with s = s_now + G^-1 (x - p_now) (G = dp/ds per
-        module); residuals TIP_WEIGHT (y - y_target) and the module metric (s - s_clipped).
-        Returns (targets, True) when the last iterate is feasible, else (the lowest-cost
-        iterate that was feasible as it stood, or None, False).
+        module); residuals TIP_WEIGHT (y - y_target) and the module metric (s - s_clipped).  A
+        sample stops once converged (no module moved more than TIP_PROJECTION_TOL and its
+        pressures are in the band).  Returns (targets, converged (B,)): where the last iterate
+        is feasible, it and True, else the lowest-cost iterate that was feasible as it stood
+        (NaN if none) and False.
         """
-        k = start.shape[0]
+        n_batch, k = start.shape[:2]
         limits = self.limits
         metric = self._metric.ravel()
-        goal_tip = kinematics.tip_pose(target)[0]
-        s_target = kinematics.bending_vector(clipped).ravel()
-        current = kinematics.bending_vector(start)
+        goal_tip = kinematics.tip_pose(target)[0]  # (B, 3)
+        s_target = kinematics.bending_vector(clipped).reshape(n_batch, -1)
+        current = kinematics.bending_vector(start)  # (B, K, 3)
         box = ((limits.lo + BAND_INSET).ravel(), (limits.hi - BAND_INSET).ravel())
-        inv = np.zeros((3 * k, 3 * k))  # ds/dp, block diagonal
-        moved = np.inf
-        best, best_cost = None, np.inf
+        best = np.full((n_batch, k, 3), np.nan)
+        best_cost = np.full(n_batch, np.inf)
+        moved = np.full(n_batch, np.inf)
+        going = np.ones(n_batch, dtype=bool)
+        upper = (1.0 + limits.max_elongation) * limits.rest_length
         for _ in range(TIP_PROJECTION_ITERATIONS):
-            cc_now = kinematics.cc_from_bending_vector(current)
+            idx = np.flatnonzero(going)
+            now = current[idx]
+            cc_now = kinematics.cc_from_bending_vector(now)
             p0 = self.pressures(cc_now)
             tip_now = kinematics.tip_pose(cc_now)[0]
-            inside = not limits.outside_band(p0).any()
-            if inside and limits.within(cc_now):
-                cost = TIP_WEIGHT**2 * np.sum((tip_now - goal_tip) ** 2) + np.sum(
-                    (metric * (current.ravel() - s_target)) ** 2
-                )
-                if cost < best_cost:
-                    best, best_cost = cc_now, cost
-            if moved < TIP_PROJECTION_TOL and inside:
-                break  # converged, and the linearisation error left no pressure outside
-            p0 = p0.ravel()
-            for i, block in enumerate(np.linalg.inv(self.map.pressure_jacobian(current))):
-                inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = block
+            inside = ~limits.outside_band(p0).any(axis=-1)
+            within = np.all(
+                (cc_now[..., 0] >= limits.rest_length)
+                & (cc_now[..., 0] <= upper)
+                & (cc_now[..., 2] <= limits.bend_cap),
+                axis=-1,
+            )
+            cost = TIP_WEIGHT**2 * np.sum((tip_now - goal_tip[idx]) ** 2, axis=-1) + np.sum(
+                (metric * (now.reshape(idx.size, -1) - s_target[idx])) ** 2, axis=-1
+            )
+            better = inside & within & (cost < best_cost[idx])
+            best[idx[better]], best_cost[idx[better]] = cc_now[better], cost[better]
+            stop = (moved[idx] < TIP_PROJECTION_TOL) & inside
+            going[idx[stop]] = False  # converged, and no pressure left outside the band
+            keep = ~stop
+            idx, now, cc_now, p0, tip_now = (
+                idx[keep],
+                now[keep],
+                cc_now[keep],
+                p0[keep],
+                tip_now[keep],
+            )
+            if idx.size == 0:
+                break
+            p0 = p0.reshape(idx.size, -1)
+            blocks = np.linalg.inv(self.map.pressure_jacobian(now))  # (B, K, 3, 3): ds/dp
+            inv = np.zeros((idx.size, 3 * k, 3 * k))
+            for i in range(k):
+                inv[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
             jac = kinematics.tip_jacobian(cc_now) @ inv  # d tip / dp
-            a_mat = np.vstack([TIP_WEIGHT * jac, metric[:, None] * inv])
+            a_mat = np.concatenate([TIP_WEIGHT * jac, metric[:, None] * inv], axis=1)
             b_vec = np.concatenate(
                 [
-                    TIP_WEIGHT * (goal_tip - tip_now + jac @ p0),
-                    metric * (s_target - current.ravel() + inv @ p0),
-                ]
+                    TIP_WEIGHT * (goal_tip[idx] - tip_now + (jac @ p0[..., None])[..., 0]),
+                    metric
+                    * (s_target[idx] - now.reshape(idx.size, -1) + (inv @ p0[..., None])[..., 0]),
+                ],
+                axis=-1,
             )
-            step = (inv @ (box_lstsq(a_mat, b_vec, *box) - p0)).reshape(k, 3)
-            current = current + step
-            moved = float(np.max(np.abs(step.ravel() * metric)))
+            x = box_lstsq_batch(a_mat, b_vec, *box)
+            step = (inv @ (x - p0)[..., None])[..., 0].reshape(idx.size, k, 3)
+            current[idx] = now + step
+            moved[idx] = np.max(np.abs(step.reshape(idx.size, -1) * metric), axis=-1)
         result = limits.clip(kinematics.cc_from_bending_vector(current))
-        if limits.outside_band(self.pressures(result)).any():
-            return best, False  # the last step overshot: the best feasible iterate, if any
-        return result, True
+        feasible = ~limits.outside_band(self.pressures(result)).any(axis=-1)
+        # the last step overshot: the best feasible iterate, if any
+        return np.where(feasible[:, None, None], result, best), feasible
 
     def _project_modules(self, cc_n: np.ndarray) -> np.ndarray:
         """Mode ``"module"``: each offending module of ``cc_n`` (K, 3) to its nearest feasible
@@ -320,7 +387,9 @@ class Projector:
         clipped = cc_n.copy()
         for _ in range(GRAVITY_PASSES):
             p_grav = (
-                np.zeros_like(self.limits.lo) if self.gravity is None else self.gravity(clipped)
+                np.zeros_like(self.limits.lo)
+                if self.gravity is None
+                else self.gravity(clipped[None])[0]
             )
             bending = kinematics.bending_vector(clipped)
             bad = self.limits.outside_band(self.map.pressures(bending) + p_grav)

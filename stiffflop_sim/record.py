@@ -1,8 +1,11 @@
 """The record of a run (``run.npz``, ``summary.json``) and its plain-MuJoCo replay.
 
 Per physics step the record holds the time, the ctrl applied during that step and the state
-before it; tip, tip target and measured module states are derived from the recorded qpos after
-the run (``derive_record``), so the loop itself stays close to bare ``mj_step`` speed.  The
+before it; tip, tip target and measured module states are derived after the run
+(``derive_record``) from the frames of the sites they need, which the loop copies from each
+step's own forward pass (the kinematics of the state before the step: what ``mj_kinematics``
+of the recorded qpos gives, bit for bit), so the loop stays close to bare ``mj_step`` speed.
+A search needs far less: ``ControlTrace`` is the measured tip at the control instants alone.  The
 ctrl holds every input: chamber valve commands, jamming inputs and the external tip load, so
 replaying it from ``qpos0``, ``qvel0`` and ``act0`` (the chamber pressures, the lag's state) in
 plain MuJoCo on the same model file reproduces ``tip`` exactly (``replay_tips``; tested).
@@ -22,7 +25,18 @@ from . import kinematics
 from .atomic import atomic_write_npz, atomic_write_text
 from .robot import ArmLayout
 
-__all__ = ["RunRecord", "derive_record", "file_sha256", "replay_tips"]
+__all__ = [
+    "ControlTrace",
+    "RunRecord",
+    "derive_record",
+    "file_sha256",
+    "record_sites",
+    "replay_tips",
+    "step_at_control_instants",
+    "step_recorded",
+    "tips_in_base",
+    "unstable",
+]
 
 
 @dataclasses.dataclass
@@ -53,29 +67,62 @@ class RunRecord:
         atomic_write_text(run_dir / "summary.json", json.dumps(self.summary, indent=2) + "\n")
 
 
+@dataclasses.dataclass
+class ControlTrace:
+    """A run seen at its control instants only (``simulate.run_trajectory(record=False)``): the
+    measured tip there, and the summary, without the per-step record."""
+
+    time: np.ndarray  # (M,) s, simulation time at each control instant
+    tip: np.ndarray  # (M, 3) m, measured tip, base frame, then
+    summary: dict
+
+
+def record_sites(layout: ArmLayout) -> np.ndarray:
+    """The sites whose frames the record derives from: base, module bases, module tips."""
+    return np.concatenate([[layout.base_site], layout.module_base_sites, layout.module_tip_sites])
+
+
+def tips_in_base(xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
+    """The robot tip (N, 3) in the base frame from frames (N, S, 3), (N, S, 9) of
+    ``record_sites``; the one formula for the record and the control trace."""
+    base_rot = xmat[:, 0].reshape(-1, 3, 3)
+    return np.einsum("nji,nj->ni", base_rot, xpos[:, -1] - xpos[:, 0])
+
+
+def site_frames(model, layout: ArmLayout, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frames (N, S, 3), (N, S, 9) of ``record_sites`` at each row of ``qpos`` (N, nq), by
+    ``mj_kinematics`` (for an integrator whose steps do not leave the pre-step kinematics in
+    data: RK4)."""
+    data = mujoco.MjData(model)
+    sites = record_sites(layout)
+    n = qpos.shape[0]
+    xpos, xmat = np.empty((n, sites.size, 3)), np.empty((n, sites.size, 9))
+    for k in range(n):
+        data.qpos[:] = qpos[k]
+        mujoco.mj_kinematics(model, data)
+        xpos[k], xmat[k] = data.site_xpos[sites], data.site_xmat[sites]
+    return xpos, xmat
+
+
 def file_sha256(path: str | pathlib.Path) -> str:
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
 
 
-def derive_record(model, layout: ArmLayout, times, ctrl, qpos, start, reference, extra):
-    """The ``RunRecord`` of the recorded steps: tips, targets and module states from qpos.
+def derive_record(
+    model, layout: ArmLayout, times, ctrl, qpos, start, reference, extra, frames=None
+):
+    """The ``RunRecord`` of the recorded steps: tips, targets and module states from the frames
+    of ``record_sites`` before each step (``frames``: (xpos (N, S, 3), xmat (N, S, 9)); None:
+    computed from qpos, ``site_frames``).
 
     ``start`` = (qpos0, qvel0, act0); ``extra`` = {"contact_force": (N, 3), summary fields}.
     """
-    data = mujoco.MjData(model)
     n = qpos.shape[0]
-    sites = np.concatenate([[layout.base_site], layout.module_base_sites, layout.module_tip_sites])
-    xpos = np.empty((n, sites.size, 3))
-    xmat = np.empty((n, sites.size, 9))
-    for k in range(n):
-        data.qpos[:] = qpos[k]
-        mujoco.mj_kinematics(model, data)
-        xpos[k] = data.site_xpos[sites]
-        xmat[k] = data.site_xmat[sites]
+    xpos, xmat = site_frames(model, layout, qpos) if frames is None else frames
+    sites = record_sites(layout)
     k_mod = layout.n_modules
     rot = xmat.reshape(n, sites.size, 3, 3)
-    base_rot, base_pos = rot[:, 0], xpos[:, 0]
-    tips = np.einsum("nji,nj->ni", base_rot, xpos[:, -1] - base_pos)
+    tips = tips_in_base(xpos, xmat)
     r_rel = np.swapaxes(rot[:, 1 : 1 + k_mod], -1, -2) @ rot[:, 1 + k_mod :]
     lengths = layout.rest_length + qpos[:, layout.slide_qpos].sum(axis=-1)
     cc_meas = kinematics.cc_from_rotation(r_rel, lengths)
@@ -129,3 +176,100 @@ def replay_tips(model: mujoco.MjModel, qpos0, qvel0, ctrl, act0=None) -> np.ndar
         data.ctrl[:] = u
         mujoco.mj_step(model, data)
     return tips
+
+
+# ---- the stepping loops of ``simulate.run_trajectory`` ----------------------------------
+_BAD_STATE = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
+def unstable(data: mujoco.MjData, layout: ArmLayout) -> bool:
+    """MuJoCo flagged (and reset) a non-finite state, or the chain diverged."""
+    warning = data.warning
+    if any(warning[w].number for w in _BAD_STATE):
+        return True
+    # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged
+    return not np.abs(data.qpos).max() <= np.pi
+
+
+def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
+    """Step the controlled run, recording per physics step the time, the ctrl, the state before
+    the step, the contact sensor and the frames of ``record.record_sites``.  Those frames are
+    taken from the step's own forward pass, i.e. the kinematics of the state before it (every
+    integrator but RK4, whose later stages overwrite them: there they are derived afterwards).
+    Returns (arrays, steps done, step that went unstable or None)."""
+    layout, spc = ctl.layout, ctl.steps_per_control
+    sensor = layout.contact_sensor
+    sites = record_sites(layout)
+    capture = model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
+    arrays = {
+        "time": np.empty(n_steps),
+        "ctrl": np.empty((n_steps, model.nu)),
+        "qpos": np.empty((n_steps, model.nq)),
+        "contact": np.zeros((n_steps, 3)),  # world frame while running; base frame in the record
+        "xpos": np.empty((n_steps, sites.size, 3)) if capture else None,
+        "xmat": np.empty((n_steps, sites.size, 9)) if capture else None,
+    }
+    qpos_rec, contact, xpos, xmat = (arrays[k] for k in ("qpos", "contact", "xpos", "xmat"))
+    step = 0
+    while step < n_steps:
+        chunk = min(spc, n_steps - step)
+        ctl.update(data, ref, step // spc)
+        if load is not None:
+            data.ctrl[layout.tip_force_ctrl] = load[min(step // spc, load.shape[0] - 1)]
+        arrays["time"][step : step + chunk] = data.time + model.opt.timestep * np.arange(chunk)
+        arrays["ctrl"][step : step + chunk] = data.ctrl
+        for _ in range(chunk):
+            qpos_rec[step] = data.qpos
+            mujoco.mj_step(model, data)
+            if capture:
+                xpos[step], xmat[step] = data.site_xpos[sites], data.site_xmat[sites]
+            if sensor is not None:  # computed in this step, at the state before it
+                contact[step] = data.sensordata[sensor]
+            step += 1
+        if unstable(data, layout):
+            return arrays, step, step - 1
+        if bar is not None:
+            bar.update(chunk)
+    return arrays, step, None
+
+
+def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
+    """Step the controlled run in C between control updates (``mj_step(..., nstep)``), keeping
+    only the measured tip at each control instant: the same physics as ``step_recorded``, bit
+    for bit, without the per-step record.  The tip comes from the first step's forward pass,
+    which sees the state at the instant (RK4: ``mj_kinematics`` of it)."""
+    layout, spc = ctl.layout, ctl.steps_per_control
+    sites = record_sites(layout)
+    n_ctrl = -(-n_steps // spc)
+    times = np.empty(n_ctrl)
+    xpos, xmat = np.empty((n_ctrl, sites.size, 3)), np.empty((n_ctrl, sites.size, 9))
+    rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    step, failed_at = 0, None
+    for n in range(n_ctrl):
+        chunk = min(spc, n_steps - step)
+        ctl.update(data, ref, n)
+        if load is not None:
+            data.ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
+        times[n] = data.time
+        if rk4:
+            mujoco.mj_kinematics(model, data)
+            xpos[n], xmat[n] = data.site_xpos[sites], data.site_xmat[sites]
+            mujoco.mj_step(model, data, nstep=chunk)
+        else:
+            mujoco.mj_step(model, data)
+            xpos[n], xmat[n] = data.site_xpos[sites], data.site_xmat[sites]
+            if chunk > 1:
+                mujoco.mj_step(model, data, nstep=chunk - 1)
+        step += chunk
+        if unstable(data, layout):
+            failed_at = step - 1
+            n_ctrl = n + 1
+            break
+        if bar is not None:
+            bar.update(chunk)
+    tips = tips_in_base(xpos[:n_ctrl], xmat[:n_ctrl])
+    return {"time": times[:n_ctrl], "tip": tips}, step, failed_at

@@ -2,7 +2,8 @@
 
 ``run_trajectory`` drives the physics along a constant-curvature trajectory (t (T,),
 cc (T, K, 3); optionally a jamming schedule and a tip load, ``trajectory.Trajectory``) with
-``CCController`` and returns its ``record.RunRecord``.  The trajectory and record APIs are
+``CCController`` and returns its ``record.RunRecord`` (or, for a search, the lighter
+``record.ControlTrace``).  The trajectory and record APIs are
 re-exported here, so that ``simulate`` is the one module a user of runs needs.
 """
 
@@ -18,8 +19,16 @@ from scipy.interpolate import PchipInterpolator
 from . import kinematics
 from .controller import CCController, ControllerGains
 from .errors import InfeasibleTargetError, SimulationUnstableError, UserInputError
-from .record import RunRecord, derive_record, file_sha256, replay_tips
-from .robot import ArmLayout
+from .record import (
+    ControlTrace,
+    RunRecord,
+    derive_record,
+    file_sha256,
+    replay_tips,
+    step_at_control_instants,
+    step_recorded,
+    unstable,
+)
 from .trajectory import (  # re-exported: the run API in one place
     DEMOS,
     INITIAL_STATES,
@@ -35,6 +44,7 @@ from .trajectory import (  # re-exported: the run API in one place
 __all__ = [
     "DEMOS",
     "INITIAL_STATES",
+    "ControlTrace",
     "RunRecord",
     "SimulationUnstableError",
     "Trajectory",
@@ -45,23 +55,6 @@ __all__ = [
     "run_trajectory",
     "save_trajectory",
 ]
-
-
-# ---- running ---------------------------------------------------------------------------
-_BAD_STATE = (
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQACC,
-)
-
-
-def _unstable(data: mujoco.MjData, layout: ArmLayout) -> bool:
-    """MuJoCo flagged (and reset) a non-finite state, or the chain diverged."""
-    warning = data.warning
-    if any(warning[w].number for w in _BAD_STATE):
-        return True
-    # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged
-    return not np.abs(data.qpos).max() <= np.pi
 
 
 def run_trajectory(
@@ -82,7 +75,8 @@ def run_trajectory(
     tip_force: np.ndarray | None = None,
     initial: str = "home",
     max_tip_shift: float | None = None,
-) -> RunRecord:
+    record: bool = True,
+) -> RunRecord | ControlTrace:
     """Run the controller along (t, cc) for ``duration`` s (default: the trajectory's span).
 
     The arm starts from ``keyframe`` (straight, at rest) and the reference blends
@@ -103,6 +97,9 @@ def run_trajectory(
     Targets far outside the workspace (``trajectory.check_units``:
     likely a unit mistake) are refused before anything runs; with ``max_tip_shift`` (m), so is
     a trajectory whose infeasible targets would have to move the tip further than that.
+    ``record=False`` returns a ``ControlTrace`` instead of the per-step ``RunRecord``: the
+    physics stepped in C between control updates, the same to the bit, and only the measured
+    tip at the control instants kept (what a search needs; no contact record).
     """
     if initial not in INITIAL_STATES:
         raise UserInputError(
@@ -166,7 +163,7 @@ def run_trajectory(
         for n in range(int(round(settle / ctl.control_period))):
             ctl.update(data, hold, n)
             mujoco.mj_step(model, data, nstep=spc)
-        if _unstable(data, layout):
+        if unstable(data, layout):
             raise SimulationUnstableError("simulation went unstable while settling", None, 0)
         data.time = 0.0
         mujoco.mj_forward(model, data)
@@ -181,44 +178,19 @@ def run_trajectory(
         ref.stiffness[ref.times < ctl.gains.ramp_time] = 0.0
     load = None if tip_force is None else _at_control_instants(t, tip_force, ref.times)
     qpos0, qvel0, act0 = data.qpos.copy(), data.qvel.copy(), data.act.copy()
-    times = np.empty(n_steps)
-    ctrl_rec = np.empty((n_steps, model.nu))
-    qpos_rec = np.empty((n_steps, model.nq))
-    sensor = layout.contact_sensor
-    contact = np.zeros((n_steps, 3))  # world frame while running; base frame in the record
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
     wall = time.perf_counter()
-    failed_at = None
-    step = 0
-    while step < n_steps:
-        chunk = min(spc, n_steps - step)
-        ctl.update(data, ref, step // spc)
-        if load is not None:
-            data.ctrl[layout.tip_force_ctrl] = load[min(step // spc, load.shape[0] - 1)]
-        times[step : step + chunk] = data.time + model.opt.timestep * np.arange(chunk)
-        ctrl_rec[step : step + chunk] = data.ctrl
-        for _ in range(chunk):
-            qpos_rec[step] = data.qpos
-            mujoco.mj_step(model, data)
-            if sensor is not None:  # computed in this step, at the state before it
-                contact[step] = data.sensordata[sensor]
-            step += 1
-        if _unstable(data, layout):
-            failed_at = step - 1
-            break
-        if bar is not None:
-            bar.update(chunk)
+    loop = step_recorded if record else step_at_control_instants
+    arrays, step, failed_at = loop(model, data, ctl, ref, load, n_steps, bar)
     wall = time.perf_counter() - wall
     if bar is not None:
         bar.close()
     n_done = step
-    base_rot = data.site_xmat[layout.base_site].reshape(3, 3)  # the mount does not move
     extra = {
-        "contact_force": contact[:n_done] @ base_rot,
         "n_clipped_targets": int(ref.n_clipped),
         "projection_tip_shift_mm": 1e3 * ref.projection_tip_shift,
         "moved_targets": [
@@ -249,25 +221,37 @@ def run_trajectory(
         "pneumatic_tau_s": float(model.actuator_dynprm[layout.actuators[0, 0], 0]),
         "jamming_k_max": layout.max_stiffness_ratio,
     }
+    if not record:
+        trace = ControlTrace(arrays["time"], arrays["tip"], {"n_steps": int(n_done), **extra})
+        if failed_at is not None:
+            trace.summary["unstable_at_step"] = int(failed_at)
+            raise SimulationUnstableError(_unstable_message(failed_at, model), None, failed_at)
+        return trace
+    base_rot = data.site_xmat[layout.base_site].reshape(3, 3)  # the mount does not move
+    extra["contact_force"] = arrays["contact"][:n_done] @ base_rot
+    frames = None if arrays["xpos"] is None else (arrays["xpos"][:n_done], arrays["xmat"][:n_done])
     record = derive_record(
         model,
         layout,
-        times[:n_done],
-        ctrl_rec[:n_done],
-        qpos_rec[:n_done],
+        arrays["time"][:n_done],
+        arrays["ctrl"][:n_done],
+        arrays["qpos"][:n_done],
         (qpos0, qvel0, act0),
         ref,
         extra,
+        frames,
     )
     if failed_at is not None:
         record.summary["unstable_at_step"] = int(failed_at)
-        raise SimulationUnstableError(
-            f"simulation went unstable at step {failed_at} "
-            f"(t = {failed_at * model.opt.timestep:.3f} s): non-finite or diverging state",
-            record,
-            failed_at,
-        )
+        raise SimulationUnstableError(_unstable_message(failed_at, model), record, failed_at)
     return record
+
+
+def _unstable_message(failed_at: int, model) -> str:
+    return (
+        f"simulation went unstable at step {failed_at} "
+        f"(t = {failed_at * model.opt.timestep:.3f} s): non-finite or diverging state"
+    )
 
 
 def _check_tip_shift(ctl: CCController, cc: np.ndarray, limit: float) -> None:

@@ -129,11 +129,11 @@ def test_an_overshooting_tip_projection_keeps_its_best_feasible_iterate(
     # random knot (seed 0, trial 222 of a uniform draw in the workspace) whose last
     # Gauss-Newton step leaves the pressure band
     cc = np.array([[[0.075, -0.6984, 1.9624], [0.0721, 1.4661, 0.8301]]])
-    clipped = controller.limits.clip(cc)[0]
-    best, converged = controller.projector._keep_tip(cc[0], clipped, clipped)
-    assert not converged and best is not None
+    clipped = controller.limits.clip(cc)
+    best, converged = controller.projector._keep_tip(cc, clipped, clipped)
+    assert not converged[0] and np.isfinite(best[0]).all()
     by_tip = controller.make_feasible(cc)[0]
-    np.testing.assert_array_equal(by_tip[0], best)  # nearer than the per-module answer
+    np.testing.assert_array_equal(by_tip[0], best[0])  # nearer than the per-module answer
     _assert_feasible(controller, by_tip)
     by_module = module_controller.make_feasible(cc)[0]
     wanted = kinematics.tip_pose(cc[0])[0]
@@ -153,7 +153,10 @@ def test_after_a_jump_the_tip_projection_starts_afresh(controller):
 def test_a_failed_tip_projection_falls_back_to_the_module_one(
     controller, module_controller, monkeypatch
 ):
-    monkeypatch.setattr(controller.projector, "_keep_tip", lambda *args: (None, False))
+    def no_feasible_iterate(target, clipped, start):
+        return np.full_like(clipped, np.nan), np.zeros(len(clipped), dtype=bool)
+
+    monkeypatch.setattr(controller.projector, "_keep_tip", no_feasible_iterate)
     np.testing.assert_array_equal(
         controller.make_feasible(INFEASIBLE_CC)[0],
         module_controller.make_feasible(INFEASIBLE_CC)[0],

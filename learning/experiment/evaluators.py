@@ -6,9 +6,11 @@ cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement lasts
 
 - ``PhysicsEvaluator``: a controlled MuJoCo rollout (``stiffflop_sim.simulate.run_trajectory``
   with one ``CCController`` per process): first ``settle`` s held (unrecorded) at the first
-  target, then the movement; the achieved goal is the *measured* tip at the goal times.  The
-  rollout's ``RunRecord`` travels with its result, so the figures and the video use it and
-  nothing is simulated twice.
+  target, then the movement; the achieved goal is the *measured* tip at the goal times, taken
+  from the tip at the control instants (200 Hz), linearly between them.  With ``records`` the
+  rollout's ``RunRecord`` travels with its result (for the figures and the video); without
+  (``with_records(False)``, what a search's workers use) only the tip at the control
+  instants is kept, and the physics runs in C between control updates: the same numbers.
 - ``KinematicEvaluator``: the paper's own setting, the tip by constant-curvature kinematics of
   cc (``stiffflop_sim.kinematics.tip_pose``), no physics.
 
@@ -24,6 +26,7 @@ could be decoded (the caller substitutes).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -85,6 +88,10 @@ class _Evaluator:
     def setup(self) -> None:
         """Build per-process resources (nothing for the kinematic evaluator)."""
 
+    def with_records(self, keep: bool) -> _Evaluator:
+        """This evaluator keeping physics records or not (the kinematic one has none)."""
+        return self
+
     def _score(self, tip_path: np.ndarray, t: np.ndarray, n_clipped: int = 0, record=None):
         if not np.all(np.isfinite(tip_path)):
             return failed("non-finite tip position", t.size)
@@ -118,8 +125,9 @@ class PhysicsEvaluator(_Evaluator):
 
     name = "physics"
 
-    def __init__(self, desired_goal, config: ExperimentConfig):
+    def __init__(self, desired_goal, config: ExperimentConfig, *, records: bool = True):
         super().__init__(desired_goal, config)
+        self.records = bool(records)
         self._model = None
         self._controller = None
 
@@ -127,6 +135,17 @@ class PhysicsEvaluator(_Evaluator):
         state = self.__dict__.copy()
         state["_model"] = state["_controller"] = None
         return state
+
+    def with_records(self, keep: bool) -> PhysicsEvaluator:
+        """This evaluator, keeping each rollout's ``RunRecord`` or not (``records``): a search
+        needs only the tip at the control instants, ~10 kB instead of ~4 MB to ship back, and
+        its physics runs in C between control updates (``run_trajectory(record=False)``); the
+        numbers are the same to the bit, and a record is one deterministic re-run away."""
+        if keep == self.records:
+            return self
+        other = copy.copy(self)
+        other.records = bool(keep)
+        return other
 
     @property
     def model(self):
@@ -145,8 +164,9 @@ class PhysicsEvaluator(_Evaluator):
             self._model.opt.timestep = self.config.timestep
         self._controller = CCController(self._model, feasibility=self.config.feasibility)
 
-    def run(self, cc: np.ndarray, t: np.ndarray):
-        """The ``RunRecord`` of the rollout (raises what ``run_trajectory`` raises)."""
+    def run(self, cc: np.ndarray, t: np.ndarray, *, record: bool = True):
+        """The ``RunRecord`` of the rollout, or with ``record=False`` its ``ControlTrace``
+        (raises what ``run_trajectory`` raises)."""
         from stiffflop_sim.simulate import run_trajectory
 
         self.setup()
@@ -159,19 +179,26 @@ class PhysicsEvaluator(_Evaluator):
             controller=self._controller,
             settle=config.settle,
             initial=config.initial,
+            record=record,
         )
 
     def evaluate(self, cc: np.ndarray, t: np.ndarray) -> Rollout:
         t = np.asarray(t, dtype=float)
         try:
-            record = self.run(cc, t)
+            run = self.run(cc, t, record=self.records)
         except SimulationUnstableError as error:
             return failed(f"unstable: {error}", t.size, self.kinematic_goal(cc, t))
         except InfeasibleTargetError as error:
             return failed(f"infeasible target: {error}", t.size, self.kinematic_goal(cc, t))
+        if self.records:  # the tip at the control instants, as a ControlTrace has it
+            spc = self._controller.steps_per_control
+            when, tip = run.time[::spc], run.tip[::spc]
+        else:
+            when, tip = run.time, run.tip
         times = self.config.motion_duration * t
-        tip_path = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)
-        rollout = self._score(tip_path, t, int(record.summary["n_clipped_targets"]), record)
+        tip_path = np.stack([np.interp(times, when, tip[:, i]) for i in range(3)], -1)
+        record = run if self.records else None
+        rollout = self._score(tip_path, t, int(run.summary["n_clipped_targets"]), record)
         if not rollout.ok:
             rollout.goal = self.kinematic_goal(cc, t)
         return rollout
