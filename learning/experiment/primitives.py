@@ -1,0 +1,254 @@
+"""``stiffflop primitives``: the paper's Figure 7 motion primitives played on the physics.
+
+Malekzadeh, Calinon et al. 2014, "Emulation of octopus motion primitives": a bend propagation
+and an elongation of the proximal arm, set by hand as DS-GMR models (``learning.primitives``),
+and their weighted combination.  Each is reproduced by eq. (4), retargeted to the robot's K
+modules (``pipeline.retarget_to_robot``: the paper's retargeting and hard limits) and played by
+the controller on the MuJoCo physics (``simulate.run_trajectory``), from rest at its first
+target as the main experiment's rollouts.
+
+The primitives' arm (choices, each for a reason)
+------------------------------------------------
+- ``MODULE_LENGTH`` = 66 mm per module at rest: inside the pressure-feasible length band of a
+  straight module (52-88 mm) and of one bent by the bend's ``BEND_TURN`` = 0.9 rad in every
+  direction (64-76 mm; ``stiffflop model --describe``, ``Limits.length_range``), and leaving
+  the elongation's 66 + 15 = 81 mm inside the straight band.
+- ``BEND_WIDTH`` = 40 mm (FWHM) is shorter than a module, so the bend lies mostly in one module
+  at a time and its passage from module 1 to module 2 shows in the CC variables.
+- ``BEND_SPEED`` = arm length / duration: the bend runs from the base to the tip in one
+  movement (``duration``, default the experiment's 2 s: an octopus reach lasts 1-2 s).
+- ``EXTENSION`` = 15 mm over the proximal module (``proximal_length`` = one module): +23 %,
+  within the straight band's 88 mm.
+- ``DEFAULT_WEIGHTS`` = (0.7, 0.3) (bend, elongation): a reach mostly by bend propagation.
+
+Outputs in ``--out``: report.json (per primitive: design, tip path, CC-vs-physics tip and
+module errors, measured bend speed), primitives.png (``primitive_figures``), primitives.mp4
+(the three runs back to back; unless ``--no-video``) and bend_run/, elongation_run/,
+combination_run/ (each run's record, re-renderable with ``stiffflop render``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+from learning import pipeline, surfaces
+from learning import primitives as prim
+from stiffflop_sim.errors import UserInputError
+
+from . import task
+from .config import ExperimentConfig, VideoSettings
+
+__all__ = ["add_arguments", "build_primitives", "main", "parse_weights", "play", "run"]
+
+REPORT_FORMAT, REPORT_VERSION = "stiffflop-primitives-report", 1
+MODULE_LENGTH = 0.066  # m, see the module docstring
+BEND_TURN = 0.9  # rad, total turn of the travelling bend
+BEND_WIDTH = 0.040  # m, FWHM of the bend along the arm
+EXTENSION = 0.015  # m, growth of the proximal module
+DEFAULT_WEIGHTS = (0.7, 0.3)  # (bend, elongation)
+N_T = pipeline.N_T  # time samples of a movement: 51, as the octopus demonstration
+# speed fit window (fraction of the movement): after the DS's start-up (~kV/kP = 0.1) and
+# before the bend's front leaves the tip; learning.primitives.peak_speed
+SPEED_WINDOW = (0.3, 0.8)
+RUN_NAMES = ("bend", "elongation", "combination")
+VIDEO_FILE, FIGURE_FILE, REPORT_FILE = "primitives.mp4", "primitives.png", "report.json"
+
+
+def parse_weights(text: str) -> tuple[float, float]:
+    """'0.7,0.3' -> (0.7, 0.3): two finite weights >= 0, not both zero (one line if not)."""
+    allowed = "two comma-separated weights (bend, elongation), finite, >= 0 and not both zero"
+    try:
+        weights = tuple(float(part) for part in str(text).split(","))
+    except ValueError:
+        raise UserInputError(f"--weights {text!r} is not numbers; give {allowed}") from None
+    if len(weights) != 2:
+        raise UserInputError(f"--weights {text!r} has {len(weights)} values; give {allowed}")
+    if not all(math.isfinite(w) and w >= 0 for w in weights) or not any(weights):
+        raise UserInputError(f"--weights {text!r}; give {allowed}")
+    return weights
+
+
+def build_primitives(n_modules: int, duration: float, weights) -> dict:
+    """{"bend", "elongation", "combination"} for a ``n_modules``-module arm over ``duration`` s."""
+    arm = prim.Arm(length=n_modules * MODULE_LENGTH, duration=duration)
+    bend = prim.bend_propagation(arm, speed=arm.length / duration, turn=BEND_TURN, width=BEND_WIDTH)
+    elong = prim.elongation(arm, extension=EXTENSION, proximal_length=MODULE_LENGTH)
+    return {"bend": bend, "elongation": elong, "combination": prim.combine([bend, elong], weights)}
+
+
+def _stats(values: np.ndarray) -> dict:
+    values = np.asarray(values, dtype=float)
+    return {
+        "rms": float(np.sqrt(np.mean(values**2))),
+        "mean": float(np.mean(values)),
+        "p95": float(np.percentile(values, 95)),
+        "max": float(np.max(values)),
+        "final": float(values[-1]),
+    }
+
+
+def _bending(cc: np.ndarray) -> np.ndarray:
+    """[beta cos alpha, beta sin alpha] (..., 2): alpha's singularity at beta = 0 removed."""
+    return np.stack([cc[..., 2] * np.cos(cc[..., 1]), cc[..., 2] * np.sin(cc[..., 1])], -1)
+
+
+def play(primitive, evaluator, t: np.ndarray) -> dict:
+    """Reproduce, retarget and run one primitive; returns its surfaces, cc, record and report."""
+    from stiffflop_sim import kinematics
+
+    x = primitive.reproduce(t)  # eq. (4)
+    offsets = np.maximum(x[..., prim.DELTA_L], 0.0)  # a link length cannot be negative
+    cc = pipeline.retarget_to_robot(x[..., :3], offsets, task.robot_limits())
+    record = evaluator.run(cc, t)
+    times = primitive.arm.duration * t
+    tip = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)
+    tip_target = np.stack(
+        [np.interp(times, record.time, record.tip_target[:, i]) for i in range(3)], -1
+    )
+    arm_tip = surfaces.from_surfaces(x[..., :3], offsets)[:, -1]
+    cc_tip = kinematics.tip_pose(cc)[0]
+    error_mm = 1e3 * np.linalg.norm(record.tip - record.tip_target, axis=-1)
+    modules = []
+    for k in range(cc.shape[1]):
+        meas, target = record.cc_measured[:, k], record.cc_target[:, k]
+        modules.append(
+            {
+                "length_error_mm": _stats(1e3 * np.abs(meas[:, 0] - target[:, 0])),
+                "bending_error_rad": _stats(
+                    np.linalg.norm(_bending(meas) - _bending(target), axis=-1)
+                ),
+                "target_length_mm": [
+                    1e3 * float(cc[:, k, 0].min()),
+                    1e3 * float(cc[:, k, 0].max()),
+                ],
+                "target_beta_rad": [float(cc[:, k, 2].min()), float(cc[:, k, 2].max())],
+            }
+        )
+    span = 1e3 * (tip.max(axis=0) - tip.min(axis=0))
+    summary = record.summary
+    report = {
+        "design": getattr(primitive, "design", None),
+        "tip_path_mm": {
+            "t_s": times.tolist(),
+            "physics": (1e3 * tip).round(4).tolist(),
+            "cc_target": (1e3 * tip_target).round(4).tolist(),
+        },
+        "tip_path_extent_mm": {
+            "min": (1e3 * tip.min(axis=0)).tolist(),
+            "max": (1e3 * tip.max(axis=0)).tolist(),
+            "span": span.tolist(),
+            "path_length": float(1e3 * np.linalg.norm(np.diff(tip, axis=0), axis=-1).sum()),
+        },
+        "cc_vs_physics": {"tip_error_mm": _stats(error_mm), "modules": modules},
+        "retargeting_tip_difference_mm": _stats(1e3 * np.linalg.norm(arm_tip - cc_tip, axis=-1)),
+        "n_clipped_targets": int(summary["n_clipped_targets"]),
+        "projection_tip_shift_mm": float(summary["projection_tip_shift_mm"]),
+        "length_growth_mm": _length_growth(x, cc),
+        "stable": bool(summary["stable"]),
+        "wall_time_s": float(summary["wall_time_s"]),
+    }
+    if np.abs(x[..., prim.THETA_X]).max() > 0:
+        measured = prim.peak_speed(times, prim.bend_peak(x), SPEED_WINDOW)
+        report["bend_speed_m_per_s"] = {"measured_on_surfaces": measured, "window": SPEED_WINDOW}
+    return {"x": x, "cc": cc, "record": record, "report": report}
+
+
+def _length_growth(x: np.ndarray, cc: np.ndarray) -> dict:
+    lengths = x[..., prim.DELTA_L]
+    half = lengths.shape[1] // 2
+    return {
+        "arm_proximal_half": 1e3 * float(lengths[-1, :half].sum() - lengths[0, :half].sum()),
+        "arm_distal_half": 1e3 * float(lengths[-1, half:].sum() - lengths[0, half:].sum()),
+        "modules": (1e3 * (cc[-1, :, 0] - cc[0, :, 0])).tolist(),
+    }
+
+
+def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool) -> dict:
+    """Play the three primitives and write the outputs into ``out``; returns the report."""
+    from stiffflop_sim import render
+    from stiffflop_sim.atomic import atomic_write_json
+    from stiffflop_sim.commands import out_folder
+    from stiffflop_sim.framing import check_camera
+
+    from . import primitive_figures
+    from .evaluators import PhysicsEvaluator
+
+    if not (math.isfinite(duration) and duration > 0):
+        raise UserInputError(f"--duration {duration} s; must be finite and > 0")
+    files = [REPORT_FILE, FIGURE_FILE] + [f"{name}_run" for name in RUN_NAMES]
+    out = out_folder(out, files + ([VIDEO_FILE] if video else []), force)
+    config = ExperimentConfig(motion_duration=duration)
+    evaluator = PhysicsEvaluator(np.zeros(9), config)
+    settings = VideoSettings()
+    if video:  # checked before anything runs
+        check_camera(evaluator.model, settings.camera)
+        render.check_size(evaluator.model, settings.width, settings.height)
+    models = build_primitives(task.robot_limits().n_modules, duration, weights)
+    t = np.linspace(0.0, 1.0, N_T)
+    played = {name: play(models[name], evaluator, t) for name in RUN_NAMES}
+    for name in RUN_NAMES:
+        played[name]["record"].save(out / f"{name}_run")
+    report = {
+        "format": REPORT_FORMAT,
+        "version": REPORT_VERSION,
+        "weights": {"bend": weights[0], "elongation": weights[1]},
+        "duration_s": duration,
+        "arm": {"length_m": models["bend"].arm.length, "n_links": models["bend"].arm.n_links},
+        "settle_s": config.settle,
+        "initial": config.initial,
+        "primitives": {name: played[name]["report"] for name in RUN_NAMES},
+    }
+    report["primitives"]["combination"]["design"] = {"weights": list(weights)}
+    primitive_figures.plot_primitives(out / FIGURE_FILE, models, played, t, evaluator.model)
+    if video:
+        primitive_figures.write_video(out / VIDEO_FILE, evaluator.model, played, settings)
+    elif force:
+        (out / VIDEO_FILE).unlink(missing_ok=True)  # it would show the runs overwritten
+    atomic_write_json(out / REPORT_FILE, report)
+    return report
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Options of ``stiffflop primitives``."""
+    parser.add_argument(
+        "--out", type=pathlib.Path, required=True, help="output folder; created if missing"
+    )
+    parser.add_argument(
+        "--weights",
+        default=",".join(f"{w:g}" for w in DEFAULT_WEIGHTS),
+        help="weights of the bend and the elongation in the combination, 'BEND,ELONGATION'"
+        f" (default: {','.join(f'{w:g}' for w in DEFAULT_WEIGHTS)})",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=ExperimentConfig().motion_duration,
+        help="seconds each primitive lasts (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="overwrite this command's files in --out"
+    )
+    parser.add_argument("--no-video", dest="video", action="store_false", help=f"skip {VIDEO_FILE}")
+    return parser
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the command from parsed arguments; prints one line per primitive."""
+    weights = parse_weights(args.weights)
+    report = run(args.out, weights, duration=args.duration, video=args.video, force=args.force)
+    for name, entry in report["primitives"].items():
+        tip = entry["cc_vs_physics"]["tip_error_mm"]
+        span = ", ".join(f"{v:.1f}" for v in entry["tip_path_extent_mm"]["span"])
+        speed = entry.get("bend_speed_m_per_s")
+        extra = f", bend speed {speed['measured_on_surfaces']:.4f} m/s" if speed else ""
+        print(
+            f"{name}: tip path span ({span}) mm, CC vs physics tip error rms {tip['rms']:.2f}"
+            f" mm, max {tip['max']:.2f} mm{extra}"
+        )
+    print(f"wrote {args.out / REPORT_FILE}", file=sys.stdout)
+    return 0
