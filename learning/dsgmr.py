@@ -43,6 +43,7 @@ default is 4.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -50,7 +51,7 @@ from scipy.interpolate import CubicSpline
 from scipy.linalg import expm
 
 from learning.gmm import GMM
-from learning.gmr import gmr
+from learning.gmr import condition, gmr
 
 DEFAULT_KP = 100.0  # PbDlib DS-GMR demo, in a movement of unit duration (see module docstring)
 DEFAULT_SUBSTEPS = 4  # cuts the first-order-hold error ~16x (3.9e-5 -> 2.4e-6, 101-point grid)
@@ -121,6 +122,41 @@ def _step_matrices(steps: np.ndarray, kp: float, kv: float) -> np.ndarray:
     return expm(steps[:, None, None] * m[None])
 
 
+@functools.lru_cache(maxsize=16)
+def _response(t_bytes: bytes, substeps: int, kp: float, kv: float) -> np.ndarray:
+    """The linear map of eq. (4) on one grid: x[j] = R[j] @ [x0, xd0, y_0 .. y_(n-1), jump_j].
+
+    Columns: x0, xd0, the attractor at each of the n fine nodes, then a unit position jump at
+    each of the n_t grid nodes (the perturbation).  Built once per (grid, substeps, gains) by
+    running the step recurrence of ``_step_matrices`` on unit sources (the system is linear,
+    so x is this weighted sum of its sources), then cached: one rollout is one matrix
+    product instead of an expm per step and a Python loop over steps.
+    """
+    t_nodes = np.frombuffer(t_bytes, dtype=float)
+    steps = np.diff(t_nodes)
+    trans = _step_matrices(steps, kp, kv)
+    n_nodes = t_nodes.size
+    n_t = (n_nodes - 1) // substeps + 1
+    n_src = 2 + n_nodes + n_t
+    eye = np.eye(n_src)
+    y_src = eye[2 : 2 + n_nodes]  # y at node i as a source
+    slope_src = np.diff(y_src, axis=0) / steps[:, None]  # y_d on step i
+    out = np.empty((n_t, n_src))
+    pos, vel = eye[0] + eye[2 + n_nodes], eye[1]
+    out[0] = pos
+    for j in range(1, n_t):
+        for i in range((j - 1) * substeps, j * substeps):
+            e = trans[i]
+            pos, vel = (
+                e[0, 0] * pos + e[0, 1] * vel + e[0, 2] * y_src[i] + e[0, 3] * slope_src[i],
+                e[1, 0] * pos + e[1, 1] * vel + e[1, 2] * y_src[i] + e[1, 3] * slope_src[i],
+            )
+        pos = pos + eye[2 + n_nodes + j]  # the jump at node j; the velocity is left as it was
+        out[j] = pos
+    out.flags.writeable = False
+    return out
+
+
 def _perturbation_at(perturbation: Perturbation | None, index: int, t_value: float, shape):
     if perturbation is None:
         return None
@@ -148,30 +184,24 @@ def _integrate(
     kv: float,
     perturbation: Perturbation | None,
 ) -> np.ndarray:
-    """Exact first-order-hold integration of eq. (4); returns x at every substeps-th node."""
-    steps = np.diff(t_nodes)
-    trans = _step_matrices(steps, kp, kv)
-    slopes = np.diff(y_nodes, axis=0) / steps[:, None, None]  # y_d on each step
-    n_t = (t_nodes.size - 1) // substeps + 1
+    """Exact first-order-hold integration of eq. (4); returns x at every substeps-th node.
+
+    x = R @ sources with the cached linear map R of ``_response``; the jump columns enter
+    only when a perturbation gives a delta (the perturbation is called at every grid index,
+    in order, as a step-by-step integration would).
+    """
+    response = _response(np.ascontiguousarray(t_nodes).tobytes(), substeps, kp, kv)
+    n_nodes, n_t = t_nodes.size, response.shape[0]
     shape = x0.shape
-    out = np.empty((n_t,) + shape)
-    pos, vel = x0.copy(), xd0.copy()
-    delta = _perturbation_at(perturbation, 0, t_nodes[0], shape)
-    if delta is not None:
-        pos = pos + delta
-    out[0] = pos
-    for j in range(1, n_t):
-        for i in range((j - 1) * substeps, j * substeps):
-            e = trans[i]
-            pos, vel = (
-                e[0, 0] * pos + e[0, 1] * vel + e[0, 2] * y_nodes[i] + e[0, 3] * slopes[i],
-                e[1, 0] * pos + e[1, 1] * vel + e[1, 2] * y_nodes[i] + e[1, 3] * slopes[i],
-            )
-        delta = _perturbation_at(perturbation, j, t_nodes[j * substeps], shape)
-        if delta is not None:
-            pos = pos + delta  # position jump; the velocity is left as it was
-        out[j] = pos
-    return out
+    deltas = [_perturbation_at(perturbation, j, t_nodes[j * substeps], shape) for j in range(n_t)]
+    jumps = [(j, delta) for j, delta in enumerate(deltas) if delta is not None]
+    n_src = 2 + n_nodes + (n_t if jumps else 0)
+    sources = np.zeros((n_src,) + shape) if jumps else np.empty((n_src,) + shape)
+    sources[0], sources[1], sources[2 : 2 + n_nodes] = x0, xd0, y_nodes
+    for j, delta in jumps:
+        sources[2 + n_nodes + j] = delta
+    out = response[:, :n_src] @ sources.reshape(n_src, -1)
+    return out.reshape((n_t,) + shape)
 
 
 def _initial_state(x0, xd0, default_x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -336,6 +366,6 @@ class DSGMR:
         s = _check_grid(s, "s", min_len=1)
         substeps = _check_substeps(substeps)
         t_nodes = _fine_nodes(t, substeps)
-        y_nodes, _ = self._gmr_grid(t_nodes, s)
+        y_nodes = condition(self.gmm, self.in_dims, self.out_dims).mean_on_grid((t_nodes, s))
         x0, xd0 = _initial_state(x0, xd0, y_nodes[0])
         return _integrate(y_nodes, t_nodes, substeps, x0, xd0, self.kp, self.kv, perturbation)

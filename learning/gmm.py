@@ -53,10 +53,13 @@ def _as_data(X: np.ndarray, name: str = "X") -> np.ndarray:
 
 def _cholesky(covariances: np.ndarray, reg: float | None = None) -> np.ndarray:
     """Lower Cholesky factors (K, D, D); ValueError naming the failing component."""
-    chol = np.empty_like(covariances)
-    for k, cov in enumerate(covariances):
+    try:
+        return np.linalg.cholesky(covariances)  # LAPACK per matrix, as one by one
+    except np.linalg.LinAlgError:
+        pass
+    for k, cov in enumerate(covariances):  # find the failing component
         try:
-            chol[k] = np.linalg.cholesky(cov)
+            np.linalg.cholesky(cov)
         except np.linalg.LinAlgError:
             eigmin = float(np.linalg.eigvalsh(cov)[0])
             extra = "" if reg is None else f" even after adding reg={reg:g} * I"
@@ -64,7 +67,7 @@ def _cholesky(covariances: np.ndarray, reg: float | None = None) -> np.ndarray:
                 f"covariance of component {k} is not positive-definite{extra} (smallest "
                 f"eigenvalue {eigmin:.3g}); the data are degenerate in some direction, use reg > 0"
             ) from None
-    return chol
+    raise RuntimeError("the batched Cholesky failed but every component factorises alone")
 
 
 def log_gaussian_densities(X: np.ndarray, means: np.ndarray, chol: np.ndarray) -> np.ndarray:

@@ -109,22 +109,22 @@ def gmm_from_policy(theta: np.ndarray, template: PolicyTemplate) -> GMM:
         )
     if not np.all(np.isfinite(theta)):
         raise ValueError("theta has non-finite entries")
-    means = np.empty((n_comp, dim))
-    covariances = np.empty((n_comp, dim, dim))
+    pairs = theta.reshape(n_comp, 2, dim)  # [mu_k, u_k] per component (policy_slices)
+    means, main_axes = pairs[:, 0], pairs[:, 1]
+    lengths = np.array([np.linalg.norm(axis) for axis in main_axes])  # |u_k|
+    first = np.empty((n_comp, dim))
     for k in range(n_comp):
-        mu_slice, u_slice = policy_slices(n_comp, dim, k)
-        means[k] = theta[mu_slice]
-        main_axis = theta[u_slice]
-        length = float(np.linalg.norm(main_axis))
-        if length > 0.0:
-            first = main_axis / length  # v_1 = u / |u|
+        if lengths[k] > 0.0:
+            first[k] = main_axes[k] / lengths[k]  # v_1 = u / |u|
         else:  # no direction given: keep one orthogonal to the template's trailing axes
-            first = np.linalg.qr(template.eigvecs_rest[k], mode="complete")[0][:, -1]
-        basis, upper = np.linalg.qr(np.column_stack([first, template.eigvecs_rest[k]]))
-        basis = basis * np.where(np.diag(upper) < 0.0, -1.0, 1.0)  # keep column 0 = +v_1
-        basis[:, 0] = first
-        eigvals = np.concatenate([[length**2], template.eigvals_rest[k]])  # lambda_1 = |u|^2
-        eigvals = np.maximum(eigvals, template.eig_floor)
-        cov = (basis * eigvals) @ basis.T  # S = V diag(lambda) V^T
-        covariances[k] = 0.5 * (cov + cov.T)
+            first[k] = np.linalg.qr(template.eigvecs_rest[k], mode="complete")[0][:, -1]
+    # QR of [v_1, v_2, ..., v_D] for all components at once (LAPACK runs per matrix)
+    basis, upper = np.linalg.qr(np.concatenate([first[:, :, None], template.eigvecs_rest], 2))
+    diagonal = np.diagonal(upper, axis1=1, axis2=2)
+    basis = basis * np.where(diagonal < 0.0, -1.0, 1.0)[:, None, :]  # keep column 0 = +v_1
+    basis[:, :, 0] = first
+    eigvals = np.concatenate([lengths[:, None] ** 2, template.eigvals_rest], 1)  # lambda_1 = |u|^2
+    eigvals = np.maximum(eigvals, template.eig_floor)
+    cov = (basis * eigvals[:, None, :]) @ basis.transpose(0, 2, 1)  # S = V diag(lambda) V^T
+    covariances = 0.5 * (cov + cov.transpose(0, 2, 1))
     return GMM.from_parameters(template.priors, means, covariances)

@@ -25,6 +25,10 @@ Boundary frames ``F_k`` (the choice the retargeting tests pin down)
   module at beta = 2 rad); with it a finely sampled constant-curvature chain is
   recovered to second order.
 
+Computed without the link frames themselves: with ``S_k`` the product of module k's link
+rotations, ``F_k = S_1 ... S_k H_k``, so ``Rrel = H_(k-1)^T S_k H_k`` (``H_0 = I``); the
+same matrix to round-off, at the cost of one batched product per link.
+
 ``beta`` is evaluated as ``atan2(hypot(R13, R23), R33)``, equal to ``arccos(R33)`` on a
 rotation matrix and exact for small beta. ``alpha`` is unwrapped over time
 (``numpy.unwrap`` along T) so module trajectories are continuous; it is meaningless
@@ -36,9 +40,8 @@ per link.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from learning.surfaces import euler_zyx_to_matrix, frames_from_surfaces, validate_surfaces
+from learning.surfaces import euler_zyx_to_matrix, validate_surfaces
 
 __all__ = [
     "module_boundaries",
@@ -56,11 +59,54 @@ def module_boundaries(n_links: int, n_modules: int) -> np.ndarray:
     return np.round(np.arange(n_modules + 1) * n_links / n_modules).astype(int)
 
 
-def _half_rotation(rotation: np.ndarray) -> np.ndarray:
-    """Rotation (..., 3, 3) about the same axis as ``rotation`` by half its angle."""
-    flat = rotation.reshape(-1, 3, 3)
-    half = Rotation.from_rotvec(0.5 * Rotation.from_matrix(flat).as_rotvec())
-    return half.as_matrix().reshape(rotation.shape)
+def _segment_products(relative: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """S_k = Rrel_(b_(k-1)) ... Rrel_(b_k - 1) (T, K, 3, 3): each module's link rotations.
+
+    The K products run side by side, left to right, shorter segments padded with the
+    identity (exact in floating point), so a module costs one batched product per link.
+    """
+    n_frames, n_modules = relative.shape[0], bounds.size - 1
+    lengths = np.diff(bounds)
+    padded = np.empty((n_frames, n_modules, int(lengths.max()), 3, 3))
+    padded[...] = np.eye(3)
+    for k in range(n_modules):
+        padded[:, k, : lengths[k]] = relative[:, bounds[k] : bounds[k + 1]]
+    product = padded[:, :, 0]
+    for step in range(1, padded.shape[2]):
+        product = product @ padded[:, :, step]
+    return product
+
+
+def _half_rotation(angles: np.ndarray) -> np.ndarray:
+    """Half of each joint rotation Rz Ry Rx of ``angles`` (..., 3): same axis, half the angle.
+
+    From the joint's unit quaternion q = (w, v) = qz(theta_z) qy(theta_y) qx(theta_x), sign
+    chosen so w >= 0 (the rotation angle phi in [0, pi]): the half rotation is
+    (1 + w, v) / sqrt(2 (1 + w)) = (cos(phi/4), sin(phi/4) axis), written out as a matrix
+    (with f = 1 / (1 + w), entry 01 is f v_x v_y - v_z, and so on).
+    """
+    half = 0.5 * angles
+    cz, sz = np.cos(half[..., 0]), np.sin(half[..., 0])
+    cy, sy = np.cos(half[..., 1]), np.sin(half[..., 1])
+    cx, sx = np.cos(half[..., 2]), np.sin(half[..., 2])
+    w = cz * cy * cx + sz * sy * sx
+    x = cz * cy * sx - sz * sy * cx
+    y = cz * sy * cx + sz * cy * sx
+    z = sz * cy * cx - cz * sy * sx
+    sign = np.where(w < 0.0, -1.0, 1.0)  # q and -q are the same rotation
+    w, x, y, z = sign * w, sign * x, sign * y, sign * z
+    f = 1.0 / (1.0 + w)
+    out = np.empty(angles.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1.0 - f * (y * y + z * z)
+    out[..., 0, 1] = f * x * y - z
+    out[..., 0, 2] = f * x * z + y
+    out[..., 1, 0] = f * x * y + z
+    out[..., 1, 1] = 1.0 - f * (x * x + z * z)
+    out[..., 1, 2] = f * y * z - x
+    out[..., 2, 0] = f * x * z - y
+    out[..., 2, 1] = f * y * z + x
+    out[..., 2, 2] = 1.0 - f * (x * x + y * y)
+    return out
 
 
 def to_modules_with_report(
@@ -75,14 +121,13 @@ def to_modules_with_report(
 ) -> tuple[np.ndarray, int]:
     """``to_modules`` that also returns how many L or beta entries were clipped."""
     angles, offsets = validate_surfaces(angles, offsets)
-    n_frames, n_links = offsets.shape
+    n_links = offsets.shape[1]
     bounds = module_boundaries(n_links, n_modules)
-    frames = frames_from_surfaces(angles)  # R_j, (T, n, 3, 3)
-    relative = euler_zyx_to_matrix(angles[:, bounds[1:] - 1])  # last link's joint, (T, K, 3, 3)
-    tips = frames[:, bounds[1:] - 1] @ _half_rotation(relative)  # F_1 .. F_K
-    base = np.broadcast_to(np.eye(3), (n_frames, 1, 3, 3))  # F_0 = I
-    boundary = np.concatenate([base, tips], axis=1)  # (T, K+1, 3, 3)
-    rel = np.swapaxes(boundary[:, :-1], -1, -2) @ boundary[:, 1:]  # F_(k-1)^T F_k
+    segments = _segment_products(euler_zyx_to_matrix(angles), bounds)  # S_k, (T, K, 3, 3)
+    half = _half_rotation(angles[:, bounds[1:] - 1])  # H_k of each module's last link
+    # F_k = S_1 ... S_k H_k, F_0 = I, so F_(k-1)^T F_k = H_(k-1)^T S_k H_k (H_0 = I)
+    rel = segments @ half
+    rel[:, 1:] = np.swapaxes(half[:, :-1], -1, -2) @ rel[:, 1:]
     r13, r23, r33 = rel[..., 0, 2], rel[..., 1, 2], rel[..., 2, 2]
     alpha = np.unwrap(np.arctan2(r23, r13), axis=0)  # alpha = atan(R23 / R13)
     beta = np.arctan2(np.hypot(r13, r23), r33)  # beta = arccos(R33)

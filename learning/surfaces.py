@@ -115,15 +115,19 @@ def validate_surfaces(angles, offsets) -> tuple[np.ndarray, np.ndarray]:
 def euler_zyx_to_matrix(angles) -> np.ndarray:
     """``Rz(theta_z) Ry(theta_y) Rx(theta_x)`` (..., 3, 3) of angles (..., 3), ZYX order."""
     angles = np.asarray(angles, dtype=float)
-    cz, sz = np.cos(angles[..., 0]), np.sin(angles[..., 0])
-    cy, sy = np.cos(angles[..., 1]), np.sin(angles[..., 1])
-    cx, sx = np.cos(angles[..., 2]), np.sin(angles[..., 2])
-    rows = [
-        [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
-        [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
-        [-sy, cy * sx, cy * cx],
-    ]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    by_axis = np.ascontiguousarray(np.moveaxis(angles, -1, 0))  # (3, ...): contiguous rows
+    (cz, cy, cx), (sz, sy, sx) = np.cos(by_axis), np.sin(by_axis)
+    out = np.empty(angles.shape[:-1] + (3, 3))
+    out[..., 0, 0] = cz * cy
+    out[..., 0, 1] = cz * sy * sx - sz * cx
+    out[..., 0, 2] = cz * sy * cx + sz * sx
+    out[..., 1, 0] = sz * cy
+    out[..., 1, 1] = sz * sy * sx + cz * cx
+    out[..., 1, 2] = sz * sy * cx - cz * sx
+    out[..., 2, 0] = -sy
+    out[..., 2, 1] = cy * sx
+    out[..., 2, 2] = cy * cx
+    return out
 
 
 def matrix_to_euler_zyx(rotation) -> np.ndarray:

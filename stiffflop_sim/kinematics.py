@@ -140,10 +140,11 @@ def _wrap_angle(angle):
 
 def _tip(length, alpha, beta):
     radial = length * _one_minus_cos_over_b(beta)  # rho (1 - cos beta)
-    return np.stack(
-        [radial * np.cos(alpha), radial * np.sin(alpha), length * _sinc(beta)],  # rho sin beta
-        axis=-1,
-    )
+    out = np.empty(np.broadcast_shapes(np.shape(length), np.shape(alpha), np.shape(beta)) + (3,))
+    out[..., 0] = radial * np.cos(alpha)
+    out[..., 1] = radial * np.sin(alpha)
+    out[..., 2] = length * _sinc(beta)  # rho sin beta
+    return out
 
 
 def module_tip(cc) -> np.ndarray:
@@ -177,12 +178,16 @@ def _rotation(alpha, beta):
     ca, sa = np.cos(alpha), np.sin(alpha)
     cb, sb = np.cos(beta), np.sin(beta)
     versine = 2.0 * np.sin(0.5 * beta) ** 2  # 1 - cos beta, exact for small beta
-    rows = [
-        [1.0 - versine * ca * ca, -versine * ca * sa, sb * ca],
-        [-versine * ca * sa, 1.0 - versine * sa * sa, sb * sa],
-        [-sb * ca, -sb * sa, cb],
-    ]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    out = np.empty(np.broadcast_shapes(np.shape(alpha), np.shape(beta)) + (3, 3))
+    out[..., 0, 0] = 1.0 - versine * ca * ca
+    out[..., 0, 1] = out[..., 1, 0] = -versine * ca * sa
+    out[..., 0, 2] = sb * ca
+    out[..., 1, 1] = 1.0 - versine * sa * sa
+    out[..., 1, 2] = sb * sa
+    out[..., 2, 0] = -sb * ca
+    out[..., 2, 1] = -sb * sa
+    out[..., 2, 2] = cb
+    return out
 
 
 def module_rotation(cc) -> np.ndarray:
@@ -279,6 +284,19 @@ def _chain(cc):
     return np.stack(positions, axis=-2), np.stack(frames, axis=-3)
 
 
+def _chain_end(cc):
+    """Tip position (..., 3) and rotation (..., 3, 3) of a validated chain: ``_chain``'s last
+    entries (the products start from module 1 rather than from the identity, the same
+    numbers), without stacking the intermediate frames."""
+    tips = _tip(cc[..., 0], cc[..., 1], cc[..., 2])  # Q_i, (..., K, 3)
+    rotations = _rotation(cc[..., 1], cc[..., 2])  # R_(i-1)i, (..., K, 3, 3)
+    position, rotation = tips[..., 0, :], rotations[..., 0, :, :]  # y = Q_1, R_01
+    for i in range(1, cc.shape[-2]):
+        position = position + (rotation @ tips[..., i, :, None])[..., 0]  # y += R_0(i-1) Q_i
+        rotation = rotation @ rotations[..., i, :, :]  # R_0i = R_0(i-1) R_(i-1)i
+    return position, rotation
+
+
 def module_frames(cc) -> tuple[np.ndarray, np.ndarray]:
     """Base frame then each module's tip frame of chains ``cc`` (..., K, 3).
 
@@ -295,8 +313,7 @@ def tip_pose(cc) -> tuple[np.ndarray, np.ndarray]:
     ``y = sum_i R_0(i-1) Q_i``, ``R_0K = prod_i R_(i-1)i``, ``R_00 = I``, for chains
     ``cc`` (..., K, 3) of K >= 1 modules, in the robot base frame.
     """
-    positions, rotations = module_frames(cc)
-    return positions[..., -1, :], rotations[..., -1, :, :]
+    return _chain_end(_as_array(cc, "cc", (None, 3)))
 
 
 def backbone(cc, points_per_module: int) -> np.ndarray:

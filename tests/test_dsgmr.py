@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.interpolate import CubicSpline
+from scipy.linalg import expm
 
 from learning.dsgmr import (
     DEFAULT_KP,
@@ -123,7 +125,9 @@ def test_initial_profile_comes_from_the_attractor_at_t0(fitted):
     model, _ = fitted
     y, _ = model.attractor(T_GRID[:1], S_GRID)
     reproduced = model.reproduce(T_GRID, S_GRID)
-    np.testing.assert_array_equal(reproduced[0], y[0])
+    # reproduce evaluates GMR on the grid (ConditionalGMM.mean_on_grid), attractor point by
+    # point: the same numbers to round-off, not bit for bit (BLAS kernels differ by shape)
+    np.testing.assert_allclose(reproduced[0], y[0], rtol=0.0, atol=1e-12)
 
 
 def test_perturbation_decays_back_to_the_reproduction(fitted):
@@ -193,3 +197,52 @@ def test_perturbation_of_wrong_shape_is_rejected(fitted):
 def test_unfitted_model_refuses_to_reproduce():
     with pytest.raises(ValueError, match="not fitted"):
         DSGMR().reproduce(T_GRID, S_GRID)
+
+
+def step_by_step(y_nodes, t_nodes, substeps, x0, xd0, kp, kv, jumps=None):
+    """Eq. (4) as first written: expm of the augmented system on every step, stepped in turn.
+
+    jumps: {grid index: delta} added to x at that index (the perturbation)."""
+    jumps = jumps or {}
+    m = np.array([[0.0, 1.0, 0.0, 0.0], [-kp, -kv, kp, 0.0], [0, 0, 0, 1.0], [0, 0, 0, 0]])
+    pos, vel = x0 + jumps.get(0, 0.0), xd0.copy()
+    out = [pos]
+    for j in range(1, (t_nodes.size - 1) // substeps + 1):
+        for i in range((j - 1) * substeps, j * substeps):
+            h = t_nodes[i + 1] - t_nodes[i]
+            e = expm(m * h)
+            slope = (y_nodes[i + 1] - y_nodes[i]) / h
+            pos, vel = (
+                e[0, 0] * pos + e[0, 1] * vel + e[0, 2] * y_nodes[i] + e[0, 3] * slope,
+                e[1, 0] * pos + e[1, 1] * vel + e[1, 2] * y_nodes[i] + e[1, 3] * slope,
+            )
+        pos = pos + jumps.get(j, 0.0)
+        out.append(pos)
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+@pytest.mark.parametrize("uniform", [True, False])
+def test_cached_linear_map_equals_stepping_expm_on_every_step(substeps, uniform):
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 1.0, 51) if uniform else np.sort(rng.uniform(0.0, 1.0, 40))
+    kp, kv = 400.0, critical_damping(400.0)  # the experiment's gains
+    frac = np.arange(substeps) / substeps  # substeps equal steps per grid interval
+    t_nodes = np.append((t[:-1, None] + frac * np.diff(t)[:, None]).ravel(), t[-1])
+    y = rng.normal(size=(t.size, 7, 4))
+    x0, xd0 = rng.normal(size=(7, 4)), rng.normal(size=(7, 4))
+    jumps = {3: rng.normal(size=(7, 4)), 20: rng.normal(size=(7, 4))}
+    x = integrate_attractor(
+        y, t, kp, kv, x0=x0, xd0=xd0, substeps=substeps, perturbation=lambda j, _: jumps.get(j)
+    )
+    y_nodes = y if substeps == 1 else CubicSpline(t, y, axis=0)(t_nodes)
+    reference = step_by_step(y_nodes, t_nodes, substeps, x0, xd0, kp, kv, jumps)
+    np.testing.assert_allclose(x, reference, rtol=0.0, atol=1e-12 * np.abs(reference).max())
+    assert np.array_equal(x[0], x0)  # the initial profile is x0 itself
+
+
+def test_a_perturbation_is_asked_for_at_every_grid_index_in_order(fitted):
+    model, _ = fitted
+    asked = []
+    model.reproduce(T_GRID[:11], S_GRID, perturbation=lambda j, t: asked.append((j, t)))
+    assert asked == [(j, T_GRID[j]) for j in range(11)]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from learning.gmm import GMM
-from learning.gmr import gmr
+from learning.gmr import condition, gmr
 
 
 def random_spd(rng: np.random.Generator, dim: int) -> np.ndarray:
@@ -123,3 +123,84 @@ def test_out_of_range_dims_are_rejected():
 def test_unknown_covariance_mode_is_rejected():
     with pytest.raises(ValueError, match="covariance="):
         gmr(two_component_2d(), np.zeros((4, 1)), [0], [1], covariance="diag")
+
+
+def per_query_gmr(model: GMM, x: np.ndarray, in_dims, out_dims):
+    """Eq. (3) for one input x, written out: densities by determinant and solve, no logs."""
+    in_dims, out_dims = list(in_dims), list(out_dims)
+    weights, means, covs = [], [], []
+    for prior, mu, cov in zip(model.priors, model.means, model.covariances, strict=True):
+        s_ii, s_oi = cov[np.ix_(in_dims, in_dims)], cov[np.ix_(out_dims, in_dims)]
+        diff = x - mu[in_dims]
+        density = np.exp(-0.5 * diff @ np.linalg.solve(s_ii, diff)) / np.sqrt(
+            np.linalg.det(2.0 * np.pi * s_ii)
+        )
+        weights.append(prior * density)
+        means.append(mu[out_dims] + s_oi @ np.linalg.solve(s_ii, diff))
+        covs.append(cov[np.ix_(out_dims, out_dims)] - s_oi @ np.linalg.solve(s_ii, s_oi.T))
+    h = np.array(weights) / np.sum(weights)
+    mean = sum(h_i * m_i for h_i, m_i in zip(h, means, strict=True))
+    total = sum(
+        h_i * (c_i + np.outer(m_i, m_i)) for h_i, m_i, c_i in zip(h, means, covs, strict=True)
+    )
+    paper = sum(h_i**2 * c_i for h_i, c_i in zip(h, covs, strict=True))
+    return mean, total - np.outer(mean, mean), paper
+
+
+def three_component_6d(seed: int = 3) -> GMM:
+    """The benchmark's shape: K = 3 over 6 dims (2 inputs, 4 outputs)."""
+    rng = np.random.default_rng(seed)
+    covs = np.stack([random_spd(rng, 6) for _ in range(3)])
+    return GMM.from_parameters(np.array([0.25, 0.45, 0.3]), rng.normal(size=(3, 6)), covs)
+
+
+def test_vectorised_gmr_equals_the_per_query_formula_on_2500_queries():
+    model = three_component_6d()
+    in_dims, out_dims = [4, 1], [0, 5, 2, 3]  # any order of dims, as given
+    x_in = np.random.default_rng(4).normal(size=(2500, 2)) * 1.5
+    mean, total = gmr(model, x_in, in_dims, out_dims)
+    _, paper = gmr(model, x_in, in_dims, out_dims, covariance="paper")
+    for j in range(x_in.shape[0]):
+        ref_mean, ref_total, ref_paper = per_query_gmr(model, x_in[j], in_dims, out_dims)
+        np.testing.assert_allclose(mean[j], ref_mean, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(total[j], ref_total, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(paper[j], ref_paper, rtol=0.0, atol=1e-12)
+
+
+def test_conditioning_once_gives_the_numbers_of_gmr():
+    model = three_component_6d()
+    x_in = np.random.default_rng(5).normal(size=(50, 2))
+    conditional = condition(model, [0, 1], [2, 3, 4, 5])
+    mean, cov = gmr(model, x_in, [0, 1], [2, 3, 4, 5])
+    np.testing.assert_array_equal(conditional.predict(x_in)[0], mean)
+    np.testing.assert_array_equal(conditional.predict(x_in)[1], cov)
+    np.testing.assert_array_equal(conditional.mean(x_in), mean)
+
+
+@pytest.mark.parametrize("n_in", [1, 2, 3])
+def test_mean_on_a_grid_equals_the_per_query_formula(n_in):
+    model = three_component_6d(seed=n_in)
+    in_dims, out_dims = list(range(n_in)), list(range(n_in, 6))
+    axes = [np.linspace(-2.0, 2.0, 4 + d) for d in range(n_in)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, n_in)
+    on_grid = condition(model, in_dims, out_dims).mean_on_grid(axes)
+    assert on_grid.shape == tuple(a.size for a in axes) + (len(out_dims),)
+    for point, mean in zip(grid, on_grid.reshape(-1, len(out_dims)), strict=True):
+        ref_mean, _, _ = per_query_gmr(model, point, in_dims, out_dims)
+        np.testing.assert_allclose(mean, ref_mean, rtol=0.0, atol=1e-12)
+
+
+def test_mean_on_a_grid_needs_one_axis_per_input():
+    conditional = condition(three_component_6d(), [0, 1], [2, 3, 4, 5])
+    with pytest.raises(ValueError, match="axes must hold 2 grids"):
+        conditional.mean_on_grid([np.linspace(0, 1, 3)])
+    with pytest.raises(ValueError, match=r"axes\[1\] must be a non-empty finite 1-D grid"):
+        conditional.mean_on_grid([np.linspace(0, 1, 3), np.array([0.0, np.nan])])
+
+
+def test_a_component_with_a_singular_input_block_is_named():
+    model = three_component_6d()
+    model.covariances = model.covariances.copy()
+    model.covariances[2, :2, :2] = [[1.0, 1.0], [1.0, 1.0]]  # rank 1
+    with pytest.raises(ValueError, match="S\\^II of component 2 is not positive-definite"):
+        condition(model, [0, 1], [2, 3, 4, 5])

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from learning.octopus import generate_reach, preprocess, to_surfaces
 from learning.retarget import module_boundaries, to_modules, to_modules_with_report
+from learning.surfaces import euler_zyx_to_matrix, frames_from_surfaces
 from stiffflop_sim.params import DEFAULT
 
 MAX_BETA = DEFAULT.module.max_beta  # the robot's limits, from its one source
@@ -160,3 +162,33 @@ def test_non_finite_angles_are_rejected():
     angles[0, 2, 1] = np.nan
     with pytest.raises(ValueError, match=r"angles\[0, 2, 1\] = nan is not finite"):
         to_modules(angles, offsets)
+
+
+def frames_route(angles: np.ndarray, offsets: np.ndarray, n_modules: int) -> np.ndarray:
+    """The module docstring's recipe, step by step: every link frame R_j, F_k = R_(b_k - 1) H_k
+    with H_k halved through scipy's rotation vector, Rrel = F_(k-1)^T F_k, then the paper's
+    alpha, beta and L (no unwrapping: the test angles keep alpha away from +-pi jumps)."""
+    bounds = module_boundaries(offsets.shape[1], n_modules)
+    frames = frames_from_surfaces(angles)
+    joint = euler_zyx_to_matrix(angles[:, bounds[1:] - 1]).reshape(-1, 3, 3)
+    half = Rotation.from_rotvec(0.5 * Rotation.from_matrix(joint).as_rotvec()).as_matrix()
+    tips = frames[:, bounds[1:] - 1] @ half.reshape(angles.shape[0], n_modules, 3, 3)
+    boundary = np.concatenate([np.broadcast_to(np.eye(3), tips[:, :1].shape), tips], axis=1)
+    rel = np.swapaxes(boundary[:, :-1], -1, -2) @ boundary[:, 1:]
+    alpha = np.arctan2(rel[..., 1, 2], rel[..., 0, 2])
+    beta = np.arctan2(np.hypot(rel[..., 0, 2], rel[..., 1, 2]), rel[..., 2, 2])
+    return np.stack([np.add.reduceat(offsets, bounds[:-1], axis=1), alpha, beta], axis=-1)
+
+
+@pytest.mark.parametrize("n_modules", [1, 2, 3, 7])
+def test_module_products_equal_the_link_frame_recipe(n_modules):
+    rng = np.random.default_rng(n_modules)
+    angles = rng.normal(scale=0.2, size=(30, 49, 3))  # 0.2 rad per joint, bends up to ~1.5 rad
+    angles[:, 0] += [0.0, 0.3, 0.2]  # every module bent: alpha is well defined
+    offsets = rng.uniform(1e-3, 3e-3, size=(30, 49))
+    cc = to_modules(angles, offsets, n_modules)
+    reference = frames_route(angles, offsets, n_modules)
+    np.testing.assert_allclose(cc[..., 0], reference[..., 0], rtol=1e-14)
+    np.testing.assert_allclose(cc[..., 2], reference[..., 2], rtol=0.0, atol=1e-12)
+    assert reference[..., 2].min() > 1e-3
+    np.testing.assert_allclose(_angle_error(cc[..., 1], reference[..., 1]), 0.0, atol=1e-11)
