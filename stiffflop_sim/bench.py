@@ -22,22 +22,33 @@ import numpy as np
 from . import simulate
 from .controller import CCController
 from .errors import UserInputError
+from .robot import ArmLayout
 
-__all__ = ["run_benchmark"]
+__all__ = ["bare_c", "bare_start", "run_benchmark"]
+
+
+def bare_start(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """The baseline's state: home keyframe, every chamber at half its pressure range, every
+    other input (jamming, tip load) at 0.  (Every ctrl at half its range, as this benchmark
+    once did, drives the jamming and the tip load too, and the arm goes unstable within 0.1 s;
+    MuJoCo then resets it, and the baseline timed resets.)"""
+    layout = ArmLayout(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    data.ctrl[:] = 0.0
+    data.ctrl[layout.chamber_ctrl] = 0.5 * model.actuator_ctrlrange[layout.chamber_ctrl, 1]
 
 
 def _bare_python(model, data, n_steps: int) -> float:
-    mujoco.mj_resetDataKeyframe(model, data, 0)
-    data.ctrl[:] = 0.5 * model.actuator_ctrlrange[:, 1]
+    bare_start(model, data)
     start = time.perf_counter()
     for _ in range(n_steps):
         mujoco.mj_step(model, data)
     return n_steps / (time.perf_counter() - start)
 
 
-def _bare_c(model, data, n_steps: int) -> float:
-    mujoco.mj_resetDataKeyframe(model, data, 0)
-    data.ctrl[:] = 0.5 * model.actuator_ctrlrange[:, 1]
+def bare_c(model, data, n_steps: int) -> float:
+    """Steps/s of ``mj_step(model, data, n_steps)`` from ``bare_start``."""
+    bare_start(model, data)
     start = time.perf_counter()
     mujoco.mj_step(model, data, nstep=n_steps)
     return n_steps / (time.perf_counter() - start)
@@ -55,7 +66,7 @@ def run_benchmark(model: mujoco.MjModel, *, seconds: float = 3.0, repeats: int =
     rates = {"bare_python": [], "bare_c": [], "controlled_loop": [], "controlled_total": []}
     for _ in range(repeats):
         rates["bare_python"].append(_bare_python(model, data, n_steps))
-        rates["bare_c"].append(_bare_c(model, data, n_steps))
+        rates["bare_c"].append(bare_c(model, data, n_steps))
         start = time.perf_counter()
         record = simulate.run_trajectory(model, t, cc, controller=ctl)
         total = time.perf_counter() - start

@@ -160,6 +160,8 @@ class CCController:
         self._lag = np.where(tau_p > 0, np.exp(-self.control_period / np.maximum(tau_p, 1e-300)), 0)
         self.pneumatic_lag = bool((tau_p > 0).any()) and gains.lag_compensation
         self._trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
+        self._trim_flat = np.tile(self._trim, self.layout.n_modules)
+        self._p_max = np.broadcast_to(self.map.max_pressure, (self.layout.n_modules, 3)).ravel()
         self.reset()
 
     # ---- the parts, for callers of the single controller object ------------------------
@@ -234,34 +236,48 @@ class CCController:
 
     def update(self, data: mujoco.MjData, ref: Reference, n: int) -> np.ndarray:
         """The valve commands (K, 3) Pa at control instant ``n`` (clamped to the last one),
-        written into ``data.ctrl`` with the jamming inputs; returns the commands."""
+        written into ``data.ctrl`` with the jamming inputs; returns the commands.
+
+        It runs at every control instant, so it works on flat (3K,) views of the (K, 3) states
+        and the reference's block-diagonal matrices: a few matrix-vector products."""
         n = min(n, ref.times.size - 1)
         g = self.gains
         dt = self.control_period
         layout = self.layout
         ratio, p_jam = self.jamming.update(data, ref.stiffness[n], ref.p_elastic[n])
+        z_tip, z_int, rate_f = (
+            self.z_tip.reshape(-1),
+            self.z_int.reshape(-1),
+            self.rate_f.reshape(-1),
+        )
         tip_err = ref.tip[n] - layout.tip_position(data)
-        err = ref.bending[n] + self.z_tip - layout.bending_states(data)
+        err = ref.bending[n].reshape(-1) + z_tip - layout.bending_states(data).reshape(-1)
         # first-order low-pass on the measured rate: keeps the D term off the chain's
         # fast internal modes, which a 200 Hz zero-order hold would otherwise excite
-        self.rate_f += self._blend * (layout.bending_rates(data) - self.rate_f)
-        feedback = g.kp * err + g.kd * (ref.rate[n] - self.rate_f)
-        command = self.z_tip + self.z_int + ratio[:, None] * feedback
-        pressures = ref.p_ff[n] + p_jam + (ref.gain[n] @ command[:, :, None])[:, :, 0]
-        clipped = np.clip(pressures, 0.0, self.map.max_pressure)
-        free = ~self.jamming.locked[:, None]  # a locked module's integrators hold still
+        rate_f += self._blend * (layout.bending_rates(data).reshape(-1) - rate_f)
+        feedback = g.kp * err + g.kd * (ref.rate[n].reshape(-1) - rate_f)
+        locked = self.jamming.locked
+        if (ratio != 1.0).any():  # a jammed module is k(v) times stiffer
+            feedback = np.repeat(ratio, 3) * feedback
+        command = z_tip + z_int + feedback
+        base = ref.p_ff[n].reshape(-1)
+        if isinstance(p_jam, np.ndarray):  # the locked modules' extra load
+            base = base + p_jam.reshape(-1)
+        pressures = base + ref.gain_block[n] @ command
+        clipped = np.clip(pressures, 0.0, self._p_max)
+        free = np.repeat(~locked, 3)  # a locked module's integrators hold still
         if (clipped != pressures).any():
             # back-calculation anti-windup: what the clip removed, mapped back to state
             # units, bleeds out of the integrator with time constant g.antiwindup_time
-            excess = (ref.gain_inv[n] @ (clipped - pressures)[:, :, None])[:, :, 0]
-            self.z_int += free * (dt * (g.ki * err + excess / g.antiwindup_time))
+            excess = ref.gain_inv_block[n] @ (clipped - pressures)
+            z_int += free * (dt * (g.ki * err + excess / g.antiwindup_time))
             self.saturated_updates += 1
         else:
-            self.z_int += free * ((dt * g.ki) * err)
+            z_int += free * ((dt * g.ki) * err)
             if free.all():  # the tip loop trims small residuals; its authority is bounded
-                self.z_tip += (g.ki_tip * dt) * (ref.tip_pinv[n] @ tip_err)
-                np.clip(self.z_tip, -self._trim, self._trim, out=self.z_tip)
-        valve = self._through_lag(data, clipped)
+                z_tip += (g.ki_tip * dt) * (ref.tip_pinv_flat[n] @ tip_err)
+                np.clip(z_tip, -self._trim_flat, self._trim_flat, out=z_tip)
+        valve = self._through_lag(data, clipped.reshape(-1, 3))
         data.ctrl[layout.chamber_ctrl] = valve.ravel()
         self.jamming.write(data.ctrl)
         return valve

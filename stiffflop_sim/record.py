@@ -186,10 +186,16 @@ _BAD_STATE = (
 )
 
 
-def unstable(data: mujoco.MjData, layout: ArmLayout) -> bool:
-    """MuJoCo flagged (and reset) a non-finite state, or the chain diverged."""
-    warning = data.warning
-    if any(warning[w].number for w in _BAD_STATE):
+def bad_state_flags(data: mujoco.MjData) -> list:
+    """MuJoCo's warning counters for a non-finite state (live views into ``data``)."""
+    return [data.warning[w] for w in _BAD_STATE]
+
+
+def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None) -> bool:
+    """MuJoCo flagged (and reset) a non-finite state, or the chain diverged; ``flags``:
+    ``bad_state_flags(data)``, fetched once for a loop."""
+    flags = bad_state_flags(data) if flags is None else flags
+    if flags[0].number or flags[1].number or flags[2].number:
         return True
     # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged
     return not np.abs(data.qpos).max() <= np.pi
@@ -204,6 +210,7 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
     layout, spc = ctl.layout, ctl.steps_per_control
     sensor = layout.contact_sensor
     sites = record_sites(layout)
+    flags = bad_state_flags(data)
     capture = model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
     arrays = {
         "time": np.empty(n_steps),
@@ -230,7 +237,7 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
             if sensor is not None:  # computed in this step, at the state before it
                 contact[step] = data.sensordata[sensor]
             step += 1
-        if unstable(data, layout):
+        if unstable(data, layout, flags):
             return arrays, step, step - 1
         if bar is not None:
             bar.update(chunk)
@@ -248,6 +255,7 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
     times = np.empty(n_ctrl)
     xpos, xmat = np.empty((n_ctrl, sites.size, 3)), np.empty((n_ctrl, sites.size, 9))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    flags = bad_state_flags(data)
     step, failed_at = 0, None
     for n in range(n_ctrl):
         chunk = min(spc, n_steps - step)
@@ -265,7 +273,7 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
             if chunk > 1:
                 mujoco.mj_step(model, data, nstep=chunk - 1)
         step += chunk
-        if unstable(data, layout):
+        if unstable(data, layout, flags):
             failed_at = step - 1
             n_ctrl = n + 1
             break

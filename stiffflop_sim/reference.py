@@ -60,6 +60,17 @@ class Reference:
     interpolant: PchipInterpolator  # bending vectors of the trajectory vs time
     ramp_offset: np.ndarray | None = None  # (K, 3) start state minus first target
     ramp_time: float = 0.0  # s
+    # the run-time loop's flat forms: gain and gain_inv as block-diagonal (M, 3K, 3K) matrices,
+    # tip_pinv as (M, 3K, 3), so that one control update is a few matrix-vector products
+    gain_block: np.ndarray | None = None
+    gain_inv_block: np.ndarray | None = None
+    tip_pinv_flat: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.gain_block is None:
+            self.gain_block = _block_diagonal(self.gain)
+            self.gain_inv_block = _block_diagonal(self.gain_inv)
+            self.tip_pinv_flat = self.tip_pinv.reshape(self.tip_pinv.shape[0], -1, 3)
 
     def stiffness_at(self, t: np.ndarray) -> np.ndarray:
         """The jamming input (N, K) in force at times t (N,) s: held between control instants."""
@@ -73,6 +84,15 @@ class Reference:
         if self.ramp_offset is not None:
             out = out + ramp_weight(t, self.ramp_time)[0][:, None, None] * self.ramp_offset
         return out
+
+
+def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
+    """(M, K, 3, 3) blocks -> (M, 3K, 3K) block-diagonal matrices."""
+    n, k = blocks.shape[:2]
+    out = np.zeros((n, 3 * k, 3 * k))
+    for i in range(k):
+        out[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
+    return out
 
 
 def ramp_weight(t: np.ndarray, ramp_time: float) -> tuple[np.ndarray, np.ndarray]:

@@ -196,10 +196,18 @@ class Statics:
         data.act[self.layout.chamber_act.ravel()] = np.asarray(pressures).ravel()
 
     def _net_force(self, q: np.ndarray) -> np.ndarray:
-        data = self._data
+        """qfrc_passive + qfrc_actuator - qfrc_bias at rest at ``q``: the stages of
+        ``mj_forward`` these need (positions, tendons, transmission, velocities, actuation),
+        without its collision detection, constraints and solver (the same numbers, tested)."""
+        model, data = self.model, self._data
         data.qpos[:] = q
         data.qvel[:] = 0.0
-        mujoco.mj_forward(self.model, data)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_tendon(model, data)
+        mujoco.mj_transmission(model, data)
+        mujoco.mj_fwdVelocity(model, data)
+        mujoco.mj_fwdActuation(model, data)
         return data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias
 
     def _stiffness(self, q0: np.ndarray) -> np.ndarray:

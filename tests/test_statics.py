@@ -90,3 +90,18 @@ def test_joint_targets_of_a_stack_are_those_of_each_shape(statics):
         np.testing.assert_array_equal(
             stacked[n], joint_targets(statics.layout, cc, statics.model.nq)
         )
+
+
+def test_the_net_static_force_matches_a_full_forward_pass(statics):
+    m = statics.model
+    cc = _random_shapes(statics.layout, 1, seed=4)[0]
+    q = joint_targets(statics.layout, cc, m.nq)
+    pressures = 0.3 * statics.layout.max_pressure
+    statics._apply(pressures)  # noqa: SLF001
+    fast = statics._net_force(q)  # noqa: SLF001
+    data = mujoco.MjData(m)
+    data.qpos[:], data.ctrl[:] = q, statics._data.ctrl  # noqa: SLF001
+    data.act[:] = statics._data.act  # noqa: SLF001
+    mujoco.mj_forward(m, data)
+    statics._apply(np.zeros_like(pressures))  # noqa: SLF001
+    np.testing.assert_array_equal(fast, data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias)

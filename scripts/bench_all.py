@@ -1,0 +1,258 @@
+"""Every throughput figure of issue 10 in one process, written to one JSON (``--out``).
+
+The machine is shared and noisy, so each figure is a ratio to a baseline timed in the same
+process, right before and right after it (bare ``mj_step`` over the same number of steps), and
+the two baseline timings are kept beside it:
+
+- ``bare_mj_step``: steps/s of ``mj_step(model, data, nstep)`` on the default scene;
+- ``controlled``: ``stiffflop_sim.bench.run_benchmark`` (the controlled loop and the whole
+  ``run_trajectory``, record included, against bare ``mj_step``);
+- ``rollouts``: physics rollouts of the experiment as a search's workers run them
+  (``PhysicsEvaluator.with_records(False)``), policy decoding included: efficiency = bare
+  ``mj_step`` time of their steps / their wall time;
+- ``search``: ``learning.experiment.runner.reproduce`` with one run, a small iteration count and
+  one worker: efficiency = bare ``mj_step`` time of the search's steps / the search's wall time
+  (and / the whole command's, demonstration, report and figures included);
+- ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included);
+- ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances, and
+  means alone, against the ``gmr`` package's means if it is installed.
+
+Usage: .venv/bin/python scripts/bench_all.py --out bench_all.json [--iterations 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import sys
+import tempfile
+import time
+
+import mujoco
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from learning.experiment import runner, task
+from learning.experiment.config import ExperimentConfig
+from learning.experiment.evaluators import evaluate_policy, make_evaluator
+from learning.gmm import GMM
+from learning.gmr import condition as gmr_condition
+from learning.gmr import gmr as gmr_query
+from stiffflop_sim import bench
+from stiffflop_sim import model as model_module
+from stiffflop_sim.atomic import atomic_write_text
+
+SCHEMA = "stiffflop-bench-all"
+SCHEMA_VERSION = 1
+POLICY_SPREAD = 0.03  # the search's initial spread (ExperimentConfig.initial_spread)
+
+
+def bare_seconds(model: mujoco.MjModel, n_steps: int) -> float:
+    """Wall time of ``n_steps`` bare ``mj_step`` (C loop) from ``bench.bare_start``."""
+    return n_steps / bench.bare_c(model, mujoco.MjData(model), n_steps)
+
+
+def _bracketed(model, n_steps: int, work) -> dict:
+    """Time ``work()`` between two bare ``mj_step`` timings of ``n_steps``; the efficiency is
+    their mean over the work's wall time."""
+    before = bare_seconds(model, n_steps)
+    start = time.perf_counter()
+    result = work()
+    wall = time.perf_counter() - start
+    after = bare_seconds(model, n_steps)
+    bare = 0.5 * (before + after)
+    return {
+        "wall_time_s": wall,
+        "bare_mj_step_s_before": before,
+        "bare_mj_step_s_after": after,
+        "efficiency": bare / wall,
+        "result": result,
+    }
+
+
+def steps_per_rollout(config: ExperimentConfig, model: mujoco.MjModel) -> int:
+    """Physics steps of one rollout: the settle, the movement and its tail."""
+    timestep = model.opt.timestep if config.timestep is None else config.timestep
+    settle = int(round(config.settle / timestep))
+    return settle + int(round((config.motion_duration + config.tail) / timestep))
+
+
+def _policies(demo, n: int, seed: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [demo.policy + POLICY_SPREAD * rng.standard_normal(demo.policy.size) for _ in range(n)]
+
+
+def rollout_efficiency(config: ExperimentConfig, model, n_rollouts: int) -> dict:
+    demo = task.demonstration(config)
+    evaluator = make_evaluator(config, demo.goal).with_records(False)
+    evaluator.setup()
+    policies = _policies(demo, n_rollouts)
+    n_steps = n_rollouts * steps_per_rollout(config, model)
+    with threadpool_limits(1):
+        evaluate_policy(policies[0], demo.decoder, evaluator)  # warm: imports, first calls
+        timed = _bracketed(
+            model, n_steps, lambda: [evaluate_policy(p, demo.decoder, evaluator) for p in policies]
+        )
+    timed.pop("result")
+    return {"rollouts": n_rollouts, "steps": n_steps, **timed}
+
+
+def search_efficiency(config: ExperimentConfig, model) -> dict:
+    """A 1-worker ``reproduce``: its search's rollouts against bare ``mj_step`` per step, timed
+    right before and right after it (over the steps of the search's budget)."""
+    task.demonstration(config)  # built once per process, as in any long-lived session
+    per_rollout = steps_per_rollout(config, model)
+    n_expected = config.budget * per_rollout
+    before = bare_seconds(model, n_expected) / n_expected
+    with tempfile.TemporaryDirectory() as out:
+        started = time.perf_counter()
+        summary = runner.reproduce(out, config, workers=1, force=True, video=False, progress=False)
+        total_wall = time.perf_counter() - started
+    after = bare_seconds(model, n_expected) / n_expected
+    timing = summary["timing"][config.methods[0]]
+    n_steps = int(timing["rollouts"]) * per_rollout
+    bare = 0.5 * (before + after) * n_steps
+    return {
+        "iterations": config.iterations,
+        "rollouts": int(timing["rollouts"]),
+        "steps": n_steps,
+        "search_wall_time_s": timing["wall_time_s"],
+        "reproduce_wall_time_s": total_wall,
+        "bare_mj_step_s_per_step_before": before,
+        "bare_mj_step_s_per_step_after": after,
+        "efficiency": bare / timing["wall_time_s"],
+        "efficiency_whole_command": bare / total_wall,
+    }
+
+
+def kinematic_rate(config: ExperimentConfig, n_rollouts: int) -> dict:
+    config = dataclasses.replace(config, evaluator="kinematic")
+    demo = task.demonstration(config)
+    evaluator = make_evaluator(config, demo.goal)
+    policies = _policies(demo, n_rollouts, seed=1)
+    with threadpool_limits(1):
+        evaluate_policy(policies[0], demo.decoder, evaluator)
+        start = time.perf_counter()
+        for policy in policies:
+            evaluate_policy(policy, demo.decoder, evaluator)
+        wall = time.perf_counter() - start
+    return {"rollouts": n_rollouts, "wall_time_s": wall, "rollouts_per_second": n_rollouts / wall}
+
+
+def _gmm(seed: int = 0) -> GMM:
+    """3 components over 6 dims (2 in, 4 out), random means and well-conditioned covariances."""
+    rng = np.random.default_rng(seed)
+    mix = rng.standard_normal((3, 6, 6))
+    covariances = mix @ np.swapaxes(mix, 1, 2) / 6 + 0.5 * np.eye(6)
+    priors = np.array([0.5, 0.3, 0.2])
+    return GMM.from_parameters(priors, rng.standard_normal((3, 6)), covariances)
+
+
+def _best_of(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def gmr_timing(n_queries: int = 2500, repeats: int = 20) -> dict:
+    gmm = _gmm()
+    x_in = np.random.default_rng(1).uniform(-2, 2, (n_queries, 2))
+    in_dims, out_dims = [0, 1], [2, 3, 4, 5]
+    with threadpool_limits(1):
+        with_cov = _best_of(lambda: gmr_query(gmm, x_in, in_dims, out_dims), repeats)
+        conditioned = gmr_condition(gmm, in_dims, out_dims)
+        means_only = _best_of(lambda: conditioned.mean(x_in), repeats)
+        out = {
+            "queries": n_queries,
+            "components": 3,
+            "with_covariances_s": with_cov,
+            "means_only_conditioned_s": means_only,
+            "gmr_package": None,
+        }
+        try:
+            import gmr as gmr_package
+        except ImportError:
+            return out
+        other = gmr_package.GMM(
+            n_components=3, priors=gmm.priors, means=gmm.means, covariances=gmm.covariances
+        )
+        package = _best_of(lambda: other.predict(np.array(in_dims), x_in), repeats)
+        difference = np.abs(other.predict(np.array(in_dims), x_in) - conditioned.mean(x_in)).max()
+    out["gmr_package"] = {
+        "version": getattr(gmr_package, "__version__", None),
+        "means_s": package,
+        "max_abs_difference_of_means": float(difference),
+        "ratio_with_covariances_to_package_means": with_cov / package,
+        "ratio_means_to_package_means": means_only / package,
+    }
+    return out
+
+
+def run_all(
+    *,
+    seconds: float = 3.0,
+    repeats: int = 3,
+    iterations: int = 10,
+    n_rollouts: int = 10,
+    n_kinematic: int = 2000,
+    config: ExperimentConfig | None = None,
+) -> dict:
+    """Every figure, in one process (module docstring); returns the JSON document."""
+    model = model_module.load_model()
+    config = ExperimentConfig() if config is None else config
+    search_config = dataclasses.replace(config, runs=1, iterations=iterations, method="rwr")
+    n_bare = int(round(seconds / model.opt.timestep))
+    bare = [bare_seconds(model, n_bare) for _ in range(repeats)]
+    return {
+        "format": SCHEMA,
+        "version": SCHEMA_VERSION,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "bare_mj_step": {
+            "steps": n_bare,
+            "steps_per_second": n_bare / float(np.median(bare)),
+            "samples_s": bare,
+        },
+        "controlled": bench.run_benchmark(model, seconds=seconds, repeats=repeats),
+        "rollouts": rollout_efficiency(config, model, n_rollouts),
+        "search": search_efficiency(search_config, model),
+        "kinematic": kinematic_rate(config, n_kinematic),
+        "gmr": gmr_timing(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, help="the JSON file to write")
+    parser.add_argument("--seconds", type=float, default=3.0, help="simulated s per bare timing")
+    parser.add_argument("--repeats", type=int, default=3, help="timings per controlled case")
+    parser.add_argument("--iterations", type=int, default=10, help="search iterations")
+    parser.add_argument("--rollouts", type=int, default=10, help="rollouts of the slim evaluator")
+    parser.add_argument("--kinematic", type=int, default=2000, help="kinematic rollouts")
+    args = parser.parse_args(argv)
+    report = run_all(
+        seconds=args.seconds,
+        repeats=args.repeats,
+        iterations=args.iterations,
+        n_rollouts=args.rollouts,
+        n_kinematic=args.kinematic,
+    )
+    path = pathlib.Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(report, indent=2) + "\n")
+    print(
+        f"controlled_total/bare {report['controlled']['ratio_controlled_total_to_bare_c']:.3f}, "
+        f"rollout efficiency {report['rollouts']['efficiency']:.3f}, "
+        f"search efficiency {report['search']['efficiency']:.3f}, "
+        f"kinematic {report['kinematic']['rollouts_per_second']:.0f}/s"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

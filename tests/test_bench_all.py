@@ -1,0 +1,53 @@
+"""scripts/bench_all.py: the JSON it writes, on a tiny budget (correctness only, no timings)."""
+
+import importlib.util
+import json
+import pathlib
+
+import numpy as np
+
+from learning.experiment.config import ExperimentConfig
+
+SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_all.py"
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("bench_all", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, monkeypatch):
+    bench_all = _load()
+    tiny = ExperimentConfig(n_initial=2, n_best=2)
+    real_run_all = bench_all.run_all
+
+    def run_tiny(**kwargs):
+        return real_run_all(**kwargs, config=tiny)
+
+    monkeypatch.setattr(bench_all, "run_all", run_tiny)
+    out = tmp_path / "bench.json"
+    argv = ["--out", str(out), "--seconds", "0.05", "--repeats", "1", "--iterations", "1"]
+    assert bench_all.main([*argv, "--rollouts", "1", "--kinematic", "3"]) == 0
+    report = json.loads(out.read_text())
+    assert report["format"] == bench_all.SCHEMA and report["version"] == bench_all.SCHEMA_VERSION
+    assert report["bare_mj_step"]["steps"] == 50 and report["bare_mj_step"]["steps_per_second"] > 0
+    assert 0 < report["controlled"]["ratio_controlled_total_to_bare_c"]
+    per_rollout = bench_all.steps_per_rollout(tiny, bench_all.model_module.load_model())
+    assert per_rollout == 2310  # 0.3 s settle + 2 s + 0.01 s tail at 1 ms
+    rollouts = report["rollouts"]
+    assert rollouts["rollouts"] == 1 and rollouts["steps"] == per_rollout
+    assert 0 < rollouts["efficiency"] and rollouts["wall_time_s"] > 0
+    search = report["search"]
+    # a budget of 2 + 1 rollouts; one of them may be the demonstration's (the imitation's run)
+    assert 2 <= search["rollouts"] <= 3 and search["steps"] == search["rollouts"] * per_rollout
+    assert search["reproduce_wall_time_s"] >= search["search_wall_time_s"] > 0
+    assert 0 < search["efficiency_whole_command"] <= search["efficiency"]
+    assert report["kinematic"]["rollouts"] == 3 and report["kinematic"]["rollouts_per_second"] > 0
+    gmr = report["gmr"]
+    assert gmr["queries"] == 2500 and gmr["components"] == 3
+    assert gmr["with_covariances_s"] > 0 and gmr["means_only_conditioned_s"] > 0
+    if gmr["gmr_package"] is not None:  # the same means as the package's, to round-off
+        assert gmr["gmr_package"]["max_abs_difference_of_means"] < 1e-10
+        assert np.isfinite(gmr["gmr_package"]["ratio_means_to_package_means"])
