@@ -193,14 +193,19 @@ def _integrate(
     response = _response(np.ascontiguousarray(t_nodes).tobytes(), substeps, kp, kv)
     n_nodes, n_t = t_nodes.size, response.shape[0]
     shape = x0.shape
-    deltas = [_perturbation_at(perturbation, j, t_nodes[j * substeps], shape) for j in range(n_t)]
-    jumps = [(j, delta) for j, delta in enumerate(deltas) if delta is not None]
-    n_src = 2 + n_nodes + (n_t if jumps else 0)
-    sources = np.zeros((n_src,) + shape) if jumps else np.empty((n_src,) + shape)
-    sources[0], sources[1], sources[2 : 2 + n_nodes] = x0, xd0, y_nodes
-    for j, delta in jumps:
-        sources[2 + n_nodes + j] = delta
-    out = response[:, :n_src] @ sources.reshape(n_src, -1)
+    jumps = []
+    if perturbation is not None:
+        deltas = [
+            _perturbation_at(perturbation, j, t_nodes[j * substeps], shape) for j in range(n_t)
+        ]
+        jumps = [(j, delta) for j, delta in enumerate(deltas) if delta is not None]
+    start = np.stack([x0, xd0]).reshape(2, -1)
+    out = response[:, :2] @ start + response[:, 2 : 2 + n_nodes] @ y_nodes.reshape(n_nodes, -1)
+    if jumps:
+        steps = np.zeros((n_t,) + shape)
+        for j, delta in jumps:
+            steps[j] = delta
+        out += response[:, 2 + n_nodes :] @ steps.reshape(n_t, -1)
     return out.reshape((n_t,) + shape)
 
 

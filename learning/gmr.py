@@ -31,6 +31,7 @@ axes are formed on the grid.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -42,15 +43,20 @@ _COVARIANCE_MODES = ("total", "paper")
 _LOG_2PI = np.log(2.0 * np.pi)
 
 
-def _check_dims(dims: Sequence[int], name: str, dim: int) -> np.ndarray:
-    arr = np.asarray(dims)
-    if arr.ndim != 1 or arr.size == 0 or not np.issubdtype(arr.dtype, np.integer):
+def _check_dims(dims: Sequence[int], name: str, dim: int) -> tuple[int, ...]:
+    try:  # a flat sequence of ints (Python or numpy integers, not bools or floats)
+        values = tuple(operator.index(d) for d in dims if not isinstance(d, bool | np.bool_))
+        if len(values) != len(dims):
+            raise TypeError
+    except TypeError:
+        raise ValueError(f"{name}={dims!r} must be a non-empty sequence of ints") from None
+    if not values:
         raise ValueError(f"{name}={dims!r} must be a non-empty sequence of ints")
-    if np.any(arr < 0) or np.any(arr >= dim):
-        raise ValueError(f"{name}={arr.tolist()} out of range; allowed dims are 0..{dim - 1}")
-    if np.unique(arr).size != arr.size:
-        raise ValueError(f"{name}={arr.tolist()} repeats a dimension")
-    return arr.astype(int)
+    if min(values) < 0 or max(values) >= dim:
+        raise ValueError(f"{name}={list(values)} out of range; allowed dims are 0..{dim - 1}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"{name}={list(values)} repeats a dimension")
+    return values
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,7 +100,7 @@ class ConditionalGMM:
         quad = np.einsum("kna,kna->kn", z, z)
         log_weighted = self.log_const[:, None] - 0.5 * quad  # log pi_i N(x | mu_i^I, S_i^II)
         cond_means = self.mu_out[:, None] + mapped[..., n_in:]  # mu^O + gain (x - mu^I)
-        return _responsibilities(log_weighted), cond_means
+        return _responsibilities(log_weighted, in_place=True), cond_means
 
     def mean(self, x_in) -> np.ndarray:
         """Conditional mean (N, Do) of the outputs given inputs x_in (N, Di)."""
@@ -139,39 +145,49 @@ class ConditionalGMM:
         def on_axis(values: np.ndarray, d: int) -> np.ndarray:  # (K, n_d) -> (K, 1.., n_d, 1..)
             return values.reshape((n_comp,) + tuple(-1 if e == d else 1 for e in range(n_in)))
 
-        log_weighted = on_axis(self.log_const[:, None], 0)
-        for a in range(n_in):  # log pi_i N(x | mu_i^I, S_i^II) = log_const_i - |z_i|^2 / 2
+        def z_row(a: int) -> np.ndarray:  # z_ia, broadcast over the axes d <= a it depends on
             z_a = on_axis(offsets[0] * self.proj[:, 0, a, None], 0)
             for d in range(1, a + 1):
                 z_a = z_a + on_axis(offsets[d] * self.proj[:, d, a, None], d)
-            log_weighted = log_weighted - 0.5 * (z_a * z_a)
-        h = _responsibilities(log_weighted)  # (K, n_1, ..., n_Di)
+            return z_a
+
+        partial = on_axis(self.log_const[:, None], 0)  # log_const_i - sum_(a < Di-1) z_ia^2 / 2
+        for a in range(n_in - 1):
+            partial = partial - 0.5 * z_row(a) ** 2
+        log_weighted = z_row(n_in - 1)  # a new full-grid array (all axes), updated in place
+        log_weighted *= log_weighted
+        log_weighted *= -0.5
+        log_weighted += partial  # log pi_i N(x | mu_i^I, S_i^II) = log_const_i - |z_i|^2 / 2
+        h = _responsibilities(log_weighted, in_place=True)  # (K, n_1, ..., n_Di)
 
         mean = np.empty(shape + (n_out,))
         for d in reversed(range(n_in)):  # sum_i h_i [gain_i[:, d] (g_d - mu_id) (+ mu_i^O)]
             coef = offsets[d][..., None] * self.proj[:, d, None, n_in:]  # (K, n_d, Do)
             if d == 0:
                 coef += self.mu_out[:, None, :]
-            h_d = np.moveaxis(h, (0, d + 1), (-1, 0))  # (n_d, other axes..., K)
+            others = tuple(e + 1 for e in range(n_in) if e != d)
+            h_d = h.transpose((d + 1,) + others + (0,))  # (n_d, other axes..., K)
             batched = h_d.reshape(shape[d], -1, n_comp)
             coef = coef.transpose(1, 0, 2)  # (n_d, K, Do)
+            to_d = (d,) + tuple(e for e in range(n_in + 1) if e != d)  # axis d first
             if d == n_in - 1 and n_in <= 2:  # written straight into mean (a view for Di <= 2)
-                target = np.moveaxis(mean, d, 0).reshape(batched.shape[:2] + (n_out,))
+                target = mean.transpose(to_d).reshape(batched.shape[:2] + (n_out,))
                 np.matmul(batched, coef, out=target)
                 continue
             term = np.matmul(batched, coef).reshape(h_d.shape[:-1] + (n_out,))
+            back = np.argsort(to_d)  # the inverse permutation: axis d back in place
             if d == n_in - 1:
-                mean[...] = np.moveaxis(term, 0, d)
+                mean[...] = term.transpose(back)
             else:
-                mean += np.moveaxis(term, 0, d)
+                mean += term.transpose(back)
         return mean
 
 
-def _responsibilities(log_weighted: np.ndarray) -> np.ndarray:
+def _responsibilities(log_weighted: np.ndarray, *, in_place: bool = False) -> np.ndarray:
     """h_i = exp(l_i - max) / sum_k exp(l_k - max) along axis 0 (log-sum-exp shift)."""
-    peak = np.max(log_weighted, axis=0)
-    peak = np.where(np.isfinite(peak), peak, 0.0)
-    h = np.exp(log_weighted - peak)
+    h = log_weighted if in_place else log_weighted.copy()
+    h -= np.max(h, axis=0)
+    np.exp(h, out=h)
     h /= np.sum(h, axis=0)
     return h
 
@@ -181,13 +197,12 @@ def condition(gmm: GMM, in_dims: Sequence[int], out_dims: Sequence[int]) -> Cond
     if gmm.means is None:
         raise ValueError("GMM is not fitted; call fit(X) or use GMM.from_parameters")
     dim = gmm.dim
-    in_idx = _check_dims(in_dims, "in_dims", dim)
-    out_idx = _check_dims(out_dims, "out_dims", dim)
-    overlap = np.intersect1d(in_idx, out_idx)
-    if overlap.size:
-        raise ValueError(
-            f"in_dims and out_dims overlap on {overlap.tolist()}; they must be disjoint"
-        )
+    in_dims = _check_dims(in_dims, "in_dims", dim)
+    out_dims = _check_dims(out_dims, "out_dims", dim)
+    overlap = sorted(set(in_dims) & set(out_dims))
+    if overlap:
+        raise ValueError(f"in_dims and out_dims overlap on {overlap}; they must be disjoint")
+    in_idx, out_idx = np.array(in_dims), np.array(out_dims)
     covs = gmm.covariances
     s_ii = covs[:, in_idx[:, None], in_idx]  # (K, Di, Di)
     s_oi = covs[:, out_idx[:, None], in_idx]  # (K, Do, Di)
@@ -215,8 +230,8 @@ def condition(gmm: GMM, in_dims: Sequence[int], out_dims: Sequence[int]) -> Cond
     with np.errstate(divide="ignore"):  # a prior of 0 gives log 0 = -inf, which is fine
         log_priors = np.log(gmm.priors)
     return ConditionalGMM(
-        in_dims=tuple(int(i) for i in in_idx),
-        out_dims=tuple(int(i) for i in out_idx),
+        in_dims=in_dims,
+        out_dims=out_dims,
         mu_in=gmm.means[:, in_idx].copy(),
         mu_out=gmm.means[:, out_idx].copy(),
         proj=proj,
