@@ -167,14 +167,24 @@ class CCController:
     # ---- the parts, for callers of the single controller object ------------------------
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
         """Feasible targets for ``cc`` (T, K, 3) and how many module targets moved
-        (``feasibility.Projector.make_feasible``).  The last answer is kept: a run checks its
-        trajectory before it starts and prepares it after the settle, and projects it once."""
+        (``feasibility.Projector.make_feasible``).  The last answer is kept: a run projects its
+        trajectory once, and the first samples of it (the settle's first target) come from
+        that answer, which is exact: a sample's projection depends on no later sample."""
         cc = np.asarray(cc, dtype=float)
-        key = (cc.shape, cc.tobytes())
-        if self._projected is None or self._projected[0] != key:
-            feasible, moved = self.projector.make_feasible(cc)
-            self._projected = (key, feasible, moved)
-        return self._projected[1].copy(), self._projected[2]
+        known = self._projected
+        if known is not None and known[0].shape[1:] == cc.shape[1:]:
+            n = cc.shape[0]
+            if n <= known[0].shape[0] and np.array_equal(known[0][:n], cc):
+                return known[1][:n].copy(), int(known[2][:n].sum())
+        feasible, moved = self.projector.make_feasible(cc)
+        self._projected = (cc.copy(), feasible, self._moved_per_sample(cc, feasible))
+        return feasible.copy(), moved
+
+    @staticmethod
+    def _moved_per_sample(cc: np.ndarray, feasible: np.ndarray) -> np.ndarray:
+        """Module targets moved per sample (T,), as ``Projector.make_feasible`` counts them."""
+        difference = kinematics.bending_vector(feasible) - kinematics.bending_vector(cc)
+        return np.any(np.abs(difference) > 1e-12, axis=-1).sum(axis=-1)
 
     def gravity_pressures(self, cc: np.ndarray) -> np.ndarray:
         """Chamber pressures (K, 3) Pa that hold the static gravity load at shape ``cc``."""

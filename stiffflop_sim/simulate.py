@@ -142,6 +142,7 @@ def run_trajectory(
     else:
         mujoco.mj_resetData(model, data)
     mujoco.mj_forward(model, data)
+    ctl.make_feasible(cc)  # once for the run: the first target's projection is part of it
     if initial == "static":
         _rest_at_first_target(ctl, data, t, cc)
     spc = ctl.steps_per_control
