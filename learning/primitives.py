@@ -25,13 +25,13 @@ theta_x = 0.  Their input covariances being equal, GMR's responsibilities depend
 cross-track distance u: h_ridge(u) = 1 / (1 + 2 q cosh(r u / d)), q = exp(-r^2 / 2), so the
 attractor is a ridge of theta_x exactly on the track, travelling at c whatever t.  Its full
 width at half maximum along s is FWHM = 2 acosh((1 + 4 q) / (2 q)) (d / r) sqrt(1 + c^2)
-(= ``width``), and A is set so
-that the bend's total turn sum_j theta_x (the integral of curvature over the arm) equals
-``turn`` rad while the ridge lies inside the arm.  tau = kV / kP: a critically damped
-spring-damper follows a ramp kV / kP late (eq. 4), so the attractor leads by tau and the
-*reproduced* bend passes s0 + c t; it starts at rest at the attractor's t = 0 profile, so the
-first ~tau of the movement is its start-up.  The sign of ``speed`` is the direction: > 0 base
-to tip, < 0 tip to base; the sign of ``turn`` the side of the bend.
+(= ``width``), and A is set so that the bend's total turn sum_j theta_x (the integral of
+curvature over the arm) equals ``turn`` rad while the ridge lies inside the arm.
+tau = kV / kP: a critically damped spring-damper follows a ramp kV / kP late (eq. 4), so the
+attractor leads by tau and the *reproduced* bend passes s0 + c t; it starts at rest at the
+attractor's t = 0 profile, so the first ~tau of the movement is its start-up.  The sign of
+``speed`` is the direction: > 0 base to tip, < 0 tip to base; the sign of ``turn`` the side
+of the bend.
 
 Elongation (Figure 7d-f): one Gaussian translated in the elongation space
 --------------------------------------------------------------------------
@@ -83,13 +83,17 @@ SUBSTEPS = 4  # fine nodes per grid interval (learning.dsgmr.DEFAULT_SUBSTEPS)
 BACKGROUND_OFFSET = 2.0
 _Q = math.exp(-0.5 * BACKGROUND_OFFSET**2)
 FWHM_PER_D = 2.0 * math.acosh((1.0 + 4.0 * _Q) / (2.0 * _Q)) / BACKGROUND_OFFSET  # FWHM / d
-TIME_STD = 0.25  # elongation: logistic slope 1 / (4 TIME_STD^2) = 4 per movement, h(0) < 1e-3
-SPLIT_OFFSET, SPLIT_STD = 0.25, 0.1  # elongation: logistic slope 50 per unit s (~5 links of 50)
+# elongation in time: logistic exp(-(t - t_c) / TIME_STD^2), 10-90 % over 0.27 of the movement,
+# 0.17 % of the extension in the attractor at t = 0 (t_c = 0.4 with the lead)
+TIME_STD = 0.25
+# elongation along the arm: logistic exp(2 SPLIT_OFFSET (s - split) / SPLIT_STD^2), 10-90 % over
+# 0.088 of the arm (4 links of 50): 2.7 % of the extension reaches the distal half
+SPLIT_OFFSET, SPLIT_STD = 0.25, 0.1
 # Stated variability of each Gaussian's outputs (the ellipsoids' third axis; GMR's covariance):
-# a tenth of the channel's designed amplitude, and of the other primitive's in a channel a
-# primitive leaves at rest (FLAT_STD).  It does not enter the reproduced mean.
+# OUTPUT_STD_FRACTION of the channel's designed amplitude, FLAT_STD (rad, or relative to Delta L0)
+# in a channel the primitive leaves at rest.  Neither enters the reproduced mean.
 OUTPUT_STD_FRACTION = 0.1
-FLAT_STD = 0.002  # rad, or relative to Delta L0 for a link length: a thin ellipsoid axis
+FLAT_STD = 0.002
 
 
 @dataclasses.dataclass(frozen=True)

@@ -222,3 +222,14 @@ def test_the_video_shows_the_three_runs_back_to_back(tmp_path):
         for n in command.RUN_NAMES
     ]
     assert sum(1 for _ in frames) == sum(per_run) == 9
+
+
+def test_weights_that_leave_the_workspace_are_refused_before_anything_is_written(tmp_path):
+    # a 9 rad bend and a 150 mm elongation: the projection would move the tip by 83 mm
+    args = command.add_arguments(argparse.ArgumentParser()).parse_args(
+        ["--out", str(tmp_path / "out"), "--weights", "10,10", "--no-video"]
+    )
+    with pytest.raises(UserInputError, match="combination primitive leaves") as refused:
+        command.main(args)
+    assert "\n" not in str(refused.value) and "--weights" in str(refused.value)
+    assert not (tmp_path / "out").exists()

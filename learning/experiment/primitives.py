@@ -3,9 +3,12 @@
 Malekzadeh, Calinon et al. 2014, "Emulation of octopus motion primitives": a bend propagation
 and an elongation of the proximal arm, set by hand as DS-GMR models (``learning.primitives``),
 and their weighted combination.  Each is reproduced by eq. (4), retargeted to the robot's K
-modules (``pipeline.retarget_to_robot``: the paper's retargeting and hard limits) and played by
-the controller on the MuJoCo physics (``simulate.run_trajectory``), from rest at its first
-target as the main experiment's rollouts.
+modules (``retarget.to_modules``: the paper's retargeting and hard limits) and played by the
+controller on the MuJoCo physics (``simulate.run_trajectory``), from rest at its first target
+and with the main experiment's settle, tail and feasibility projection.  As ``stiffflop
+simulate``, a primitive whose pressure-infeasible targets would move the tip by more than
+``commands.DEFAULT_MAX_TIP_SHIFT_MM`` (5 mm; large ``--weights``) is refused with one line,
+before anything is written.
 
 The primitives' arm (choices, each for a reason)
 ------------------------------------------------
@@ -36,7 +39,7 @@ import sys
 
 import numpy as np
 
-from learning import pipeline, surfaces
+from learning import pipeline, retarget, surfaces
 from learning import primitives as prim
 from stiffflop_sim.errors import UserInputError
 
@@ -97,14 +100,70 @@ def _bending(cc: np.ndarray) -> np.ndarray:
     return np.stack([cc[..., 2] * np.cos(cc[..., 1]), cc[..., 2] * np.sin(cc[..., 1])], -1)
 
 
-def play(primitive, evaluator, t: np.ndarray) -> dict:
-    """Reproduce, retarget and run one primitive; returns its surfaces, cc, record and report."""
+class Player:
+    """The shipped model and one ``CCController`` that plays every primitive, with the main
+    experiment's ``config`` (settle, tail, initial state, feasibility)."""
+
+    def __init__(self, config: ExperimentConfig):
+        from stiffflop_sim import model as model_module
+        from stiffflop_sim.controller import CCController
+
+        self.config = config
+        self.model_path = model_module.SCENE_XML
+        self.model = model_module.load_model(self.model_path)
+        self.controller = CCController(self.model, feasibility=config.feasibility)
+
+    def target(self, primitive, t: np.ndarray) -> dict:
+        """The primitive reproduced (eq. 4) and retargeted: x, offsets, cc, n_limited (L or
+        beta entries clipped to the hard limits).  Refused (``InfeasibleTargetError``) where
+        the pressure-feasible projection would move the tip by more than the limit."""
+        from stiffflop_sim import kinematics
+        from stiffflop_sim.commands import DEFAULT_MAX_TIP_SHIFT_MM
+        from stiffflop_sim.errors import InfeasibleTargetError
+
+        x = primitive.reproduce(t)
+        offsets = np.maximum(x[..., prim.DELTA_L], 0.0)  # a link length cannot be negative
+        robot = task.robot_limits()
+        cc, n_limited = retarget.to_modules_with_report(
+            x[..., :3], offsets, robot.n_modules, **robot.clip_options()
+        )
+        feasible, _ = self.controller.make_feasible(cc)  # kept: the run projects it once
+        shift = 1e3 * np.linalg.norm(
+            kinematics.tip_pose(feasible)[0] - kinematics.tip_pose(cc)[0], axis=-1
+        )
+        if shift.max() > DEFAULT_MAX_TIP_SHIFT_MM:
+            raise InfeasibleTargetError(
+                f"the {primitive.name} primitive leaves the robot's pressure-feasible workspace:"
+                f" reaching it would move the tip by up to {shift.max():.1f} mm (at t ="
+                f" {t[np.argmax(shift)]:g}), more than the {DEFAULT_MAX_TIP_SHIFT_MM:g} mm"
+                " allowed; lower --weights"
+            )
+        return {"x": x, "offsets": offsets, "cc": cc, "n_limited": n_limited}
+
+    def run(self, cc: np.ndarray, t: np.ndarray):
+        """The ``RunRecord`` of cc (T, K, 3) on the normalised grid t, as the experiment's."""
+        from stiffflop_sim.simulate import run_trajectory
+
+        config = self.config
+        return run_trajectory(
+            self.model,
+            config.motion_duration * t,
+            cc,
+            duration=config.motion_duration + config.tail,
+            controller=self.controller,
+            settle=config.settle,
+            initial=config.initial,
+            model_file=self.model_path,
+        )
+
+
+def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:
+    """Run one primitive's ``target`` (``Player.target``); returns its surfaces, cc, record
+    and report."""
     from stiffflop_sim import kinematics
 
-    x = primitive.reproduce(t)  # eq. (4)
-    offsets = np.maximum(x[..., prim.DELTA_L], 0.0)  # a link length cannot be negative
-    cc = pipeline.retarget_to_robot(x[..., :3], offsets, task.robot_limits())
-    record = evaluator.run(cc, t)
+    x, offsets, cc = target["x"], target["offsets"], target["cc"]
+    record = player.run(cc, t)
     times = primitive.arm.duration * t
     tip = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)
     tip_target = np.stack(
@@ -113,22 +172,6 @@ def play(primitive, evaluator, t: np.ndarray) -> dict:
     arm_tip = surfaces.from_surfaces(x[..., :3], offsets)[:, -1]
     cc_tip = kinematics.tip_pose(cc)[0]
     error_mm = 1e3 * np.linalg.norm(record.tip - record.tip_target, axis=-1)
-    modules = []
-    for k in range(cc.shape[1]):
-        meas, target = record.cc_measured[:, k], record.cc_target[:, k]
-        modules.append(
-            {
-                "length_error_mm": _stats(1e3 * np.abs(meas[:, 0] - target[:, 0])),
-                "bending_error_rad": _stats(
-                    np.linalg.norm(_bending(meas) - _bending(target), axis=-1)
-                ),
-                "target_length_mm": [
-                    1e3 * float(cc[:, k, 0].min()),
-                    1e3 * float(cc[:, k, 0].max()),
-                ],
-                "target_beta_rad": [float(cc[:, k, 2].min()), float(cc[:, k, 2].max())],
-            }
-        )
     span = 1e3 * (tip.max(axis=0) - tip.min(axis=0))
     summary = record.summary
     report = {
@@ -144,8 +187,9 @@ def play(primitive, evaluator, t: np.ndarray) -> dict:
             "span": span.tolist(),
             "path_length": float(1e3 * np.linalg.norm(np.diff(tip, axis=0), axis=-1).sum()),
         },
-        "cc_vs_physics": {"tip_error_mm": _stats(error_mm), "modules": modules},
+        "cc_vs_physics": {"tip_error_mm": _stats(error_mm), "modules": _module_errors(record, cc)},
         "retargeting_tip_difference_mm": _stats(1e3 * np.linalg.norm(arm_tip - cc_tip, axis=-1)),
+        "n_hard_limited": target["n_limited"],  # L, beta clipped to L0..1.8 L0, 2 pi / 3
         "n_clipped_targets": int(summary["n_clipped_targets"]),
         "projection_tip_shift_mm": float(summary["projection_tip_shift_mm"]),
         "length_growth_mm": _length_growth(x, cc),
@@ -156,6 +200,26 @@ def play(primitive, evaluator, t: np.ndarray) -> dict:
         measured = prim.peak_speed(times, prim.bend_peak(x), SPEED_WINDOW)
         report["bend_speed_m_per_s"] = {"measured_on_surfaces": measured, "window": SPEED_WINDOW}
     return {"x": x, "cc": cc, "record": record, "report": report}
+
+
+def _module_errors(record, cc: np.ndarray) -> list[dict]:
+    """Per module: measured vs target length (mm) and bending (rad), and the targets' ranges."""
+    out = []
+    for k in range(cc.shape[1]):
+        measured, wanted = record.cc_measured[:, k], record.cc_target[:, k]
+        bending = np.linalg.norm(_bending(measured) - _bending(wanted), axis=-1)
+        out.append(
+            {
+                "length_error_mm": _stats(1e3 * np.abs(measured[:, 0] - wanted[:, 0])),
+                "bending_error_rad": _stats(bending),
+                "target_length_mm": [
+                    1e3 * float(cc[:, k, 0].min()),
+                    1e3 * float(cc[:, k, 0].max()),
+                ],
+                "target_beta_rad": [float(cc[:, k, 2].min()), float(cc[:, k, 2].max())],
+            }
+        )
+    return out
 
 
 def _length_growth(x: np.ndarray, cc: np.ndarray) -> dict:
@@ -176,21 +240,21 @@ def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool
     from stiffflop_sim.framing import check_camera
 
     from . import primitive_figures
-    from .evaluators import PhysicsEvaluator
 
     if not (math.isfinite(duration) and duration > 0):
         raise UserInputError(f"--duration {duration} s; must be finite and > 0")
     files = [REPORT_FILE, FIGURE_FILE] + [f"{name}_run" for name in RUN_NAMES]
     out = out_folder(out, files + ([VIDEO_FILE] if video else []), force)
     config = ExperimentConfig(motion_duration=duration)
-    evaluator = PhysicsEvaluator(np.zeros(9), config)
+    player = Player(config)
     settings = VideoSettings()
     if video:  # checked before anything runs
-        check_camera(evaluator.model, settings.camera)
-        render.check_size(evaluator.model, settings.width, settings.height)
+        check_camera(player.model, settings.camera)
+        render.check_size(player.model, settings.width, settings.height)
     models = build_primitives(task.robot_limits().n_modules, duration, weights)
     t = np.linspace(0.0, 1.0, N_T)
-    played = {name: play(models[name], evaluator, t) for name in RUN_NAMES}
+    targets = {name: player.target(models[name], t) for name in RUN_NAMES}  # all checked first
+    played = {name: play(models[name], player, t, targets[name]) for name in RUN_NAMES}
     for name in RUN_NAMES:
         played[name]["record"].save(out / f"{name}_run")
     report = {
@@ -204,9 +268,9 @@ def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool
         "primitives": {name: played[name]["report"] for name in RUN_NAMES},
     }
     report["primitives"]["combination"]["design"] = {"weights": list(weights)}
-    primitive_figures.plot_primitives(out / FIGURE_FILE, models, played, t, evaluator.model)
+    primitive_figures.plot_primitives(out / FIGURE_FILE, models, played, t, player.model)
     if video:
-        primitive_figures.write_video(out / VIDEO_FILE, evaluator.model, played, settings)
+        primitive_figures.write_video(out / VIDEO_FILE, player.model, played, settings)
     elif force:
         (out / VIDEO_FILE).unlink(missing_ok=True)  # it would show the runs overwritten
     atomic_write_json(out / REPORT_FILE, report)
@@ -222,7 +286,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--weights",
         default=",".join(f"{w:g}" for w in DEFAULT_WEIGHTS),
         help="weights of the bend and the elongation in the combination, 'BEND,ELONGATION'"
-        f" (default: {','.join(f'{w:g}' for w in DEFAULT_WEIGHTS)})",
+        " (default: %(default)s)",
     )
     parser.add_argument(
         "--duration",
