@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import math
 import pathlib
-import sys
 
 import numpy as np
 
@@ -297,14 +296,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument(
         "--force", action="store_true", help="overwrite this command's files in --out"
     )
-    parser.add_argument("--no-video", dest="video", action="store_false", help=f"skip {VIDEO_FILE}")
+    parser.add_argument("--no-video", action="store_true", help=f"skip {VIDEO_FILE}")
     return parser
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the command from parsed arguments; prints one line per primitive."""
     weights = parse_weights(args.weights)
-    report = run(args.out, weights, duration=args.duration, video=args.video, force=args.force)
+    report = run(
+        pathlib.Path(args.out),
+        weights,
+        duration=args.duration,
+        video=not args.no_video,
+        force=args.force,
+    )
     for name, entry in report["primitives"].items():
         tip = entry["cc_vs_physics"]["tip_error_mm"]
         span = ", ".join(f"{v:.1f}" for v in entry["tip_path_extent_mm"]["span"])
@@ -314,5 +319,7 @@ def main(args: argparse.Namespace) -> int:
             f"{name}: tip path span ({span}) mm, CC vs physics tip error rms {tip['rms']:.2f}"
             f" mm, max {tip['max']:.2f} mm{extra}"
         )
-    print(f"wrote {args.out / REPORT_FILE}", file=sys.stdout)
+    written = [REPORT_FILE, FIGURE_FILE] + ([] if args.no_video else [VIDEO_FILE])
+    names = ", ".join(written + [f"{name}_run/" for name in RUN_NAMES])
+    print(f"wrote {names} in {pathlib.Path(args.out)}")
     return 0
