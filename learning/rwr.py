@@ -58,6 +58,14 @@ Before ``n_initial`` samples have been told (the paper: 20 random policies), ``a
 N(initial_policy, initial covariance) instead.  Hard limits: ``feasible`` (policy -> bool) makes
 ``ask`` redraw up to ``max_resample`` times, then ``constraint`` (policy -> projected policy) is
 applied, so every policy returned satisfies both.
+
+New goals (``RWRSearch.for_goal``).  The same samples serve another desired goal g': the
+achieved goals are facts about the policies, only the rewards depend on g*.  ``for_goal``
+rescores them for g', refits eq. (5) and conditions on g' (``joint_gaussian`` and
+``condition_on_goal`` are the two steps as functions), so the policy for g' costs no rollout
+and the search can go on from there.  A refined search's kept goals are clustered near the old
+g*, so a g' several mm away lies many of their std outside them: a goal-block ridge
+``sigma0_goal`` limits that extrapolation (``learning.experiment.new_goals``: measured).
 """
 
 from __future__ import annotations
@@ -121,6 +129,67 @@ def _as_covariance(value, size: int, name: str, allow_zero: bool = False) -> np.
         kind = "positive semi-definite" if allow_zero else "positive-definite"
         raise ValueError(f"{name} covariance must be {kind}; smallest eigenvalue {eigmin:.3g}")
     return 0.5 * (arr + arr.T)
+
+
+def joint_gaussian(
+    goals: np.ndarray,
+    policies: np.ndarray,
+    rewards: np.ndarray,
+    *,
+    n_best: int,
+    sigma0_goal: np.ndarray,
+    sigma0_policy: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (5): the reward-weighted Gaussian of zeta = [g; p] over the best ``n_best`` samples.
+
+    goals (n, G), policies (n, P), rewards (n,) >= 0; sigma0_goal (G, G) and sigma0_policy
+    (P, P) are added to the diagonal blocks.  Ties in reward keep the earlier sample.  All
+    kept rewards zero: the kept samples are weighed equally.  Returns mu (G + P,), Sigma.
+    """
+    order = np.argsort(-rewards, kind="stable")[:n_best]  # best M by reward
+    weights = rewards[order]
+    if weights.sum() <= 0.0:  # all kept rewards zero: weigh them equally
+        weights = np.ones_like(weights)
+    zeta = np.hstack([goals[order], policies[order]])  # zeta = [g; p]
+    mu = weights @ zeta / weights.sum()  # mu = sum r zeta / sum r
+    dev = zeta - mu
+    n_goal = goals.shape[1]
+    sigma = (weights[:, None] * dev).T @ dev / weights.sum()  # sum r (z-mu)(z-mu)^T / sum r
+    sigma[:n_goal, :n_goal] += sigma0_goal  # + Sigma0 (goal block)
+    sigma[n_goal:, n_goal:] += sigma0_policy  # + Sigma0 (policy block)
+    return mu, sigma
+
+
+def condition_on_goal(
+    mu: np.ndarray,
+    sigma: np.ndarray,
+    goal: np.ndarray,
+    *,
+    max_step: float | None = None,
+    step_scale: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """N(mu, Sigma) of zeta = [g; p] conditioned on g = ``goal`` (G,): GMR with one component.
+
+    mean = mu_p + s Sigma_pg Sigma_gg^+ (goal - mu_g), cov = Sigma_pp - Sigma_pg Sigma_gg^+
+    Sigma_gp (the Schur complement), with the symmetric pseudo-inverse of the module docstring
+    (the inverse where Sigma_gg is well conditioned).  ``max_step``: the goal step shortened to
+    at most that many std of Sigma_gg (Mahalanobis); ``step_scale`` s in (0, 1].
+    """
+    n_goal = np.asarray(goal).size
+    s_gg = sigma[:n_goal, :n_goal]
+    s_pg = sigma[n_goal:, :n_goal]
+    s_pp = sigma[n_goal:, n_goal:]
+    s_gg_pinv = np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)
+    gain = s_pg @ s_gg_pinv  # S_pg S_gg^+
+    goal_step = goal - mu[:n_goal]
+    if max_step is not None:  # trust the linear regression only near its data
+        length = float(np.sqrt(max(goal_step @ s_gg_pinv @ goal_step, 0.0)))
+        if length > max_step:
+            goal_step = goal_step * (max_step / length)
+    step = gain @ goal_step  # Sigma_pg Sigma_gg^+ (g* - mu_g)
+    mean = mu[n_goal:] + step_scale * step  # conditional mean, step scaled by s
+    cov = s_pp - gain @ s_pg.T  # conditional covariance (Schur complement)
+    return mean, 0.5 * (cov + cov.T)
 
 
 class RWRSearch:
@@ -282,37 +351,74 @@ class RWRSearch:
         self._goals = np.vstack([self._goals, goal])
         self._rewards = np.append(self._rewards, reward)
 
+    def joint_gaussian(self) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (5) over the samples so far: mean (G + P,) and covariance of zeta = [g; p]."""
+        if self.n_samples == 0:
+            raise ValueError("tell at least one sample first")
+        return joint_gaussian(
+            self._goals,
+            self._policies,
+            self._rewards,
+            n_best=self.n_best,
+            sigma0_goal=self.sigma0_goal,
+            sigma0_policy=self.sigma0_policy,
+        )
+
     def search_distribution(self) -> tuple[np.ndarray, np.ndarray]:
         """Mean (P,) and covariance (P, P) of the next policy: eq. (5) then GMR on g = g*."""
         if self.initial_policy is not None and self.n_samples < self.n_initial:
             return self.initial_policy.copy(), self.initial_cov.copy()  # initial random policies
         if self.n_samples == 0:
             raise ValueError("tell at least one sample first, or give initial_policy")
-        order = np.argsort(-self._rewards, kind="stable")[: self.n_best]  # best M by reward
-        weights = self._rewards[order]
-        if weights.sum() <= 0.0:  # all kept rewards zero: weigh them equally
-            weights = np.ones_like(weights)
-        zeta = np.hstack([self._goals[order], self._policies[order]])  # zeta = [g; p]
-        mu = weights @ zeta / weights.sum()  # mu = sum r zeta / sum r
-        dev = zeta - mu
-        n_goal = self.goal_dim
-        sigma = (weights[:, None] * dev).T @ dev / weights.sum()  # sum r (z-mu)(z-mu)^T / sum r
-        sigma[:n_goal, :n_goal] += self.sigma0_goal  # + Sigma0 (goal block)
-        sigma[n_goal:, n_goal:] += self.sigma0_policy  # + Sigma0 (policy block)
-        s_gg = sigma[:n_goal, :n_goal]
-        s_pg = sigma[n_goal:, :n_goal]
-        s_pp = sigma[n_goal:, n_goal:]
-        s_gg_pinv = np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)
-        gain = s_pg @ s_gg_pinv  # S_pg S_gg^+
-        goal_step = self.desired_goal - mu[:n_goal]
-        if self.max_step is not None:  # trust the linear regression only near its data
-            length = float(np.sqrt(max(goal_step @ s_gg_pinv @ goal_step, 0.0)))
-            if length > self.max_step:
-                goal_step = goal_step * (self.max_step / length)
-        step = gain @ goal_step  # Sigma_pg Sigma_gg^+ (g* - mu_g)
-        mean = mu[n_goal:] + self._step_scale * step  # conditional mean, step scaled by s
-        cov = s_pp - gain @ s_pg.T  # conditional covariance (Schur complement)
-        return mean, 0.5 * (cov + cov.T)
+        mu, sigma = self.joint_gaussian()
+        mean, cov = condition_on_goal(
+            mu, sigma, self.desired_goal, max_step=self.max_step, step_scale=self._step_scale
+        )
+        return mean, cov
+
+    def for_goal(
+        self,
+        desired_goal: np.ndarray,
+        reward_fn: Callable[[np.ndarray], float],
+        *,
+        sigma0_goal=None,
+        seed: int | None = None,
+    ) -> RWRSearch:
+        """A search for another desired goal that starts from this one's samples (no rollouts).
+
+        The told (policy, achieved goal) pairs do not depend on the desired goal; their rewards
+        do, so they are recomputed by ``reward_fn`` (achieved goal -> reward for the new goal)
+        and eq. (5) is refitted on the best M for it.  The new search regresses at once
+        (``n_initial`` 0, step factor 1); its first ``search_distribution()`` is that refitted
+        joint Gaussian conditioned on ``desired_goal``.  ``sigma0_goal`` replaces the goal-block
+        ridge (default: this search's), ``seed`` seeds its draws.  Settings otherwise as here.
+        """
+        goal = np.asarray(desired_goal, dtype=float)
+        if goal.shape != (self.goal_dim,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"desired_goal must be a finite ({self.goal_dim},) vector")
+        if self.n_samples == 0:
+            raise ValueError("this search has no samples to start another goal from")
+        search = RWRSearch(
+            desired_goal=goal,
+            sigma0_policy=self.sigma0_policy,
+            sigma0_goal=self.sigma0_goal if sigma0_goal is None else sigma0_goal,
+            n_best=self.n_best,
+            n_initial=0,
+            constraint=self.constraint,
+            feasible=self.feasible,
+            max_resample=self.max_resample,
+            backtrack=self.backtrack,
+            recovery=self.recovery,
+            max_step=self.max_step,
+            reward_fn=reward_fn,
+            seed=seed,
+        )
+        rewards = np.array([float(reward_fn(g)) for g in self._goals])
+        if not (np.all(np.isfinite(rewards)) and np.all(rewards >= 0.0)):
+            raise ValueError("reward_fn must return finite rewards >= 0")
+        search._policies, search._goals = self._policies.copy(), self._goals.copy()
+        search._rewards = rewards
+        return search
 
     def _draw(self, mean: np.ndarray, chol: np.ndarray) -> np.ndarray:
         return mean + chol @ self.rng.standard_normal(mean.size)

@@ -18,7 +18,7 @@ from stiffflop_sim.errors import UserInputError
 from .config import check_format, read_json
 from .evaluators import Rollout
 
-__all__ = ["CHECKPOINT_DIR", "History", "load_checkpoint", "save_checkpoint"]
+__all__ = ["CHECKPOINT_DIR", "History", "load_checkpoint", "load_rwr_search", "save_checkpoint"]
 
 CHECKPOINT_DIR = "checkpoints"
 CHECKPOINT_FORMAT = "stiffflop-experiment-checkpoint"
@@ -139,3 +139,23 @@ def load_checkpoint(out_dir, method: str, index: int, history: History, search) 
     except (KeyError, TypeError, ValueError) as error:
         raise UserInputError(f"checkpoint {path} is damaged ({error})") from error
     return True
+
+
+def load_rwr_search(out_dir, index: int):
+    """The ``learning.rwr.RWRSearch`` of RWR run ``index`` in an experiment folder, as its
+    checkpoint left it (every sample told, the rng state); UserInputError if there is none."""
+    from learning.rwr import RWRSearch
+
+    path = checkpoint_path(out_dir, "rwr", index)
+    if not path.is_file():
+        raise UserInputError(f"{path} does not exist: no RWR run {index} in {out_dir}")
+    payload = read_json(path)
+    check_format(payload, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, f"checkpoint {path}")
+    try:
+        search = RWRSearch.from_state_dict(payload["search"]["search"])
+        policies = _decode(payload["history"]["policies"]).reshape(-1, search.policy_dim)
+    except (KeyError, TypeError, ValueError) as error:
+        raise UserInputError(f"checkpoint {path} is damaged ({error})") from error
+    if not np.array_equal(search.policies, policies):
+        raise UserInputError(f"checkpoint {path} is damaged (its search and record differ)")
+    return search

@@ -9,6 +9,9 @@ plain data (JSON-safe: numbers, lists, dicts), so that a checkpoint can never ru
   N(theta_demo, (initial_spread * scale)^2), then one new policy per iteration from the
   conditional Gaussian given the desired goal.  A failed rollout (reward 0) is told with the
   goal it aimed at.
+- ``ConditionedRWR``: RWR for a goal the search was not refined for, from a refined RWR's
+  samples: rollout 0 is the refined eq. (5) Gaussian conditioned on the new goal (no new
+  rollout went into it), then one regression draw per iteration.
 - ``CMAES``: the baseline, Hansen's ``cma`` on the same theta in normalised coordinates
   z = (theta - theta_demo) / scale, x0 = 0, sigma0 = initial_spread (so its initial spread
   matches RWR's), minimising 1 - r.  Rollout 0 is the demonstration too, recorded but not told
@@ -26,12 +29,12 @@ import abc
 import numpy as np
 
 from learning import pipeline
-from learning.rwr import RWRSearch
+from learning.rwr import RWRSearch, reward_from_distances
 
 from .config import ExperimentConfig
 from .evaluators import Rollout
 
-__all__ = ["CMAES", "RWR", "Search", "make_search"]
+__all__ = ["CMAES", "RWR", "ConditionedRWR", "Search", "make_search"]
 
 
 class Search(abc.ABC):
@@ -61,12 +64,15 @@ class RWR(Search):
 
     name = "rwr"
 
-    def __init__(self, demo: pipeline.Demonstration, config: ExperimentConfig, seed):
+    def __init__(
+        self, demo: pipeline.Demonstration, config: ExperimentConfig, seed, desired_goal=None
+    ):
+        goal = demo.goal if desired_goal is None else np.asarray(desired_goal, dtype=float)
         self.demo_policy = demo.policy.copy()
-        self.fallback_goal = demo.goal.copy()
+        self.fallback_goal = goal.copy()
         self.n_initial = config.n_initial
         self.search = RWRSearch(
-            desired_goal=demo.goal,
+            desired_goal=goal,
             sigma0_policy=config.sigma0 * demo.natural_scale,
             n_best=config.n_best,
             initial_policy=demo.policy,
@@ -101,6 +107,44 @@ class RWR(Search):
         self._asked = int(state["asked"])
         if not np.array_equal(self.search.policies, history_policies):
             raise ValueError("RWR checkpoint: the search's samples differ from the record")
+
+
+class ConditionedRWR(RWR):
+    """RWR for a new goal, started from a refined search's samples (``RWRSearch.for_goal``).
+
+    Rollout 0 is the mean of the refined eq. (5) Gaussian conditioned on the new goal: the
+    policy for it with no new rollout.  Then one draw per iteration, as in ``RWR``, with the
+    samples on record kept in the regression (they are not rollouts of this search, so
+    ``ask``/``tell`` and the checkpoint count only the new ones).  ``tell`` and ``state_dict`` are
+    RWR's; ``RWR.__init__`` is not run, as the search comes from ``source``.
+    """
+
+    name = "conditioned"
+
+    def __init__(self, source: RWRSearch, desired_goal, delta: float, sigma0_goal, seed):
+        goal = np.asarray(desired_goal, dtype=float)
+
+        def reward(achieved: np.ndarray) -> float:
+            return float(reward_from_distances(pipeline.goal_distances(achieved, goal), delta))
+
+        self.fallback_goal = goal.copy()
+        self.search = source.for_goal(goal, reward, sigma0_goal=sigma0_goal, seed=seed)
+        self.n_prior = source.n_samples
+        self._asked = 0
+
+    def ask(self, number: int) -> list[np.ndarray]:
+        if self._asked == 0:
+            out = [self.search.search_distribution()[0]]  # the conditional mean
+        else:
+            out = [self.search.ask()]
+        self._asked += len(out)
+        return out[:number]
+
+    def load_state_dict(self, state: dict, history_policies: np.ndarray) -> None:
+        self.search = RWRSearch.from_state_dict(state["search"], reward_fn=self.search.reward_fn)
+        self._asked = int(state["asked"])
+        if not np.array_equal(self.search.policies[self.n_prior :], history_policies):
+            raise ValueError("conditioned RWR checkpoint: its samples differ from the record")
 
 
 class _NormalSource:

@@ -1,0 +1,205 @@
+"""Stiffness from the demonstration's variability, played on the physics under a tip load.
+
+The schedule v(t) per module comes from the GMR covariance of the demonstration's DS-GMR model
+(``learning.stiffness``: stiffness proportional to precision, within the jamming's 1..k_max).
+It is played with the motion (the imitation, or the best policy of a finished ``stiffflop
+reproduce`` folder), by ``simulate.run_trajectory(..., stiffness=v, tip_force=F)`` with the
+experiment's settings (start at rest at the first target, 0.3 s settle, 2 s movement), next to
+the constant schedules v = 0 (soft) and v = 1 (stiff, jammed for the whole movement).
+
+Disturbances (``DISTURBANCES``): a lateral tip force along the base x axis of ``FORCE`` =
+0.05 N, the top of the range where the arm's compliance is linear within 2 % (bent poses,
+gravity on; ``docs/physics.md`` section 1), as 0.2 s pulses centred at 0.5, 1.0 and 1.5 s of
+the movement and as a step from 1.0 s to its end.  The load is given on the trajectory's
+knots (40 ms apart) and interpolated like them (PCHIP), so a pulse rises and falls within one
+knot interval.
+
+Measured, per schedule and disturbance, on the movement's record (time 0 to 2 s):
+``tip_error``: |tip - tip_target| (the target tip by CC kinematics of the commanded
+modules), RMS and max over the movement and over the disturbance's window (its start to 0.3 s
+after its end); ``deflection``: |tip - tip of the same schedule without the load|, max;
+and, undisturbed, the tip distances to the octopus goal at t = 0.2, 0.5, 1.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+from learning.policy import gmm_from_policy
+from learning.stiffness import module_variance, schedule_from_variance
+from stiffflop_sim.atomic import atomic_write_json
+from stiffflop_sim.errors import UserInputError
+
+from . import task
+from .config import ExperimentConfig, read_config
+
+__all__ = [
+    "DISTURBANCES",
+    "FORCE",
+    "add_arguments",
+    "main",
+    "measure_variability",
+    "schedules",
+    "tip_load",
+]
+
+FORCE = 0.05  # N, the linear range's top (module docstring)
+WINDOW_AFTER = 0.3  # s, how long after a disturbance its window lasts
+# name -> (start, end) s within the 2 s movement: 0.2 s pulses and a step to the end
+DISTURBANCES = {
+    "pulse at 0.5 s": (0.4, 0.6),
+    "pulse at 1.0 s": (0.9, 1.1),
+    "pulse at 1.5 s": (1.4, 1.6),
+    "step from 1.0 s": (1.0, None),
+}
+
+
+def schedules(demo, n_modules: int, k_max: float) -> dict[str, np.ndarray]:
+    """The three schedules (n_t, K) on the demonstration's t grid, and the variance behind v."""
+    gmm = gmm_from_policy(demo.policy, demo.decoder.template)
+    variance = module_variance(gmm, demo.t, demo.decoder.s, n_modules)
+    v = schedule_from_variance(variance, k_max)
+    return {"variability": v, "soft": np.zeros_like(v), "stiff": np.ones_like(v)}, variance
+
+
+def tip_load(times: np.ndarray, start: float, end: float | None, force: float) -> np.ndarray:
+    """(T, 3) N on the knots ``times``: ``force`` along x from ``start`` to ``end`` (None: on)."""
+    on = (times >= start) & (times <= (np.inf if end is None else end))
+    load = np.zeros((times.size, 3))
+    load[on, 0] = force
+    return load
+
+
+def _run(model, controller, config, times, cc, stiffness, load):
+    from stiffflop_sim.simulate import run_trajectory
+
+    return run_trajectory(
+        model,
+        times,
+        cc,
+        duration=config.motion_duration + config.tail,
+        controller=controller,
+        settle=config.settle,
+        initial=config.initial,
+        stiffness=stiffness,
+        tip_force=load,
+    )
+
+
+def _errors(record, window) -> dict:
+    error = np.linalg.norm(record.tip - record.tip_target, axis=-1)
+    inside = (record.time >= window[0]) & (record.time <= window[1])
+    return {
+        "rms_mm": float(1e3 * np.sqrt(np.mean(error**2))),
+        "max_mm": float(1e3 * error.max()),
+        "window_rms_mm": float(1e3 * np.sqrt(np.mean(error[inside] ** 2))),
+        "window_max_mm": float(1e3 * error[inside].max()),
+    }
+
+
+def measure_variability(
+    out_dir, *, source=None, force: float = FORCE, overwrite: bool = False
+) -> dict:
+    """Play the three schedules under every disturbance; writes out_dir/report.json (15
+    rollouts: cheap, so not resumable; an existing report is kept unless ``overwrite``)."""
+    from stiffflop_sim import model as model_module
+    from stiffflop_sim.controller import CCController
+    from stiffflop_sim.params import DEFAULT
+
+    if not (np.isfinite(force) and 0.0 < force <= 1.0):
+        raise UserInputError(f"--force-n {force!r} N; allowed: 0 < F <= 1 N")
+    out_dir = pathlib.Path(out_dir)
+    if (out_dir / "report.json").exists() and not overwrite:
+        raise UserInputError(f"{out_dir / 'report.json'} exists; pass --force to replace it")
+    config = ExperimentConfig() if source is None else read_config(source)
+    if config is None:
+        raise UserInputError(f"{source} holds no config.json: not a reproduce output folder")
+    config = config.replace(evaluator="physics")
+    demo = task.demonstration(config)
+    policy, label = demo.policy, "imitation"
+    if source is not None:
+        from .history import load_rwr_search
+
+        policy, label = load_rwr_search(source, 0).best[0], f"best policy of RWR run 0 of {source}"
+    cc = demo.decoder.cc(policy)
+    model = model_module.load_model(config.model_path or model_module.SCENE_XML)
+    controller = CCController(model, feasibility=config.feasibility)
+    times = config.motion_duration * demo.t
+    plans, variance = schedules(demo, cc.shape[1], DEFAULT.jamming.k_max)
+    results = {}
+    for name, stiffness in plans.items():
+        calm = _run(model, controller, config, times, cc, stiffness, None)
+        tips = np.stack([np.interp(times, calm.time, calm.tip[:, i]) for i in range(3)], -1)
+        row = {"undisturbed": _errors(calm, (0.0, config.motion_duration))}
+        row["undisturbed"]["goal_distances_mm"] = _goal_distances(demo, tips)
+        for label_d, (start, end) in DISTURBANCES.items():
+            pushed = _run(
+                model, controller, config, times, cc, stiffness, tip_load(times, start, end, force)
+            )
+            stop = (
+                config.motion_duration
+                if end is None
+                else min(end + WINDOW_AFTER, config.motion_duration)
+            )
+            entry = _errors(pushed, (start, stop))
+            n = min(len(pushed.tip), len(calm.tip))
+            entry["deflection_max_mm"] = float(
+                1e3 * np.linalg.norm(pushed.tip[:n] - calm.tip[:n], axis=-1).max()
+            )
+            row[label_d] = entry
+        results[name] = row
+    report = {
+        "policy": label,
+        "force_n": force,
+        "disturbances_s": {k: [s, e] for k, (s, e) in DISTURBANCES.items()},
+        "k_max": DEFAULT.jamming.k_max,
+        "t": demo.t.tolist(),
+        "variance": variance.tolist(),
+        "schedule": plans["variability"].tolist(),
+        "mean_v": plans["variability"].mean(axis=0).tolist(),
+        "results": results,
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out_dir / "report.json", report)
+    return report
+
+
+def _goal_distances(demo, tips: np.ndarray) -> list[float]:
+    from learning import pipeline
+
+    goal = pipeline.goal_from_tip_path(tips, demo.t)
+    return (1e3 * pipeline.goal_distances(goal, demo.goal)).tolist()
+
+
+def add_arguments(parser):
+    """Options of ``stiffflop variability``."""
+    parser.add_argument("--out", type=pathlib.Path, required=True, help="output folder")
+    parser.add_argument(
+        "--from",
+        dest="source",
+        type=pathlib.Path,
+        default=None,
+        help="play the best policy of RWR run 0 of this reproduce folder (default: the imitation)",
+    )
+    parser.add_argument(
+        "--force-n",
+        type=float,
+        default=FORCE,
+        help=f"tip load of the disturbances, N (default: {FORCE})",
+    )
+    parser.add_argument("--force", action="store_true", help="replace an existing report.json")
+    return parser
+
+
+def main(args) -> int:
+    """Run from parsed arguments and print one line per schedule."""
+    report = measure_variability(
+        args.out, source=args.source, force=args.force_n, overwrite=args.force
+    )
+    for name, row in report["results"].items():
+        cells = [f"undisturbed {row['undisturbed']['rms_mm']:.2f}"]
+        cells += [f"{k} {v['window_rms_mm']:.2f}" for k, v in row.items() if k != "undisturbed"]
+        print(f"{name}: tip error RMS (mm) " + ", ".join(cells))
+    return 0

@@ -1,0 +1,92 @@
+"""Stiffness from the demonstration's variability: the schedule's properties, and the physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from learning.experiment import ExperimentConfig
+from learning.experiment.task import demonstration
+from learning.experiment.variability import _run, schedules, tip_load
+from learning.gmm import GMM
+from learning.stiffness import module_variance, schedule_from_variance
+from stiffflop_sim.params import DEFAULT
+
+K_MAX = DEFAULT.jamming.k_max
+
+
+def test_schedule_is_in_range_and_non_increasing_in_the_variance():
+    variance = np.sort(np.random.default_rng(0).uniform(0.1, 2.0, size=500))
+    v = schedule_from_variance(variance, K_MAX)
+    assert np.all((v >= 0.0) & (v <= 1.0))
+    assert np.all(np.diff(v) <= 0.0)
+    assert v[0] == 1.0  # the most certain instant: full vacuum
+    assert np.all(v[variance >= K_MAX * variance[0]] == 0.0)  # k_max times as uncertain: soft
+    inside = variance < K_MAX * variance[0]  # k = k_max var_min / var in between
+    k = 1.0 + (K_MAX - 1.0) * v[inside]
+    assert np.allclose(k * variance[inside], K_MAX * variance[0], rtol=1e-12)
+
+
+def test_schedule_refuses_bad_input():
+    for variance, k_max in (([0.0, 1.0], 3.0), ([np.nan], 3.0), ([1.0], 1.0)):
+        with pytest.raises(ValueError):
+            schedule_from_variance(np.array(variance), k_max)
+
+
+def test_one_gaussian_gives_its_schur_complement_everywhere():
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(6, 6))
+    cov = a @ a.T + np.eye(6)
+    gmm = GMM.from_parameters(np.ones(1), rng.normal(size=(1, 6)), cov[None])
+    variance = module_variance(gmm, np.linspace(0, 1, 7), np.linspace(0, 1, 9), 2)
+    schur = cov[2:, 2:] - cov[2:, :2] @ np.linalg.solve(cov[:2, :2], cov[:2, 2:])
+    assert np.allclose(variance, np.trace(schur) / 4, rtol=1e-12)
+
+
+def test_the_module_whose_part_of_the_arm_varies_gets_the_softer_schedule():
+    # two Gaussians split along s: the distal one (s > 0.5) has a 10x wider output
+    means = np.array([[0.5, 0.25, 0.0, 0.0], [0.5, 0.75, 0.0, 0.0]])
+    narrow, wide = np.diag([0.1, 0.005, 0.01, 0.01]), np.diag([0.1, 0.005, 0.1, 0.1])
+    gmm = GMM.from_parameters(np.full(2, 0.5), means, np.stack([narrow, wide]))
+    variance = module_variance(gmm, np.linspace(0, 1, 5), np.linspace(0, 1, 20), 2)
+    v = schedule_from_variance(variance, K_MAX)
+    assert np.all(variance[:, 1] > 5 * variance[:, 0])
+    assert np.all(v[:, 0] > 0.9) and np.all(v[:, 1] == 0.0)
+
+
+def test_the_demonstrations_schedule_is_stiff_only_where_its_variance_is_small():
+    demo = demonstration(ExperimentConfig())
+    plans, variance = schedules(demo, 2, K_MAX)
+    v = plans["variability"]
+    assert v.shape == (demo.t.size, 2) and np.all((v >= 0) & (v <= 1))
+    order = np.argsort(variance.ravel())
+    assert np.all(np.diff(v.ravel()[order]) <= 0.0)
+    assert v.max() == 1.0 and v.min() == 0.0  # uses the whole range of the jamming
+
+
+def test_a_jammed_arm_deflects_less_under_a_tip_pulse_than_a_soft_one():
+    """Short physics: hold the demonstration's mid pose 0.6 s, push the tip 0.05 N along x for
+    0.15 s; the deflection is against the same schedule unpushed."""
+    from stiffflop_sim import model as model_module
+    from stiffflop_sim.controller import CCController
+
+    config = ExperimentConfig()
+    demo = demonstration(config)
+    times = np.linspace(0.0, 0.6, 13)
+    cc = np.repeat(demo.decoder.cc(demo.policy)[25:26], times.size, axis=0)
+    model = model_module.load_model(model_module.SCENE_XML)
+    controller = CCController(model, feasibility=config.feasibility)
+    short = config.replace(motion_duration=0.6)
+    load = tip_load(times, 0.2, 0.35, 0.05)
+    deflection = {}
+    for name, v in (("soft", 0.0), ("stiff", 1.0)):
+        stiffness = np.full((times.size, 2), v)
+        calm = _run(model, controller, short, times, cc, stiffness, None)
+        pushed = _run(model, controller, short, times, cc, stiffness, load)
+        assert np.allclose(pushed.tip_force[pushed.time > 0.45], 0.0)
+        assert np.all(pushed.stiffness == v)
+        deflection[name] = np.linalg.norm(pushed.tip - calm.tip, axis=-1).max()
+    assert deflection["soft"] > 1e-3  # the pulse moves the soft arm by more than a mm
+    # measured 4.0 mm soft, 1.3 mm stiff (3.1x, closed loop); the open-loop static study finds
+    # 2.35-2.82x at k_max (docs/physics.md, section 1); a jamming that did nothing gives 1x
+    assert deflection["stiff"] < deflection["soft"] / 2.0
