@@ -274,7 +274,7 @@ class CCController:
         if isinstance(p_jam, np.ndarray):  # the locked modules' extra load
             base = base + p_jam.reshape(-1)
         pressures = base + ref.gain_block[n] @ command
-        clipped = np.clip(pressures, 0.0, self._p_max)
+        clipped = np.minimum(np.maximum(pressures, 0.0), self._p_max)  # np.clip, cheaper
         free = np.repeat(~locked, 3)  # a locked module's integrators hold still
         if (clipped != pressures).any():
             # back-calculation anti-windup: what the clip removed, mapped back to state

@@ -239,8 +239,8 @@ class ArmLayout:
         tangent = (np.swapaxes(frames[0], 1, 2) @ frames[1][:, :, 2:3])[:, :, 0]
         lateral = np.hypot(tangent[:, 0], tangent[:, 1])
         beta = np.arctan2(lateral, tangent[:, 2])
-        scale = beta / np.maximum(lateral, 1e-300)  # beta / sin(beta) -> 1 as beta -> 0
-        scale[lateral < 1e-12] = 1.0
+        # beta / sin(beta) -> 1 as beta -> 0
+        scale = np.where(lateral < 1e-12, 1.0, beta / np.maximum(lateral, 1e-300))
         out = np.empty((self.n_modules, 3))
         out[:, 0] = self.rest_length + data.qpos[self.slide_qpos].sum(axis=-1)
         out[:, 1:] = tangent[:, :2] * scale[:, None]
