@@ -1,341 +1,375 @@
-"""Time-step and damping study: stability, accuracy and cost of the default chain.
+"""Time step, integrator and link count: tip error against a fine reference, cost, options.
 
-Part 1, integrator and time step (default N links per module, default damping):
-for dt in {0.25, 0.5, 1, 2, 4} ms with ``implicitfast`` and for ``euler`` at 1 ms,
+Parts (``--part``, default both):
 
-- stability: 2 s from ``home`` with gravity on under (i) m1_chamber0 at p_max and
-  (ii) all chambers of every module at p_max; stable means no MuJoCo warning, finite
-  state and simulated time that never resets (MuJoCo resets on bad qacc);
-- accuracy: tip trajectory for a pressure step (m1_chamber0 and m2_chamber1 from 0 to
-  p_max / 2 at t = 0, 1 s, gravity on), sampled every 4 ms; error = max and RMS
-  |tip - tip_ref| against the 0.25 ms implicitfast run;
-- cost: bare ``mj_step`` steps/s and the real-time factor steps/s * dt.
+- ``cost``: the bare ``mj_step`` of the committed default model.  ``data.timer`` per stage
+  (mjTIMER_*) under constant chamber pressures, and the model options that could make it
+  cheaper, each timed side by side with the default (best of ``ROUNDS`` interleaved rounds)
+  and checked on the physics: the recorded ctrl of the default's imitation and sweep
+  rollouts replayed from their recorded start (``record.replay_tips``), max |tip - tip_default|.
+- ``grid``: for each (integrator, dt, links per module) the model is generated and its chamber
+  map identified in memory (``model.build_model``, ``calibration.identify``; nothing written to
+  ``models/``), then (i) stability from ``home``, 1 s under every chamber at p_max, one chamber
+  at p_max, and every module jammed at k_max; (ii) the octopus-imitation rollout, the
+  demonstration's own policy run as the experiment's physics evaluator runs it
+  (``ExperimentConfig()`` defaults: settle, initial state, duration, reward); (iii) the sweep
+  demo as the tip-error regression runs it (``regression.dynamic_sweep``).  Tip paths on a
+  common 10 ms grid, errors against the 0.25 ms, 12-link implicitfast reference and against
+  the current default; throughput as bare ``mj_step`` steps/s and simulated seconds per wall
+  second, ratios to the default timed in the same process.
 
-Part 2, Kelvin-Voigt retardation time tau in {2.5, 5, 10, 20} ms at dt = 1 ms:
-the same stability cases, and the first bending mode of the hanging arm:
+The Kelvin-Voigt damping study (tau at 1 ms) is ``scripts/damping_study.py``.
 
-- released bend: settle with m1_chamber0 at 20 kPa (beta ~ 0.2 rad), release (ctrl
-  0) and record the tip x; log decrement delta = ln(x_n / x_(n+1)) over successive
-  maxima, zeta = delta / sqrt(4 pi^2 + delta^2), frequency from the peak spacing;
-- linearisation: eigenvalues of ``mjd_transitionFD`` at rest, s = ln(lambda) / dt;
-  the oscillatory mode of lowest frequency gives f1 and zeta1 (Kelvin-Voigt theory:
-  zeta_n = omega_n tau / 2).
-
-Usage: ``python scripts/timestep_study.py [--out DIR]``. Writes ``timestep_study.json``
-and ``timestep_study.png`` into ``--out`` (default ``results/studies/``).
+Usage: ``nice -n 10 python scripts/timestep_study.py [--out DIR] [--part cost grid]``.
+Writes ``timestep_study.json``, ``timestep_paths.npz`` (tip paths, the resume cache) and
+``timestep_study.md`` (the tables) into ``--out`` (default ``results/studies/``).  A rerun
+reuses every grid row already in ``--out`` (same MuJoCo version and settings); ``--force``
+recomputes them.  Every run is deterministic; only the timings vary.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
-import matplotlib
+import mujoco
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+from learning import pipeline
+from learning.experiment import task
+from learning.experiment.config import ExperimentConfig
+from learning.rwr import reward_from_distances
+from stiffflop_sim import calibration, model, regression, simulate
+from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
+from stiffflop_sim.controller import CCController
+from stiffflop_sim.errors import SimulationUnstableError
+from stiffflop_sim.params import DEFAULT
+from stiffflop_sim.record import replay_tips
+from stiffflop_sim.robot import ArmLayout
 
-from stiffflop_sim import model  # noqa: E402
-from stiffflop_sim.atomic import atomic_write  # noqa: E402
-from stiffflop_sim.params import DEFAULT, RobotParams  # noqa: E402
-from stiffflop_sim.robot import ArmLayout  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import timestep_cost  # noqa: E402  (the cost part)
 
-TIMESTEPS_MS = (0.25, 0.5, 1.0, 2.0, 4.0)
-DAMPING_TIMES_MS = (2.5, 5.0, 10.0, 20.0)
-STABILITY_DURATION = 2.0  # s
-STEP_DURATION = 1.0  # s
-SAMPLE_PERIOD = 0.004  # s, common grid of all time steps
-RELEASE_PRESSURE = 20e3  # Pa
-RELEASE_DURATION = 2.0  # s
+REFERENCE = ("implicitfast", 0.25, 12)
+DEFAULT_ROW = (DEFAULT.sim.integrator, 1e3 * DEFAULT.sim.timestep, DEFAULT.sim.segments_per_module)
+# 1.25, 5/3 and 2.5 ms divide the 5 ms control period (4, 3, 2 steps); at 2 and 4 ms the
+# controller runs every 4 ms (``CCController.steps_per_control`` rounds 2.5 and 1.25 down)
+TIMESTEPS_MS = (0.5, 1.0, 1.25, 5.0 / 3.0, 2.0, 2.5, 4.0)
+LINKS = (8, 10, 12)
+GRID = (
+    [REFERENCE, DEFAULT_ROW]
+    + [("implicitfast", dt, n) for n in LINKS for dt in TIMESTEPS_MS]
+    + [("euler", dt, n) for n in LINKS for dt in TIMESTEPS_MS]
+    + [("implicit", dt, 12) for dt in (1.0, 2.5)]
+    + [("rk4", dt, 12) for dt in (0.5, 1.0)]
+)
+PATH_DT = 0.01  # s, the common grid of the tip paths
+STABILITY_S = 1.0  # s per stability case
+ROUNDS = 5  # timing rounds, each the default and the row back to back
+RATE_STEPS = 1000  # mj_step calls per timing round
+SETTINGS = {
+    "reference": REFERENCE,
+    "path_dt": PATH_DT,
+    "stability_s": STABILITY_S,
+    "mujoco": mujoco.__version__,
+}
+# the decision rule of issue 10: a cheaper default only where the tip changes by less than
+TIP_TOLERANCE_MM = 0.1  # (imitation and sweep; the 30-run final reward by < 0.005 is run apart)
 
 
-def _warned(d: mujoco.MjData) -> dict[str, int]:
-    return {
-        mujoco.mjtWarning(w).name: d.warning[w].number
-        for w in range(mujoco.mjtWarning.mjNWARNING)
-        if d.warning[w].number
-    }
+def key(row: tuple) -> str:
+    integrator, dt_ms, links = row
+    return f"{integrator}/{dt_ms:g}ms/{links}"
 
 
-def _pressures(layout: ArmLayout, entries: dict[tuple[int, int], float]) -> np.ndarray:
-    grid = np.zeros((layout.n_modules, 3))
-    for (module, chamber), pressure in entries.items():
-        grid[module - 1, chamber] = pressure
-    return layout.ctrl_from_pressures(grid)
+def build(row: tuple) -> mujoco.MjModel:
+    integrator, dt_ms, links = row
+    params = DEFAULT.replace(
+        sim__integrator=integrator, sim__timestep=dt_ms * 1e-3, sim__segments_per_module=links
+    )
+    return model.build_model(params)
 
 
-def stability(m: mujoco.MjModel) -> dict[str, dict]:
-    """2 s from home at p_max on m1_chamber0 and on every chamber; gravity as in ``m``."""
+def stability(m: mujoco.MjModel) -> dict:
+    """1 s from home per case; stable: no MuJoCo warning, finite state, time never reset."""
     layout = ArmLayout(m)
-    p_max = float(layout.max_pressure.max())
+    p_max = layout.max_pressure
+    one = np.zeros_like(p_max)
+    one[0, 0] = p_max[0, 0]
+    jammed = np.zeros(m.nu)
+    jammed[layout.chamber_ctrl] = layout.ctrl_from_pressures(0.5 * p_max)[layout.chamber_ctrl]
+    jammed[layout.jam_gain.ravel()] = layout.max_stiffness_ratio - 1.0
     cases = {
-        "one_chamber": _pressures(layout, {(1, 0): p_max}),
-        "all_chambers": np.full(m.nu, p_max),
+        "all_chambers": layout.ctrl_from_pressures(p_max),
+        "one_chamber": layout.ctrl_from_pressures(one),
+        "jammed": jammed,
     }
     out = {}
-    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+    home = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
     for name, ctrl in cases.items():
         d = mujoco.MjData(m)
-        mujoco.mj_resetDataKeyframe(m, d, key)
+        mujoco.mj_resetDataKeyframe(m, d, home)
         d.ctrl[:] = ctrl
-        nstep = round(STABILITY_DURATION / m.opt.timestep)
-        reset = False
-        for step in range(nstep):
-            mujoco.mj_step(m, d)
-            if abs(d.time - (step + 1) * m.opt.timestep) > 1e-9:
-                reset = True
-                break
-        finite = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
-        warnings = _warned(d)
-        out[name] = {
-            "stable": finite and not warnings and not reset,
-            "warnings": warnings,
-            "finite": finite,
-            "time_reset": reset,
-        }
+        n = round(STABILITY_S / m.opt.timestep)
+        mujoco.mj_step(m, d, nstep=n)
+        ok = bool(
+            np.isfinite(d.qpos).all()
+            and abs(d.time - n * m.opt.timestep) < 1e-9
+            and not any(d.warning[w].number for w in range(mujoco.mjtWarning.mjNWARNING))
+        )
+        out[name] = ok
     return out
 
 
-def step_response(m: mujoco.MjModel) -> np.ndarray:
-    """Tip (base frame) every SAMPLE_PERIOD for a pressure step from rest, (n_samples, 3)."""
+def on_grid(record, duration: float) -> np.ndarray:
+    grid = PATH_DT * np.arange(int(round(duration / PATH_DT)))
+    return np.stack([np.interp(grid, record.time, record.tip[:, i]) for i in range(3)], -1)
+
+
+def imitation(m: mujoco.MjModel, ctl: CCController) -> tuple[object, dict]:
+    """The demonstration's policy, run as ``PhysicsEvaluator.run`` and scored as ``_score``."""
+    config = ExperimentConfig()
+    demo = task.demonstration(config)
+    t = demo.t
+    cc = demo.decoder.cc(demo.policy)
+    start = time.perf_counter()
+    record = simulate.run_trajectory(
+        m,
+        config.motion_duration * t,
+        cc,
+        duration=config.motion_duration + config.tail,
+        controller=ctl,
+        settle=config.settle,
+        initial=config.initial,
+    )
+    wall = time.perf_counter() - start
+    times = config.motion_duration * t
+    tips = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)
+    goal = pipeline.goal_from_tip_path(tips, t)
+    distances = pipeline.goal_distances(goal, demo.goal)
+    return record, {
+        "reward": float(reward_from_distances(distances, config.delta)),
+        "goal_distance_mm": (1e3 * distances).tolist(),
+        "tracking_rms_mm": record.summary["tip_error_mm"]["rms"],
+        "wall_s": wall,
+        "path": on_grid(record, config.motion_duration + config.tail),
+    }
+
+
+def sweep(m: mujoco.MjModel, ctl: CCController) -> tuple[object, dict]:
+    start = time.perf_counter()
+    record = regression.dynamic_sweep(m, controller=ctl)
+    wall = time.perf_counter() - start
+    return record, {
+        "tracking_rms_mm": record.summary["tip_error_mm"]["rms"],
+        "tracking_max_mm": record.summary["tip_error_mm"]["max"],
+        "n_clipped": record.summary["n_clipped_targets"],
+        "wall_s": wall,
+        "path": on_grid(record, record.summary["duration_s"]),
+    }
+
+
+def _stepping(m: mujoco.MjModel) -> mujoco.MjData:
+    d = mujoco.MjData(m)
     layout = ArmLayout(m)
-    p_half = 0.5 * float(layout.max_pressure.max())
-    d = mujoco.MjData(m)
-    d.ctrl[:] = _pressures(layout, {(1, 0): p_half, (2, 1): p_half})
-    per_sample = round(SAMPLE_PERIOD / m.opt.timestep)
-    tips = [layout.tip_position(d).copy()]
-    for _ in range(round(STEP_DURATION / SAMPLE_PERIOD)):
-        for _ in range(per_sample):
-            mujoco.mj_step(m, d)
-        tips.append(layout.tip_position(d).copy())
-    return np.array(tips)
+    d.ctrl[layout.chamber_ctrl] = (0.6 * layout.max_pressure * [1.0, 0.5, 0.0]).ravel()
+    mujoco.mj_step(m, d, nstep=200)
+    return d
 
 
-def step_rate(m: mujoco.MjModel, *, steps: int = 2000, repeats: int = 3) -> float:
-    """Bare mj_step steps/s, best of ``repeats`` (the machine may be shared)."""
-    d = mujoco.MjData(m)
-    for _ in range(100):
-        mujoco.mj_step(m, d)
-    best = math.inf
-    for _ in range(repeats):
+def _burst(m: mujoco.MjModel, d: mujoco.MjData) -> float:
+    """CPU seconds (this process only: robust to the other jobs) of RATE_STEPS mj_step calls."""
+    start = time.process_time()
+    mujoco.mj_step(m, d, nstep=RATE_STEPS)
+    return time.process_time() - start
+
+
+def throughput(rows: dict) -> None:
+    """Bare mj_step steps/s of every row's model over the default's, in place.
+
+    Each round times the default and then the row, back to back; the ratio is the median over
+    ROUNDS such pairs, so a slow spell of the machine hits both sides of a pair alike.
+    """
+    default_model = build(DEFAULT_ROW)
+    default_data = _stepping(default_model)
+    for row in rows.values():
+        m = build((row["integrator"], row["timestep_ms"], row["links"]))
+        d = _stepping(m)
+        ratios, seconds = [], []
+        for _ in range(ROUNDS):
+            base = _burst(default_model, default_data)
+            seconds.append(_burst(m, d))
+            ratios.append(base / seconds[-1])
+        row["steps_per_s"] = RATE_STEPS / min(seconds)
+        row["step_rate_ratio"] = float(np.median(ratios))
+        row["sim_rate_ratio"] = row["step_rate_ratio"] * row["timestep_ms"] / DEFAULT_ROW[1]
+
+
+def run_row(row: tuple) -> tuple[dict, dict]:
+    m = build(row)
+    out = {"integrator": row[0], "timestep_ms": row[1], "links": row[2]}
+    out["stability"] = stability(m)
+    out["stable"] = all(out["stability"].values())
+    paths = {}
+    if not (out["stability"]["all_chambers"] and out["stability"]["one_chamber"]):
+        out["status"] = "unstable"
+        return out, paths
+    try:
+        ctl = CCController(m, chamber_map=calibration.identify(m))
+        for name, run in (("imitation", imitation), ("sweep", sweep)):
+            _, result = run(m, ctl)
+            paths[name] = result.pop("path")
+            out[name] = result
+        out["status"] = "ok"
+    except (SimulationUnstableError, RuntimeError) as error:  # identify raises RuntimeError
+        out["status"] = f"unstable: {error}"
+        paths = {}
+    return out, paths
+
+
+def path_error(a: np.ndarray, b: np.ndarray) -> dict:
+    gap = 1e3 * np.linalg.norm(a - b, axis=-1)
+    return {"max_mm": float(gap.max()), "rms_mm": float(np.sqrt(np.mean(gap**2)))}
+
+
+def compare(rows: dict, paths: dict) -> None:
+    """Errors against the reference, their change from the default's, the path change, in place.
+
+    Two readings of the rule (``TIP_TOLERANCE_MM``): ``passes_error_rule``, the tip error
+    against the reference grows by less than the tolerance over the default's (the issue's
+    wording), and the stricter ``passes_path_rule``, the tip path itself moves by less than
+    it from the default's; both on the imitation and the sweep, max over the run, and stable
+    in every case (jammed included).  Only rows cheaper than the default are candidates.
+    """
+    ref, dflt = key(REFERENCE), key(DEFAULT_ROW)
+    base = rows[dflt]
+    for name, row in rows.items():
+        if row["status"] != "ok":
+            continue
+        row["passes_error_rule"] = row["passes_path_rule"] = bool(row["stable"])
+        for part in ("imitation", "sweep"):
+            here = paths[f"{name}|{part}"]
+            row[part]["vs_reference"] = path_error(here, paths[f"{ref}|{part}"])
+            row[part]["vs_default"] = path_error(here, paths[f"{dflt}|{part}"])
+            default_error = path_error(paths[f"{dflt}|{part}"], paths[f"{ref}|{part}"])
+            change = row[part]["vs_reference"]["max_mm"] - default_error["max_mm"]
+            row[part]["error_change_mm"] = change
+            row["passes_error_rule"] &= change < TIP_TOLERANCE_MM
+            row["passes_path_rule"] &= row[part]["vs_default"]["max_mm"] < TIP_TOLERANCE_MM
+        row["imitation"]["reward_change"] = row["imitation"]["reward"] - base["imitation"]["reward"]
+
+
+def run_grid(out: Path, force: bool) -> dict:
+    json_path, npz_path = out / "timestep_study.json", out / "timestep_paths.npz"
+    rows, paths = {}, {}
+    if not force and json_path.is_file() and npz_path.is_file():
+        old = json.loads(json_path.read_text()).get("grid", {})
+        if old.get("settings") == json.loads(json.dumps(SETTINGS)):
+            rows = old["rows"]
+            with np.load(npz_path) as blob:
+                paths = {name: blob[name] for name in blob.files}
+    for row in GRID:
+        name = key(row)
+        if name in rows:
+            continue
         start = time.perf_counter()
-        for _ in range(steps):
-            mujoco.mj_step(m, d)
-        best = min(best, time.perf_counter() - start)
-    return steps / best
+        rows[name], new = run_row(row)
+        paths.update({f"{name}|{part}": path for part, path in new.items()})
+        print(f"  {name}: {rows[name]['status']} ({time.perf_counter() - start:.0f} s)", flush=True)
+        atomic_write_npz(npz_path, **paths)
+        save(out, {"grid": {"settings": SETTINGS, "rows": rows}})
+    compare(rows, paths)
+    throughput(rows)
+    return {"settings": SETTINGS, "rows": rows}
 
 
-def released_bend(m: mujoco.MjModel) -> dict:
-    """Log decrement of the tip x after releasing a small bend (hanging arm)."""
-    layout = ArmLayout(m)
-    d = mujoco.MjData(m)
-    d.ctrl[:] = _pressures(layout, {(1, 0): RELEASE_PRESSURE})
-    while d.time < 10.0:
-        for _ in range(100):
-            mujoco.mj_step(m, d)
-        if np.abs(d.qvel).max() < 1e-8:
-            break
-    d.ctrl[:] = 0.0
-    start_time = d.time
-    times, xs = [], []
-    for _ in range(round(RELEASE_DURATION / m.opt.timestep)):
-        mujoco.mj_step(m, d)
-        times.append(d.time - start_time)
-        xs.append(layout.tip_position(d)[0])
-    times, xs = np.array(times), np.array(xs)
-    interior = (xs[1:-1] > xs[:-2]) & (xs[1:-1] >= xs[2:]) & (xs[1:-1] > 0.0)
-    peaks = np.flatnonzero(interior) + 1
-    # keep peaks well above round-off
-    peaks = peaks[xs[peaks] > 1e-4 * abs(xs[0])]
-    result = {
-        "x0_m": float(xs[0]),
-        "peak_times_s": times[peaks].tolist(),
-        "peak_x_m": xs[peaks].tolist(),
-        "log_decrement": None,
-        "zeta": None,
-        "frequency_hz": None,
-    }
-    if len(peaks) >= 2:
-        delta = float(np.mean(np.log(xs[peaks[:-1]] / xs[peaks[1:]])))
-        result["log_decrement"] = delta
-        result["zeta"] = delta / math.sqrt(4.0 * math.pi**2 + delta**2)
-        result["frequency_hz"] = float(1.0 / np.mean(np.diff(times[peaks])))
-    result["trace"] = {"t": times[::10].tolist(), "x": xs[::10].tolist()}
-    return result
+def save(out: Path, part: dict) -> None:
+    path = out / "timestep_study.json"
+    blob = json.loads(path.read_text()) if path.is_file() else {}
+    blob.update(part)
+    atomic_write_json(path, blob)
 
 
-def first_mode(m: mujoco.MjModel) -> dict:
-    """Lowest-frequency oscillatory mode of the linearised step map at rest (ctrl 0)."""
-    d = mujoco.MjData(m)
-    while d.time < 10.0:  # rest under gravity
-        for _ in range(100):
-            mujoco.mj_step(m, d)
-        if np.abs(d.qvel).max() < 1e-9:
-            break
-    n = 2 * m.nv + m.na
-    a_matrix = np.zeros((n, n))
-    mujoco.mjd_transitionFD(m, d, 1e-7, True, a_matrix, None, None, None)
-    s = np.log(np.linalg.eigvals(a_matrix).astype(complex)) / m.opt.timestep
-    oscillatory = s[s.imag > 1e-6]
-    if len(oscillatory) == 0:
-        return {"frequency_hz": None, "zeta": None}
-    s1 = oscillatory[np.argmin(np.abs(oscillatory))]
-    omega = abs(s1)
-    return {
-        "frequency_hz": float(s1.imag / (2 * math.pi)),
-        "zeta": float(-s1.real / omega),
-        "omega_n_rad_s": float(omega),
-    }
+def _num(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
 
 
-def _params(**changes) -> RobotParams:
-    return DEFAULT.replace(**changes)
-
-
-def run_study() -> dict:
-    timestep_rows = []
-    runs = [("implicitfast", dt) for dt in TIMESTEPS_MS] + [("euler", 1.0)]
-    reference = None
-    for integrator, dt_ms in runs:
-        m = model.build_model(_params(sim__integrator=integrator, sim__timestep=dt_ms * 1e-3))
-        row = {"integrator": integrator, "timestep_ms": dt_ms, "stability": stability(m)}
-        row["stable"] = all(case["stable"] for case in row["stability"].values())
-        tips = step_response(m)
-        if reference is None:
-            reference = tips  # the first run is implicitfast at 0.25 ms
-        finite = np.isfinite(tips).all()
-        gap = np.linalg.norm(tips - reference, axis=-1) if finite else np.full(len(tips), np.inf)
-        row["step_error_max_mm"] = float(1e3 * gap.max())
-        row["step_error_rms_mm"] = float(1e3 * np.sqrt(np.mean(gap**2)))
-        row["step_tip_final_mm"] = (1e3 * tips[-1]).tolist()
-        row["step_peak_displacement_mm"] = float(
-            1e3 * np.linalg.norm(reference - reference[0], axis=-1).max()
+def grid_table(grid: dict) -> str:
+    lines = [
+        "| integrator | dt (ms) | links | stable: all, one, jammed | imitation error vs ref,"
+        " max (mm) | change from default's (mm) | sweep error vs ref, max (mm) | change from"
+        " default's (mm) | path change from default, imitation / sweep, max (mm) | imitation"
+        " reward change | sweep tracking RMS (mm) | steps/s ratio | sim-s per wall-s ratio |"
+        " rule: error / path |",
+        "|" + " --- |" * 14,
+    ]
+    for row in grid["rows"].values():
+        stab = ", ".join("ok" if row["stability"][c] else "FAIL" for c in row["stability"])
+        head = f"| {row['integrator']} | {row['timestep_ms']:.4g} | {row['links']} | {stab} |"
+        ratios = f" {row['step_rate_ratio']:.2f} | {row['sim_rate_ratio']:.2f} |"
+        if row["status"] != "ok":
+            lines.append(head + f" {row['status'][:60]} |" + " - |" * 7 + ratios + " no / no |")
+            continue
+        im, sw = row["imitation"], row["sweep"]
+        rules = " / ".join(
+            "yes" if row[r] else "no" for r in ("passes_error_rule", "passes_path_rule")
         )
-        row["steps_per_s"] = step_rate(m)
-        row["realtime_factor"] = row["steps_per_s"] * dt_ms * 1e-3
-        row["step_trace_x_mm"] = (1e3 * tips[:, 0]).tolist()
-        timestep_rows.append(row)
-        print(f"  {integrator} {dt_ms} ms done", file=sys.stderr)
-    damping_rows = []
-    for tau_ms in DAMPING_TIMES_MS:
-        m = model.build_model(_params(material__damping_time=tau_ms * 1e-3))
-        row = {"damping_time_ms": tau_ms, "stability": stability(m)}
-        row["stable"] = all(case["stable"] for case in row["stability"].values())
-        row["released_bend"] = released_bend(m)
-        row["linearised_first_mode"] = first_mode(m)
-        omega = row["linearised_first_mode"].get("omega_n_rad_s")
-        row["kelvin_voigt_zeta1"] = None if omega is None else omega * tau_ms * 1e-3 / 2.0
-        damping_rows.append(row)
-        print(f"  tau {tau_ms} ms done", file=sys.stderr)
-    return {
-        "segments_per_module": DEFAULT.sim.segments_per_module,
-        "default_timestep_ms": 1e3 * DEFAULT.sim.timestep,
-        "default_damping_time_ms": 1e3 * DEFAULT.material.damping_time,
-        "sample_period_s": SAMPLE_PERIOD,
-        "mujoco_version": mujoco.__version__,
-        "timesteps": timestep_rows,
-        "damping": damping_rows,
-    }
-
-
-def print_tables(result: dict) -> None:
-    print(
-        f"N = {result['segments_per_module']} links per module, tau = "
-        f"{result['default_damping_time_ms']:g} ms"
-    )
-    print(
-        f"{'integrator':12s} {'dt(ms)':>6} {'1 chamber':>9} {'all':>5} {'err max(mm)':>11} "
-        f"{'err rms(mm)':>11} {'steps/s':>8} {'x realtime':>10}"
-    )
-    for row in result["timesteps"]:
-        stab = row["stability"]
-        print(
-            f"{row['integrator']:12s} {row['timestep_ms']:6g} "
-            f"{'ok' if stab['one_chamber']['stable'] else 'FAIL':>9} "
-            f"{'ok' if stab['all_chambers']['stable'] else 'FAIL':>5} "
-            f"{row['step_error_max_mm']:11.4f} {row['step_error_rms_mm']:11.4f} "
-            f"{row['steps_per_s']:8.0f} {row['realtime_factor']:10.1f}"
+        lines.append(
+            head
+            + f" {im['vs_reference']['max_mm']:.3f} | {im['error_change_mm']:+.3f} |"
+            + f" {sw['vs_reference']['max_mm']:.3f} | {sw['error_change_mm']:+.3f} |"
+            + f" {im['vs_default']['max_mm']:.3f} / {sw['vs_default']['max_mm']:.3f} |"
+            + f" {im['reward_change']:+.5f} | {sw['tracking_rms_mm']:.3f} |"
+            + ratios
+            + f" {rules} |"
         )
-    print(
-        f"\n{'tau(ms)':>7} {'stable':>6} {'f1 (Hz)':>8} {'delta':>7} {'zeta':>7} "
-        f"{'f1 lin':>7} {'zeta lin':>8} {'zeta KV':>8}"
-    )
-    for row in result["damping"]:
-        rb, lin = row["released_bend"], row["linearised_first_mode"]
-
-        def fmt(value, spec):
-            return format(value, spec) if value is not None else "-".rjust(len(format(0.0, spec)))
-
-        print(
-            f"{row['damping_time_ms']:7g} {'ok' if row['stable'] else 'FAIL':>6} "
-            f"{fmt(rb['frequency_hz'], '8.3f')} {fmt(rb['log_decrement'], '7.3f')} "
-            f"{fmt(rb['zeta'], '7.4f')} {fmt(lin['frequency_hz'], '7.3f')} "
-            f"{fmt(lin['zeta'], '8.4f')} {fmt(row['kelvin_voigt_zeta1'], '8.4f')}"
-        )
+    return "\n".join(lines) + "\n"
 
 
-def plot(result: dict, path: Path) -> None:
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    t = np.arange(len(result["timesteps"][0]["step_trace_x_mm"])) * result["sample_period_s"]
-    for row in result["timesteps"]:
-        axes[0].plot(
-            t, row["step_trace_x_mm"], label=f"{row['integrator']} {row['timestep_ms']:g} ms"
-        )
-    axes[0].set_xlabel("t (s)")
-    axes[0].set_ylabel("tip x (mm)")
-    axes[0].set_title("pressure step (m1_chamber0, m2_chamber1 at p_max/2)")
-    axes[0].legend(fontsize=7)
-    implicit = [row for row in result["timesteps"] if row["integrator"] == "implicitfast"][1:]
-    axes[1].loglog(
-        [r["timestep_ms"] for r in implicit],
-        [r["step_error_max_mm"] for r in implicit],
-        "o-",
-        label="max |tip - tip(0.25 ms)|",
-    )
-    axes[1].loglog(
-        [r["timestep_ms"] for r in implicit],
-        [r["step_error_rms_mm"] for r in implicit],
-        "s--",
-        label="RMS",
-    )
-    axes[1].set_xlabel("dt (ms), implicitfast")
-    axes[1].set_ylabel("tip error (mm)")
-    axes[1].set_title("step-response error vs 0.25 ms")
-    axes[1].legend(fontsize=7)
-    for row in result["damping"]:
-        trace = row["released_bend"]["trace"]
-        axes[2].plot(
-            trace["t"], 1e3 * np.array(trace["x"]), label=f"tau {row['damping_time_ms']:g} ms"
-        )
-    axes[2].set_xlabel("t after release (s)")
-    axes[2].set_ylabel("tip x (mm)")
-    axes[2].set_title("released bend, dt = 1 ms")
-    axes[2].legend(fontsize=7)
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
-    plt.close(fig)
+def into_doc(doc: Path, blocks: dict) -> None:
+    """Replace the text between ``<!-- timestep_study:NAME -->`` and ``<!-- /timestep_study:NAME
+    -->`` in ``doc`` by each block (the markers stay)."""
+    text = doc.read_text()
+    for name, block in blocks.items():
+        start, end = f"<!-- timestep_study:{name} -->", f"<!-- /timestep_study:{name} -->"
+        if start not in text or end not in text:
+            raise SystemExit(f"timestep_study: {doc} has no {start} ... {end} markers")
+        head, rest = text.split(start, 1)
+        text = head + start + "\n" + block + end + rest.split(end, 1)[1]
+    atomic_write_text(doc, text)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results/studies"))
+    parser.add_argument("--part", nargs="+", choices=("cost", "grid"))
+    parser.add_argument("--force", action="store_true", help="recompute the grid rows in --out")
+    parser.add_argument("--doc", type=Path, help="also write the tables into this file's markers")
     args = parser.parse_args(argv)
-    try:
-        result = run_study()
-    except ValueError as exc:
-        print(f"timestep_study: {exc}", file=sys.stderr)
-        return 2
-    print_tables(result)
-    text = json.dumps(result, indent=2)
-    atomic_write(args.out / "timestep_study.json", lambda tmp: Path(tmp).write_text(text))
-    plot(result, args.out / "timestep_study.png")
-    print(f"wrote {args.out / 'timestep_study.json'} and {args.out / 'timestep_study.png'}")
+    parts = args.part or ["cost", "grid"]
+    tables = {}
+    if "cost" in parts:
+        m = model.load_model()
+        ctl = CCController(m)
+        records = {
+            name: run(m, ctl)[0] for name, run in (("imitation", imitation), ("sweep", sweep))
+        }
+        cost = timestep_cost.cost_study(m, records, replay_tips)
+        save(args.out, {"cost": cost})
+        tables["cost"] = timestep_cost.cost_tables(cost)
+    if "grid" in parts:
+        grid = run_grid(args.out, args.force)
+        save(args.out, {"grid": grid})
+        tables["grid"] = grid_table(grid)
+    text = "\n".join(tables.values())
+    print(text)
+    atomic_write_text(args.out / "timestep_study.md", text)
+    if args.doc is not None:
+        into_doc(args.doc, tables)
+    print(f"wrote {args.out / 'timestep_study.json'} and {args.out / 'timestep_study.md'}")
     return 0
 
 

@@ -242,7 +242,9 @@ class SimParams:
     # displacement) of a 4x finer chain: 0.84 / 0.23 / 0.94 %. Even, because the
     # joint order alternates (see model.py).
     segments_per_module: int = 12
-    # 1 ms with implicitfast (damping implicit); see the timestep study.
+    # 1 ms with implicitfast (damping implicit): stable up to 4 ms, jammed included; the
+    # tip is 0.10 / 0.16 mm from that of a 0.25 ms run on the imitation / sweep (the
+    # time-step study, docs/timestep.md, with a cheaper candidate awaiting its 30-run check).
     timestep: float = 0.001  # s
     integrator: str = "implicitfast"
     # Standard gravity, hanging arm (the base points down, as through a trocar).

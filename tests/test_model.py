@@ -20,6 +20,7 @@ from mujoco import rollout
 
 from stiffflop_sim import model, resources
 from stiffflop_sim.params import DEFAULT, RobotParams
+from stiffflop_sim.robot import ArmLayout
 
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "stiffflop"
 SCENE = MODEL_DIR / "scene.xml"
@@ -368,4 +369,23 @@ def test_other_module_counts_build_and_are_stable_at_max_pressure(n_modules):
     ctrl[0, 0] = m.actuator_ctrlrange[0, 1]  # m1_chamber0 at p_max
     last = _chambers(m)[-1]
     ctrl[1, last] = m.actuator_ctrlrange[last, 1]  # last module's chamber2 at p_max
+    assert_stable(m, ctrl, duration=0.5)
+
+
+@pytest.mark.parametrize("n_links", [8, 10])
+def test_other_link_counts_keep_the_beam_stiffness_and_are_stable_jammed(n_links):
+    # the timestep study (scripts/timestep_study.py) generates 8- and 10-link chains in
+    # memory; each must still sum to E I / L0 and E A_m / L0 and stay stable, jammed included
+    params = RobotParams().replace(sim__segments_per_module=n_links)
+    m = model.build_model(params)
+    layout = ArmLayout(m)
+    assert layout.segments_per_module == n_links
+    hinges = joints_of_type(m, mujoco.mjtJoint.mjJNT_HINGE)
+    slides = joints_of_type(m, mujoco.mjtJoint.mjJNT_SLIDE)
+    assert len(hinges) == 2 * len(slides) == 2 * params.n_modules * n_links
+    np.testing.assert_allclose(m.jnt_stiffness[hinges] / n_links, params.bending_stiffness, 5e-6)
+    np.testing.assert_allclose(m.jnt_stiffness[slides] / n_links, params.axial_stiffness, 5e-6)
+    ctrl = np.zeros((2, m.nu))
+    ctrl[:, layout.chamber_ctrl] = layout.max_pressure.ravel()
+    ctrl[1, layout.jam_gain.ravel()] = layout.max_stiffness_ratio - 1.0  # jammed at k_max
     assert_stable(m, ctrl, duration=0.5)
