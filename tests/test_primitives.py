@@ -179,8 +179,17 @@ def test_physics_follows_the_bend_and_its_cc_targets(played):
         bend["design"]["speed_m_per_s"], rel=SPEED_TOLERANCE
     )
     assert bend["tip_path_extent_mm"]["span"][1] > 40.0  # the bend swings the tip sideways
-    for module in bend["cc_vs_physics"]["modules"]:
+    first, second = bend["cc_vs_physics"]["modules"]
+    for module in (first, second):
         assert module["target_beta_rad"][1] > 0.5  # the bend passes through both modules
+        peak = module["peak_beta_time_s"]
+        assert peak["physics"] == pytest.approx(peak["target"], abs=0.05)
+    # base to tip on the robot: module 1 is bent most before module 2, one module length at
+    # about the set speed (measured 0.0645 m/s for 0.066: a module's beta peaks when most of
+    # the 40 mm bend lies inside it, not exactly when the peak passes its middle)
+    assert first["peak_beta_time_s"]["physics"] + 0.3 < second["peak_beta_time_s"]["physics"]
+    robot_speed = bend["bend_speed_m_per_s"]["between_module_peaks_physics"]
+    assert robot_speed == pytest.approx(bend["design"]["speed_m_per_s"], rel=0.05)
 
 
 def test_physics_lengthens_the_proximal_module(played):

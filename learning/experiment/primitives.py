@@ -24,8 +24,8 @@ The primitives' arm (choices, each for a reason)
   within the straight band's 88 mm.
 - ``DEFAULT_WEIGHTS`` = (0.7, 0.3) (bend, elongation): a reach mostly by bend propagation.
 
-Outputs in ``--out``: report.json (per primitive: design, tip path, CC-vs-physics tip and
-module errors, measured bend speed), primitives.png (``primitive_figures``), primitives.mp4
+Outputs in ``--out``: report.json (per primitive, ``primitive_report``: design, tip path,
+CC-vs-physics tip and module errors, measured bend speed), primitives.png (``primitive_figures``), primitives.mp4
 (the three runs back to back; unless ``--no-video``) and bend_run/, elongation_run/,
 combination_run/ (each run's record, re-renderable with ``stiffflop render``).
 """
@@ -38,7 +38,7 @@ import pathlib
 
 import numpy as np
 
-from learning import pipeline, retarget, surfaces
+from learning import pipeline, retarget
 from learning import primitives as prim
 from stiffflop_sim.errors import UserInputError
 
@@ -81,22 +81,6 @@ def build_primitives(n_modules: int, duration: float, weights) -> dict:
     bend = prim.bend_propagation(arm, speed=arm.length / duration, turn=BEND_TURN, width=BEND_WIDTH)
     elong = prim.elongation(arm, extension=EXTENSION, proximal_length=MODULE_LENGTH)
     return {"bend": bend, "elongation": elong, "combination": prim.combine([bend, elong], weights)}
-
-
-def _stats(values: np.ndarray) -> dict:
-    values = np.asarray(values, dtype=float)
-    return {
-        "rms": float(np.sqrt(np.mean(values**2))),
-        "mean": float(np.mean(values)),
-        "p95": float(np.percentile(values, 95)),
-        "max": float(np.max(values)),
-        "final": float(values[-1]),
-    }
-
-
-def _bending(cc: np.ndarray) -> np.ndarray:
-    """[beta cos alpha, beta sin alpha] (..., 2): alpha's singularity at beta = 0 removed."""
-    return np.stack([cc[..., 2] * np.cos(cc[..., 1]), cc[..., 2] * np.sin(cc[..., 1])], -1)
 
 
 class Player:
@@ -158,77 +142,12 @@ class Player:
 
 def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:
     """Run one primitive's ``target`` (``Player.target``); returns its surfaces, cc, record
-    and report."""
-    from stiffflop_sim import kinematics
+    and report (``primitive_report.primitive_report``)."""
+    from .primitive_report import primitive_report
 
-    x, offsets, cc = target["x"], target["offsets"], target["cc"]
-    record = player.run(cc, t)
-    times = primitive.arm.duration * t
-    tip = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)
-    tip_target = np.stack(
-        [np.interp(times, record.time, record.tip_target[:, i]) for i in range(3)], -1
-    )
-    arm_tip = surfaces.from_surfaces(x[..., :3], offsets)[:, -1]
-    cc_tip = kinematics.tip_pose(cc)[0]
-    error_mm = 1e3 * np.linalg.norm(record.tip - record.tip_target, axis=-1)
-    span = 1e3 * (tip.max(axis=0) - tip.min(axis=0))
-    summary = record.summary
-    report = {
-        "design": getattr(primitive, "design", None),
-        "tip_path_mm": {
-            "t_s": times.tolist(),
-            "physics": (1e3 * tip).round(4).tolist(),
-            "cc_target": (1e3 * tip_target).round(4).tolist(),
-        },
-        "tip_path_extent_mm": {
-            "min": (1e3 * tip.min(axis=0)).tolist(),
-            "max": (1e3 * tip.max(axis=0)).tolist(),
-            "span": span.tolist(),
-            "path_length": float(1e3 * np.linalg.norm(np.diff(tip, axis=0), axis=-1).sum()),
-        },
-        "cc_vs_physics": {"tip_error_mm": _stats(error_mm), "modules": _module_errors(record, cc)},
-        "retargeting_tip_difference_mm": _stats(1e3 * np.linalg.norm(arm_tip - cc_tip, axis=-1)),
-        "n_hard_limited": target["n_limited"],  # L, beta clipped to L0..1.8 L0, 2 pi / 3
-        "n_clipped_targets": int(summary["n_clipped_targets"]),
-        "projection_tip_shift_mm": float(summary["projection_tip_shift_mm"]),
-        "length_growth_mm": _length_growth(x, cc),
-        "stable": bool(summary["stable"]),
-        "wall_time_s": float(summary["wall_time_s"]),
-    }
-    if np.abs(x[..., prim.THETA_X]).max() > 0:
-        measured = prim.peak_speed(times, prim.bend_peak(x), SPEED_WINDOW)
-        report["bend_speed_m_per_s"] = {"measured_on_surfaces": measured, "window": SPEED_WINDOW}
-    return {"x": x, "cc": cc, "record": record, "report": report}
-
-
-def _module_errors(record, cc: np.ndarray) -> list[dict]:
-    """Per module: measured vs target length (mm) and bending (rad), and the targets' ranges."""
-    out = []
-    for k in range(cc.shape[1]):
-        measured, wanted = record.cc_measured[:, k], record.cc_target[:, k]
-        bending = np.linalg.norm(_bending(measured) - _bending(wanted), axis=-1)
-        out.append(
-            {
-                "length_error_mm": _stats(1e3 * np.abs(measured[:, 0] - wanted[:, 0])),
-                "bending_error_rad": _stats(bending),
-                "target_length_mm": [
-                    1e3 * float(cc[:, k, 0].min()),
-                    1e3 * float(cc[:, k, 0].max()),
-                ],
-                "target_beta_rad": [float(cc[:, k, 2].min()), float(cc[:, k, 2].max())],
-            }
-        )
-    return out
-
-
-def _length_growth(x: np.ndarray, cc: np.ndarray) -> dict:
-    lengths = x[..., prim.DELTA_L]
-    half = lengths.shape[1] // 2
-    return {
-        "arm_proximal_half": 1e3 * float(lengths[-1, :half].sum() - lengths[0, :half].sum()),
-        "arm_distal_half": 1e3 * float(lengths[-1, half:].sum() - lengths[0, half:].sum()),
-        "modules": (1e3 * (cc[-1, :, 0] - cc[0, :, 0])).tolist(),
-    }
+    record = player.run(target["cc"], t)
+    report = primitive_report(primitive, t, target, record, SPEED_WINDOW)
+    return {"x": target["x"], "cc": target["cc"], "record": record, "report": report}
 
 
 def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool) -> dict:
