@@ -39,6 +39,12 @@ integrate_attractor interpolates the given y with a cubic spline along t.  The h
 (step / substeps)^2: with the exact attractor of the test surface the maximum error is 3.9e-5
 (substeps=1) and 2.4e-6 (4) on a 101-point grid, 3.9e-3 and 2.6e-4 on an 11-point grid; the
 default is 4.
+
+The ODE is linear and its gains are constant, so x on the grid is a fixed linear map of
+(x0, xd0, the attractor at the fine nodes, the perturbation's jumps): ``_response`` builds it once
+per (grid, substeps, kP, kV) from the step matrices and caches it, and a reproduction is one
+matrix product (the same numbers as stepping node by node, to round-off: 2e-15 on the
+experiment's grid).
 """
 
 from __future__ import annotations
@@ -122,7 +128,7 @@ def _step_matrices(steps: np.ndarray, kp: float, kv: float) -> np.ndarray:
     return expm(steps[:, None, None] * m[None])
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)  # dense: n_t x (n + n_t + 2) floats, 100 kB for the experiment
 def _response(t_bytes: bytes, substeps: int, kp: float, kv: float) -> np.ndarray:
     """The linear map of eq. (4) on one grid: x[j] = R[j] @ [x0, xd0, y_0 .. y_(n-1), jump_j].
 
@@ -202,10 +208,10 @@ def _integrate(
     start = np.stack([x0, xd0]).reshape(2, -1)
     out = response[:, :2] @ start + response[:, 2 : 2 + n_nodes] @ y_nodes.reshape(n_nodes, -1)
     if jumps:
-        steps = np.zeros((n_t,) + shape)
+        jump_sizes = np.zeros((n_t,) + shape)
         for j, delta in jumps:
-            steps[j] = delta
-        out += response[:, 2 + n_nodes :] @ steps.reshape(n_t, -1)
+            jump_sizes[j] = delta
+        out += response[:, 2 + n_nodes :] @ jump_sizes.reshape(n_t, -1)
     return out.reshape((n_t,) + shape)
 
 

@@ -123,7 +123,8 @@ def to_modules_with_report(
     angles, offsets = validate_surfaces(angles, offsets)
     n_links = offsets.shape[1]
     bounds = module_boundaries(n_links, n_modules)
-    segments = _segment_products(euler_zyx_to_matrix(angles), bounds)  # S_k, (T, K, 3, 3)
+    relative = euler_zyx_to_matrix(angles, half_tangent=True)  # Rrel_j, (T, n, 3, 3)
+    segments = _segment_products(relative, bounds)  # S_k, (T, K, 3, 3)
     half = _half_rotation(angles[:, bounds[1:] - 1])  # H_k of each module's last link
     # F_k = S_1 ... S_k H_k, F_0 = I, so F_(k-1)^T F_k = H_(k-1)^T S_k H_k (H_0 = I)
     rel = segments @ half

@@ -18,7 +18,8 @@ Figures (one thread: run under ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``):
 The machine may be shared, so each figure is the best of ``--repeats`` timings, and
 ``--baseline REV`` times the tree of a git revision (``git archive`` of ``learning`` and
 ``stiffflop_sim`` into a temporary folder) in a child process, alternating with this tree,
-``--rounds`` times each; the JSON keeps every round, the medians, the ratios after / before
+``--rounds`` times each (``--baseline-tree DIR``: a prepared folder instead, e.g. this tree with
+some files reverted); the JSON keeps every round, the medians, the ratios after / before
 and the largest differences of the decoded module variables, tip paths and rewards between
 the two trees on the same policies.
 
@@ -220,9 +221,12 @@ def compare(args) -> dict:
     rounds = {"before": [], "after": []}
     with tempfile.TemporaryDirectory() as scratch:
         scratch = pathlib.Path(scratch)
-        revision = export_tree(args.baseline, scratch)
+        if args.baseline_tree:  # a prepared folder holding learning/ and stiffflop_sim/
+            revision, tree = str(args.baseline_tree.resolve()), args.baseline_tree.resolve()
+        else:
+            revision, tree = export_tree(args.baseline, scratch), scratch
         for _ in range(args.rounds):
-            rounds["before"].append(child(scratch, args, str(scratch / "before.npz")))
+            rounds["before"].append(child(tree, args, str(scratch / "before.npz")))
             rounds["after"].append(child(None, args, str(scratch / "after.npz")))
         with np.load(scratch / "before.npz") as old, np.load(scratch / "after.npz") as new:
             differences = {f"max_abs_{k}": float(np.abs(old[k] - new[k]).max()) for k in old}
@@ -249,6 +253,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=pathlib.Path, help="write the JSON here")
     parser.add_argument("--baseline", help="git revision to time before this tree")
+    parser.add_argument(
+        "--baseline-tree", type=pathlib.Path, help="or a folder with learning/ and stiffflop_sim/"
+    )
     parser.add_argument("--rollouts", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--rounds", type=int, default=2)
@@ -265,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         "this_tree": measure(args.rollouts, args.repeats, None),
         "gmr_package": gmr_package_figures(args.repeats),
     }
-    if args.baseline:
+    if args.baseline or args.baseline_tree:
         report["comparison"] = compare(args)
     report["load_average_after"] = os.getloadavg()
     text = json.dumps(report, indent=2)
