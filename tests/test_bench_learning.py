@@ -1,8 +1,8 @@
 """scripts/bench_learning.py on a tiny budget: what it measures is the experiment's chain
 (correctness only; no timing is asserted)."""
 
-import importlib.util
 import pathlib
+import runpy
 
 import numpy as np
 
@@ -12,17 +12,10 @@ from learning.experiment.config import ExperimentConfig
 SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_learning.py"
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("bench_learning", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_measure_times_the_kinematic_rollouts_of_the_experiment(tmp_path):
-    bench = _load()
+    bench = runpy.run_path(str(SCRIPT))  # the script's globals, without running main
     arrays = tmp_path / "arrays.npz"
-    figures = bench.measure(n_rollouts=3, repeats=1, arrays_path=str(arrays))
+    figures = bench["measure"](n_rollouts=3, repeats=1, arrays_path=str(arrays))
     assert figures["kinematic"]["rollouts"] == 3 and figures["kinematic"]["failed"] == 0
     assert figures["gmr"]["queries"] == 2500
     assert {"with_covariances", "conditioned_predict", "conditioned_mean"} <= set(figures["gmr"])
@@ -32,7 +25,7 @@ def test_measure_times_the_kinematic_rollouts_of_the_experiment(tmp_path):
     demo = task.demonstration(config)
     evaluator = evaluators.KinematicEvaluator(demo.goal, config)
     noise = np.random.default_rng(0).standard_normal((3, demo.policy.size))
-    policies = demo.policy + bench.SPREAD * demo.natural_scale * noise
+    policies = demo.policy + bench["SPREAD"] * demo.natural_scale * noise
     with np.load(arrays) as saved:
         for theta, cc, reward in zip(policies, saved["cc"], saved["reward"], strict=True):
             np.testing.assert_array_equal(cc, demo.decoder.cc(theta))
