@@ -23,6 +23,8 @@ from stiffflop_sim import kinematics
 
 __all__ = ["primitive_report"]
 
+MIN_PEAK_BETA = 0.01  # rad: a module bent less than this has no bend passing to time
+
 
 def _stats(values: np.ndarray) -> dict:
     values = np.asarray(values, dtype=float)
@@ -104,10 +106,14 @@ def _module_errors(record, cc: np.ndarray) -> list[dict]:
                 ],
                 "target_beta_rad": [float(cc[:, k, 2].min()), float(cc[:, k, 2].max())],
                 # when the module is bent most: the bend's passage, target and physics
-                "peak_beta_time_s": {
-                    "target": float(record.time[np.argmax(wanted[:, 2])]),
-                    "physics": float(record.time[np.argmax(measured[:, 2])]),
-                },
+                "peak_beta_time_s": (
+                    {
+                        "target": float(record.time[np.argmax(wanted[:, 2])]),
+                        "physics": float(record.time[np.argmax(measured[:, 2])]),
+                    }
+                    if wanted[:, 2].max() > MIN_PEAK_BETA
+                    else None  # no bend passes: an argmax of noise would mean nothing
+                ),
             }
         )
     return out
@@ -118,6 +124,8 @@ def _module_peak_speed(report: dict, arm_length: float) -> float | None:
     largest physics beta (m/s); None for one module or no passage."""
     modules = report["cc_vs_physics"]["modules"]
     if len(modules) < 2:
+        return None
+    if modules[0]["peak_beta_time_s"] is None or modules[-1]["peak_beta_time_s"] is None:
         return None
     first, last = (m["peak_beta_time_s"]["physics"] for m in (modules[0], modules[-1]))
     if first == last:
