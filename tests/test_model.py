@@ -225,7 +225,7 @@ def test_names_follow_the_scheme(scene):
     joints = [
         f"m{i}_j{j}_{kind}"
         for i in (1, 2)
-        for j in range(12)
+        for j in range(DEFAULT.sim.segments_per_module)
         for kind in ("axial", "bend_x", "bend_y")
     ]
     jam = [f"{n}_{s}" for n in joints for s in ("jam", "jamhold")]
