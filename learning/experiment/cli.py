@@ -7,6 +7,7 @@ import pathlib
 import sys
 
 from .config import EVALUATORS, FEASIBILITY_MODES, METHODS, ExperimentConfig, VideoSettings
+from .runner import BACKENDS
 
 __all__ = ["add_arguments", "main"]
 
@@ -31,7 +32,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         f"(default: {_DEFAULT.iterations})",
     )
     parser.add_argument("--seed", type=int, default=_DEFAULT.seed, help="master seed (default: 0)")
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes, or the CPUs of a local Ray (default: all cores; with --address the "
+        "cluster's CPUs)",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="process",
+        help="where rollouts run: worker processes, or Ray tasks (needs the ray extra; "
+        "default: process)",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the cluster's head node HOST:PORT, ray://HOST:PORT or auto "
+        "(default: start a local Ray)",
+    )
     parser.add_argument(
         "--method", choices=METHODS, default=_DEFAULT.method, help="search (default: rwr)"
     )
@@ -86,6 +106,8 @@ def main(args: argparse.Namespace) -> int:
             video=args.video,
             video_settings=_VIDEO,
             progress=args.progress,
+            backend=args.backend,
+            address=args.address,
         )
     except ExperimentInterrupted as interrupted:
         print(f"stiffflop: {interrupted}", file=sys.stderr)

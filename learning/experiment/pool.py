@@ -1,8 +1,16 @@
-"""``RolloutPool``: evaluate policies in order, in this process or in worker processes.
+"""``RolloutPool``: evaluate policies in this process or in worker processes, as a queue.
+
+The experiment's scheduler (``schedule.advance``) submits each rollout under a key and takes
+finished ones back in any order (``submit``/``next_done``); a run's search is told its
+rollouts in the order it asked for them, so the numbers never depend on which worker was
+faster.  ``map`` evaluates a list in order.  ``ray_backend.RayPool`` offers the same methods on
+Ray.
 
 Each worker builds its evaluator once (model, controller) in the pool's initializer.  Rollouts
 are deterministic (the controller is reset per run) and nothing random runs in the workers, so
-results are identical for any number of workers.
+results are identical for any number of workers.  A worker sends back the slim ``Rollout``
+unless ``keep_records`` (a physics ``RunRecord`` is about 4 MB pickled: the experiment
+re-simulates the one rollout whose record it needs instead of shipping every one).
 
 What a long run on a shared machine needs from a pool:
 
@@ -19,6 +27,7 @@ What a long run on a shared machine needs from a pool:
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures
 import multiprocessing
 import signal
@@ -38,6 +47,14 @@ class WorkersKeepDying(RuntimeError):
     """The pool broke ``MAX_RESTARTS`` times in a row without returning a rollout."""
 
 
+def keep_dying_message(what: str = "rollout workers") -> str:
+    return (
+        f"the {what} died {MAX_RESTARTS} times in a row without finishing a rollout (killed "
+        "for memory?); the checkpoints are kept: continue with --resume, perhaps with fewer "
+        "--workers"
+    )
+
+
 _WORKER: dict = {}
 
 
@@ -54,11 +71,12 @@ def _work(theta: np.ndarray) -> Rollout:
 
 
 class RolloutPool:
-    """Evaluate policies in order with ``workers`` processes (1: in this process).
+    """Evaluate policies with ``workers`` processes (1: in this process, when asked for).
 
-    Use as a context manager.  ``imap(policies)`` yields the rollouts in input order as they
-    come back; ``map`` returns them as a list.  ``keep_records=False`` drops each physics
-    rollout's ``RunRecord`` in the worker (less to send back when no figure needs it).
+    Use as a context manager.  ``submit(key, policy)`` queues a rollout; ``next_done()``
+    returns ``(key, rollout)`` of a finished one (the earliest submitted among those finished);
+    ``pending`` counts those not yet returned.  ``map(policies)`` returns rollouts in order.
+    ``keep_records=False`` drops each physics rollout's ``RunRecord`` in the worker.
 
     Inside the pool (and in every worker) BLAS runs one thread (``threadpoolctl``): the
     rollouts' matrices are tiny, so threads only add overhead and, with rollouts already one
@@ -68,6 +86,8 @@ class RolloutPool:
     machine.
     """
 
+    backend = "process"
+
     def __init__(self, decoder, evaluator, workers: int = 1, *, keep_records: bool = True):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers={workers!r}; must be an integer >= 1")
@@ -75,6 +95,10 @@ class RolloutPool:
         self.keep_records = keep_records
         self.restarts = 0  # broken pools replaced so far (for the record)
         self._executor = None
+        self._queue: collections.OrderedDict = collections.OrderedDict()  # seq -> (key, policy)
+        self._futures: dict = {}  # future -> seq
+        self._seq = 0
+        self._failures_in_a_row = 0
 
     def __enter__(self) -> RolloutPool:
         self._blas = threadpool_limits(1)
@@ -96,14 +120,17 @@ class RolloutPool:
         return self._executor
 
     def worker_pids(self) -> list[int]:
-        """PIDs of the running workers (empty before the first batch or with one worker)."""
+        """PIDs of the running workers (empty before the first rollout or with one worker)."""
         if self._executor is None:
             return []
         return [p.pid for p in list(self._executor._processes.values())]  # noqa: SLF001
 
     def close(self, *, kill: bool = False) -> None:
-        """Shut the workers down; ``kill`` ends them at once (after an interrupt or error)."""
+        """Shut the workers down; ``kill`` ends them at once (after an interrupt or error).
+        Rollouts not yet returned are dropped."""
         executor, self._executor = self._executor, None
+        self._queue.clear()
+        self._futures.clear()
         if executor is None:
             return
         if kill:
@@ -118,51 +145,84 @@ class RolloutPool:
             executor.shutdown(wait=True)
 
     # ---- evaluation ---------------------------------------------------------------------
-    def map(self, policies) -> list[Rollout]:
-        return list(self.imap(policies))
+    @property
+    def pending(self) -> int:
+        return len(self._queue)
 
-    def imap(self, policies):
-        """Rollouts of ``policies``, in order, as they come back."""
-        policies = [np.asarray(p, dtype=float) for p in policies]
-        if self.workers == 1:  # the evaluator sets itself up on first use
-            for policy in policies:
-                rollout = evaluate_policy(policy, self.decoder, self.evaluator)
-                yield rollout if self.keep_records else rollout.without_record()
-            return
+    def submit(self, key, policy) -> None:
+        """Queue the rollout of ``policy``; ``next_done`` gives it back with ``key``."""
+        policy = np.asarray(policy, dtype=float)
+        self._queue[self._seq] = (key, policy)
+        if self.workers > 1:
+            self._submit(self._seq, policy)
+        self._seq += 1
+
+    def _submit(self, seq: int, policy: np.ndarray) -> None:
         try:
-            yield from self._imap_pool(policies)
-        except GeneratorExit:  # the caller stopped reading: the pool stays usable
-            raise
+            self._futures[self._start().submit(_work, policy)] = seq
+        except BrokenProcessPool:  # found broken: ``next_done`` replaces it
+            self._futures[_broken_future()] = seq
+
+    def next_done(self) -> tuple[object, Rollout]:
+        """``(key, rollout)`` of a finished rollout; blocks until one is."""
+        if not self._queue:
+            raise RuntimeError("next_done() with no rollout pending")
+        if self.workers == 1:  # the evaluator sets itself up on first use
+            seq, (key, policy) = self._queue.popitem(last=False)
+            rollout = evaluate_policy(policy, self.decoder, self.evaluator)
+            return key, rollout if self.keep_records else rollout.without_record()
+        try:
+            return self._next_from_pool()
         except BaseException:
-            self.close(kill=True)  # interrupt, or a bug: no orphaned workers
+            self.close(kill=True)  # interrupt, dead workers, or a bug: no orphaned workers
             raise
 
-    def _imap_pool(self, policies):
-        done = 0
-        failures_in_a_row = 0
-        while done < len(policies):
-            futures = []
+    def _next_from_pool(self) -> tuple[object, Rollout]:
+        while True:
+            done, _ = concurrent.futures.wait(
+                self._futures, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            future = min(done, key=self._futures.__getitem__)
             try:
-                executor = self._start()
-                futures = [executor.submit(_work, p) for p in policies[done:]]  # may find it broken
-                for k in range(len(futures)):
-                    rollout = futures[k].result()
-                    futures[k] = None  # a consumed result is not kept (records are large)
-                    done += 1
-                    failures_in_a_row = 0
-                    yield rollout
-            except GeneratorExit:
-                for future in futures:
-                    if future is not None:
-                        future.cancel()
-                raise
+                rollout = future.result()
             except BrokenProcessPool:
-                failures_in_a_row += 1
-                self.restarts += 1
-                self.close(kill=True)
-                if failures_in_a_row >= MAX_RESTARTS:
-                    raise WorkersKeepDying(
-                        f"the rollout workers died {MAX_RESTARTS} times in a row without "
-                        "finishing a rollout (killed for memory?); the checkpoints are kept: "
-                        "continue with --resume, perhaps with fewer --workers"
-                    ) from None
+                self._restart()
+                continue
+            self._failures_in_a_row = 0
+            key, _ = self._queue.pop(self._futures.pop(future))
+            return key, rollout
+
+    def _restart(self) -> None:
+        """Replace a broken pool and re-submit every rollout not yet returned, in order."""
+        self._failures_in_a_row += 1
+        self.restarts += 1
+        if self._failures_in_a_row >= MAX_RESTARTS:
+            raise WorkersKeepDying(keep_dying_message())
+        queue = list(self._queue.items())
+        executor, self._executor = self._executor, None
+        self._futures.clear()
+        if executor is not None:
+            for process in list((executor._processes or {}).values()):  # noqa: SLF001
+                if process.is_alive():
+                    process.kill()
+            executor.shutdown(wait=False, cancel_futures=True)
+        for seq, (_, policy) in queue:
+            self._submit(seq, policy)
+
+    def map(self, policies) -> list[Rollout]:
+        """Rollouts of ``policies``, in order (nothing else may be pending)."""
+        if self.pending:
+            raise RuntimeError("map() while other rollouts are pending")
+        for index, policy in enumerate(policies):
+            self.submit(index, policy)
+        out: dict = {}
+        while self.pending:
+            index, rollout = self.next_done()
+            out[index] = rollout
+        return [out[i] for i in range(len(out))]
+
+
+def _broken_future() -> concurrent.futures.Future:
+    future = concurrent.futures.Future()
+    future.set_exception(BrokenProcessPool("the pool was found broken at submit"))
+    return future

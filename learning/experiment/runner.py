@@ -9,12 +9,15 @@ Every setting is in ``ExperimentConfig``; the figures and how the defaults were 
 ``docs/experiment.md``.
 
 Runs are independent: run i of every method draws from ``SeedSequence(seed).spawn(runs)[i]``;
-every random number is drawn in this process, never in the workers.  The runs advance in
-lockstep, so one batch (n_initial policies per run at the start, then one per run) is spread
-over the workers; the imitation rollout is simulated once and stands for rollout 0 of every
-run (it is deterministic).  Each run's checkpoint is written (atomically) as soon as its part
-of a batch is back, so an interrupt loses at most the rollouts in flight, and ``resume=True``
-continues bit-identically.
+every random number is drawn in this process, never in the workers.  The runs advance
+concurrently (``schedule.advance``): a run asks for its next batch (n_initial policies at the
+start, then one) as soon as its last one is back, so the workers always have rollouts queued;
+the imitation rollout is simulated once and stands for rollout 0 of every run (it is
+deterministic).  Each run's checkpoint is written (atomically) as soon as its batch is back, so
+an interrupt loses at most the rollouts in flight, and ``resume=True`` continues
+bit-identically.  Rollouts run in worker processes (``pool.RolloutPool``) or as Ray tasks
+(``backend="ray"``, ``ray_backend``); workers send back slim rollouts, and the one physics
+record the outputs need (the best rollout's) is simulated again here, with the same numbers.
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
 reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
@@ -31,20 +34,19 @@ import signal
 import threading
 import time
 
-import numpy as np
 from threadpoolctl import threadpool_limits
 
 from stiffflop_sim.errors import UserInputError
 
-from . import figures, task
+from . import figures, schedule, task
 from . import report as reporting
 from .config import CONFIG_FILE, ExperimentConfig, VideoSettings, read_config, read_json
 from .evaluators import PhysicsEvaluator, evaluate_policy, make_evaluator
-from .history import CHECKPOINT_DIR, History, load_checkpoint, save_checkpoint
-from .pool import RolloutPool
-from .search import make_search
+from .history import CHECKPOINT_DIR
 
-__all__ = ["ExperimentInterrupted", "reproduce"]
+__all__ = ["BACKENDS", "ExperimentInterrupted", "reproduce"]
+
+BACKENDS = ("process", "ray")  # where rollouts run: worker processes, or Ray tasks
 
 
 class ExperimentInterrupted(Exception):
@@ -94,6 +96,17 @@ OUTPUTS = (
 )
 
 
+def _holds_files(out_dir: pathlib.Path) -> bool:
+    """Whether ``out_dir`` holds anything but an empty checkpoints folder (what a run that
+    stopped before its first output leaves: the same command can then run again)."""
+    if not out_dir.is_dir():
+        return False
+    checkpoints = out_dir / CHECKPOINT_DIR
+    return any(p != checkpoints for p in out_dir.iterdir()) or (
+        checkpoints.is_dir() and any(checkpoints.iterdir())
+    )
+
+
 def _prepare_out_dir(out_dir: pathlib.Path, resume: bool, force: bool = False) -> None:
     if out_dir.exists() and not out_dir.is_dir():
         raise UserInputError(f"--out {out_dir} exists and is not a folder")
@@ -104,7 +117,7 @@ def _prepare_out_dir(out_dir: pathlib.Path, resume: bool, force: bool = False) -
             (out_dir / name).unlink(missing_ok=True)
         for name in (CHECKPOINT_DIR, "reach_run"):
             shutil.rmtree(out_dir / name, ignore_errors=True)
-    if out_dir.is_dir() and any(out_dir.iterdir()) and not resume:
+    if _holds_files(out_dir) and not resume:
         if force:
             others = sorted(path.name for path in out_dir.iterdir())
             raise UserInputError(
@@ -124,15 +137,6 @@ def _prepare_out_dir(out_dir: pathlib.Path, resume: bool, force: bool = False) -
         raise UserInputError(f"--out {out_dir} is not writable ({error})") from error
 
 
-class _Progress:
-    """Rollouts checkpointed so far, across methods (for the interrupt message), and those
-    simulated by this invocation (for the cumulative timing)."""
-
-    def __init__(self):
-        self.saved = 0
-        self.new = 0
-
-
 TIMING_FILE = "timing.json"  # in the checkpoints: wall time and rollouts over every invocation
 
 
@@ -150,47 +154,6 @@ def _add_timing(out_dir: pathlib.Path, seconds: float, rollouts: int) -> dict:
     return totals
 
 
-def _search(method, config, demo, pool, imitation, out_dir, bar, progress: _Progress):
-    """Run every run of ``method`` to ``config.budget`` rollouts; returns (histories, new)."""
-    seeds = np.random.SeedSequence(config.seed).spawn(config.runs)
-    runs = []
-    for index, seed in enumerate(seeds):
-        search, history = make_search(method, demo, config, seed), History(demo.policy.size)
-        load_checkpoint(out_dir, method, index, history, search)
-        if history.n > config.budget:
-            done = history.n - config.n_initial
-            raise UserInputError(
-                f"--iterations {config.iterations} is fewer than the {done} iterations already "
-                f"in the checkpoint of {method} run {index}; allowed: --iterations >= {done}"
-            )
-        runs.append((search, history))
-        progress.saved += history.n
-    bar.update(sum(h.n for _, h in runs))
-    n_new = 0
-    while True:
-        active = [i for i, (_, h) in enumerate(runs) if h.n < config.budget]
-        if not active:
-            break
-        batch = [(i, p) for i in active for p in runs[i][0].ask(config.budget - runs[i][1].n)]
-        is_demo = [np.array_equal(p, demo.policy) for _, p in batch]
-        evaluated = pool.imap([p for (_, p), d in zip(batch, is_demo, strict=True) if not d])
-        pending: list = []
-        for k, ((i, policy), demo_policy) in enumerate(zip(batch, is_demo, strict=True)):
-            pending.append((policy, imitation if demo_policy else next(evaluated)))
-            if k + 1 == len(batch) or batch[k + 1][0] != i:  # run i's part of the batch is back
-                search, history = runs[i]
-                search.tell([p for p, _ in pending], [r for _, r in pending])
-                for p, rollout in pending:
-                    history.add(p, rollout)
-                save_checkpoint(out_dir, method, i, history, search)
-                progress.saved += len(pending)
-                progress.new += sum(r is not imitation for _, r in pending)
-                n_new += len(pending)
-                bar.update(len(pending))
-                pending = []
-    return [h for _, h in runs], n_new
-
-
 def reproduce(
     out_dir,
     config: ExperimentConfig | None = None,
@@ -201,45 +164,70 @@ def reproduce(
     video: bool = True,
     video_settings: VideoSettings | None = None,
     progress: bool = True,
+    backend: str = "process",
+    address: str | None = None,
 ) -> dict:
     """Imitation + self-refinement of the octopus reach; writes the outputs, returns the report.
 
     ``workers`` defaults to os.cpu_count(); ``force`` deletes an earlier experiment's files in
-    ``out_dir`` (``OUTPUTS``, checkpoints) first.  Raises ``UserInputError`` for bad options and
-    ``ExperimentInterrupted`` after Ctrl-C or SIGTERM (its checkpoints are kept).
+    ``out_dir`` (``OUTPUTS``, checkpoints) first.  ``backend`` "ray" runs the rollouts as Ray
+    tasks, on the cluster at ``address`` or on a local Ray with ``workers`` CPUs.  Raises
+    ``UserInputError`` for bad options and ``ExperimentInterrupted`` after Ctrl-C or SIGTERM
+    (its checkpoints are kept).
     """
     from tqdm import tqdm
 
     config = ExperimentConfig() if config is None else config
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise UserInputError(f"--workers {workers!r}; must be an integer >= 1")
+    if backend not in BACKENDS:
+        raise UserInputError(f"--backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise UserInputError(
+            f"--address {address} is the address of a Ray cluster: add --backend ray"
+        )
+    if backend == "ray":  # ray installed, the cluster answers: before anything is written
+        from .ray_backend import check_address
+
+        check_address(address)
     out_dir = pathlib.Path(out_dir)
     _prepare_out_dir(out_dir, resume, force)
     stored = read_config(out_dir)
     if stored is not None:
         config.check_resume(stored)
-    config.write(out_dir)
 
     wall = time.perf_counter()
     demo = task.demonstration(config)
     evaluator = make_evaluator(config, demo.goal)
     physics = isinstance(evaluator, PhysicsEvaluator)
-    done = _Progress()
+    session = contextlib.nullcontext()
+    if backend == "ray":  # before the signal handlers: ray.init installs its own for SIGTERM
+        from .ray_backend import RaySession
+
+        session = RaySession(address, workers)
+        workers = session.cpus
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    done = schedule.Progress()
     total = config.budget * config.runs * len(config.methods)
     bar = tqdm(total=total, unit="rollout", desc="search", disable=not progress, leave=False)
     try:
-        with _signals_raise(), RolloutPool(demo.decoder, evaluator, workers) as pool:
+        pool = schedule.make_pool(backend, session, demo, evaluator, workers)
+        with session, _signals_raise(), pool:
+            config.write(out_dir)
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
             retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t).without_record()
             results, timing = {}, {}
             for name in config.methods:
                 started = time.perf_counter()
-                results[name], n_new = _search(
+                results[name], n_new = schedule.search(
                     name, config, demo, pool, imitation, out_dir, bar, done
                 )
                 seconds = time.perf_counter() - started
                 timing[name] = {
+                    "backend": backend,
+                    "workers": workers,
                     "wall_time_s": seconds,
                     "rollouts": n_new,
                     "rollouts_per_second": n_new / seconds if seconds > 0 else None,

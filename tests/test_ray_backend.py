@@ -1,0 +1,142 @@
+"""``stiffflop reproduce --backend ray``: the numbers of the process pool, clear refusals, Ctrl-C.
+
+One local Ray (2 CPUs, as on CI) serves every test of this module: a start costs seconds.
+The interrupted run joins it through ``--address``, as it would join a cluster.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from learning.experiment.config import ExperimentConfig
+from learning.experiment.history import CHECKPOINT_DIR
+from learning.experiment.report import numbers
+from learning.experiment.runner import reproduce
+
+ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+KINEMATIC = ExperimentConfig(runs=3, iterations=3, evaluator="kinematic", method="both")
+# physics with a short horizon: 2 runs x (1 + 2 initial + 1 iteration) rollouts
+PHYSICS = ExperimentConfig(runs=2, iterations=1, n_initial=3, motion_duration=0.4, settle=0.1)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR)
+    yield ray.get_runtime_context().gcs_address
+    ray.shutdown()
+
+
+def _run(out, config, **options):
+    return reproduce(out, config, video=False, progress=False, **options)
+
+
+def _checkpoints(out: pathlib.Path) -> dict:
+    folder = out / CHECKPOINT_DIR
+    return {p.name: p.read_bytes() for p in sorted(folder.glob("*_run*.json"))}
+
+
+@pytest.mark.parametrize("config", [KINEMATIC, PHYSICS], ids=["kinematic", "physics"])
+def test_ray_gives_the_numbers_of_the_process_pool_and_of_one_worker(local_ray, tmp_path, config):
+    reports = {
+        "one": _run(tmp_path / "one", config, workers=1),
+        "pool": _run(tmp_path / "pool", config, workers=2),
+        "ray": _run(tmp_path / "ray", config, backend="ray"),
+    }
+    assert numbers(reports["ray"]) == numbers(reports["one"])
+    assert numbers(reports["pool"]) == numbers(reports["one"])
+    checkpoints = {name: _checkpoints(tmp_path / name) for name in reports}
+    assert len(checkpoints["one"]) == config.runs * len(config.methods)
+    assert checkpoints["ray"] == checkpoints["one"] and checkpoints["pool"] == checkpoints["one"]
+    timing = reports["ray"]["timing"][config.methods[0]]
+    assert timing["backend"] == "ray" and timing["workers"] == 2  # the cluster's CPUs
+
+
+def _cli(*args: str, **popen) -> subprocess.Popen:
+    command = [sys.executable, "-m", "stiffflop_sim.cli", "reproduce", *args, "--quiet"]
+    return subprocess.Popen(
+        command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen
+    )
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_an_unreachable_address_is_one_line_and_the_command_can_be_rerun(tmp_path):
+    out = tmp_path / "run"
+    address = f"127.0.0.1:{_free_port()}"  # nothing listens there
+    for _ in range(2):  # the second time too: the refusal left nothing in --out
+        started = time.monotonic()
+        process = _cli("--out", str(out), "--backend", "ray", "--address", address)
+        _, stderr = process.communicate(timeout=120)
+        assert time.monotonic() - started < 60  # not retried for minutes, as ray.init does
+        lines = stderr.strip().splitlines()
+        assert process.returncode == 2 and len(lines) == 1, stderr
+        assert f"--address {address}: no Ray cluster answers there" in lines[0]
+        assert "ray start --head" in lines[0]
+
+
+def test_a_malformed_address_and_an_address_without_ray_are_refused(tmp_path):
+    for args, expected in [
+        (["--backend", "ray", "--address", "headnode"], "allowed: HOST:PORT"),
+        (["--address", "127.0.0.1:6379"], "add --backend ray"),
+    ]:
+        process = _cli("--out", str(tmp_path / "run"), *args)
+        _, stderr = process.communicate(timeout=120)
+        assert process.returncode == 2 and len(stderr.strip().splitlines()) == 1, stderr
+        assert expected in stderr, stderr
+
+
+def test_without_ray_installed_the_error_says_how_to_install_it(tmp_path):
+    code = (
+        "import sys; sys.modules['ray'] = None\n"  # makes `import ray` fail, as if not installed
+        "from stiffflop_sim.cli import main\n"
+        f"sys.exit(main(['reproduce', '--out', {str(tmp_path / 'run')!r}, '--backend', 'ray']))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert "needs the ray package" in lines[0] and "pip install" in lines[0]
+
+
+LONG = ExperimentConfig(runs=2, iterations=400, evaluator="kinematic")
+
+
+def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(local_ray, tmp_path):
+    out = tmp_path / "run"
+    options = ["--evaluator", "kinematic", "--runs", "2", "--iterations", "400", "--no-video"]
+    process = _cli(
+        "--out", str(out), *options, "--backend", "ray", "--address", local_ray,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while len(list((out / CHECKPOINT_DIR).glob("*_run*.json"))) < 2:
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline, "no checkpoint within 120 s"
+        time.sleep(0.1)
+    time.sleep(1.0)  # well into the iterations
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].endswith("continue with --resume"), stderr
+    assert "interrupted (SIGINT) after" in lines[0]
+    resumed = _run(out, LONG, resume=True, backend="ray")
+    fresh = _run(tmp_path / "fresh", LONG, workers=2)
+    assert numbers(resumed) == numbers(fresh)
+    assert _checkpoints(out) == _checkpoints(tmp_path / "fresh")
