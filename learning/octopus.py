@@ -58,6 +58,10 @@ from learning.surfaces import (
 
 __all__ = [
     "CSV_COLUMNS",
+    "FOLD_ANGLE",
+    "FOLD_WINDOW",
+    "check_arm_length",
+    "check_backbone",
     "frames_from_surfaces",
     "from_surfaces",
     "generate_reach",
@@ -84,6 +88,14 @@ BASE_PIVOT_WIDTH = 0.15  # arm index: the pivot is spread over the proximal arm 
 # Pre-processing.
 MIN_FRAMES, MIN_POINTS = 2, 3  # smallest recording: a movement of a bent chain
 CSV_COLUMNS = ("frame", "index", "x", "y", "z")
+# A backbone "folds back on itself" where its direction turns by more than FOLD_ANGLE within
+# FOLD_WINDOW of its length (checked on the smoothed, resampled backbone, where tracking noise
+# is gone: on raw points 1 mm noise alone turns a 2 mm link by up to 178 deg).  90 deg within
+# 10 % of the arm is a radius of curvature below 6.4 % of the arm: 3.75x the tightest bend of a
+# robot module (2 pi / 3 over half the arm); the built-in reach turns at most 24 deg there.
+FOLD_ANGLE = np.pi / 2  # rad
+FOLD_WINDOW = 0.10  # fraction of the arm length
+MIN_ARM_LENGTH = 1e-6  # m: a frame whose backbone is shorter is an arm of zero length
 
 
 def minimum_jerk(t) -> np.ndarray:
@@ -244,6 +256,54 @@ def load_recording(path) -> np.ndarray:
         )
     except ValueError as error:
         raise ValueError(str(error)) from None
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def check_arm_length(points, *, min_frames: int = MIN_FRAMES, min_points: int = MIN_POINTS):
+    """``points`` (T, N, 3) m checked: enough frames and points, finite, and every frame's
+    backbone at least ``MIN_ARM_LENGTH`` long (an arm of zero length cannot be rescaled).
+    Returns the array; raises ValueError naming the first bad frame."""
+    points = validate_points(points, min_frames=min_frames, min_points=min_points)
+    lengths = np.linalg.norm(np.diff(points, axis=1), axis=-1).sum(axis=1)
+    short = np.flatnonzero(lengths < MIN_ARM_LENGTH)
+    if short.size:
+        frame = int(short[0])
+        raise ValueError(
+            f"the arm has zero length in frame {frame} ({lengths[frame]:.3g} m along its "
+            f"backbone; at least {MIN_ARM_LENGTH:g} m required), in {short.size} frame(s)"
+        )
+    return points
+
+
+def check_backbone(points) -> np.ndarray:
+    """A smoothed backbone (T, n_s, 3) checked not to fold back on itself: within
+    ``FOLD_WINDOW`` of its length its direction turns by at most ``FOLD_ANGLE``.  Returns it;
+    raises ValueError naming the frame, the arm index s and the turn."""
+    points = validate_points(points, min_points=3)
+    chords = np.diff(points, axis=1)
+    lengths = np.linalg.norm(chords, axis=-1, keepdims=True)
+    tangents = chords / np.where(lengths > 0.0, lengths, 1.0)
+    n_links = tangents.shape[1]
+    window = max(1, int(round(FOLD_WINDOW * n_links)))
+    worst, where = 0.0, (0, 0)
+    for lag in range(1, min(window, n_links - 1) + 1):
+        cosine = np.sum(tangents[:, lag:] * tangents[:, :-lag], axis=-1)
+        turn = np.arccos(np.clip(cosine, -1.0, 1.0))
+        index = np.unravel_index(int(np.argmax(turn)), turn.shape)
+        if turn[index] > worst:
+            worst, where = float(turn[index]), (int(index[0]), int(index[1]))
+    if worst > FOLD_ANGLE:
+        frame, link = where
+        raise ValueError(
+            f"the backbone folds back on itself: at movement time t = "
+            f"{frame / max(points.shape[0] - 1, 1):.2f} (0 start, 1 end) and arm index s = "
+            f"{link / n_links:.2f} (0 base, 1 tip), its "
+            f"direction turns {np.degrees(worst):.0f} deg within {FOLD_WINDOW:.0%} of the arm "
+            f"length; at most {np.degrees(FOLD_ANGLE):.0f} deg allowed"
+        )
+    return points
 
 
 # ----------------------------------------------------------------------------- pre-processing

@@ -8,10 +8,12 @@ policy on the robot live in ``learning.experiment``.  The robot enters only as `
 
 Chain (``build_demonstration``)
 -------------------------------
-1. ``octopus.generate_reach`` -> ``octopus.preprocess(n_s=50, n_t=51, degree=7,
-   robot_length)`` (the experiment's 0.118 m, ``learning.experiment.config``): smoothed,
-   robot-scaled backbone ``points`` (n_t, n_s, 3) m, base at 0.
-   n_t = 51 puts the goal times t = 0.2, 0.5, 1 on grid nodes (10, 25, 50).
+1. A raw arm recording (T, N, 3) m: a built-in motion (``BUILTIN_MOTIONS``: the synthetic
+   ``octopus.generate_reach``) or the user's own (``octopus.load_recording``) ->
+   ``scale_recording``: ``octopus.preprocess(n_s=50, n_t=51, degree=7, robot_length)`` (the
+   experiment's 0.118 m for two modules, ``learning.experiment.config``) and
+   ``octopus.check_backbone``: smoothed, robot-scaled backbone ``points`` (n_t, n_s, 3) m, base
+   at 0.  n_t = 51 puts the goal times t = 0.2, 0.5, 1 on grid nodes (10, 25, 50).
 2. ``surfaces.to_surfaces`` -> x (n_t, n_links, 4) = [theta_z, theta_y, theta_x, Delta L]
    (rad, rad, rad, m) on the grids t = linspace(0, 1, n_t), s = linspace(0, 1, n_links).
 3. DS-GMR (eqs. 1-4) with K = 3 Gaussians over xi = [t, s, y], fitted to the *scaled* surfaces
@@ -69,6 +71,7 @@ __all__ = [
     "Demonstration",
     "PolicyDecoder",
     "RobotLimits",
+    "BUILTIN_MOTIONS",
     "build_demonstration",
     "retarget_to_robot",
     "goal_distances",
@@ -76,6 +79,7 @@ __all__ = [
     "policy_to_cc",
     "policy_reproduction_error",
     "reproduction_error",
+    "scale_recording",
     "scaled_reach",
 ]
 
@@ -91,6 +95,9 @@ REPRODUCTION_RESTARTS = 8
 KP = 400.0  # DS stiffness per unit movement time (see module docstring, point 4)
 CHANNEL_STD = 3.0  # std of every scaled surface channel (module docstring, point 3)
 GMM_SEED = 0  # k-means++ seed of the demonstration's GMM
+# Built-in motions by name: raw recordings (T, N, 3) m.  The octopus reach is the only one so far
+# (the paper's experiment); a user's recording is given as a file instead.
+BUILTIN_MOTIONS = {"octopus": octopus.generate_reach}
 
 
 class DecodingError(ValueError):
@@ -174,7 +181,9 @@ class Demonstration:
     """The octopus demonstration and its DS-GMR encoding (see the module docstring).
 
     points (n_t, n_s, 3) m: smoothed robot-scaled backbone; x (n_t, n_links, 4): its surfaces;
-    policy (36,): theta of the fitted GMM; goal (9,) m: octopus tips at GOAL_TIMES;
+    policy (36,): theta of the fitted GMM (its size depends on the Gaussians, not on the
+    module count K: the GMM encodes the surfaces over the arm index, which are retargeted to
+    K modules only when decoded); goal (9,) m: octopus tips at GOAL_TIMES;
     natural_scale (36,): the spread of the GMM data in each policy dimension (the std of
     xi = [t, s, y] along that dimension, for centres and main axes alike);
     cc_retargeted (n_t, K, 3): the demonstration retargeted directly (no DS-GMR).
@@ -233,15 +242,24 @@ def policy_to_cc(theta: np.ndarray, demo: Demonstration | PolicyDecoder) -> np.n
     return decoder.cc(np.asarray(theta, dtype=float))
 
 
-def scaled_reach(robot_length: float) -> np.ndarray:
-    """The octopus reach, pre-processed and scaled to ``robot_length`` m: (N_T, N_S, 3) m."""
-    return octopus.preprocess(
-        octopus.generate_reach(),
-        n_s=N_S,
-        n_t=N_T,
-        degree=SMOOTHING_DEGREE,
-        robot_length=robot_length,
+def scale_recording(raw: np.ndarray, robot_length: float) -> np.ndarray:
+    """A raw recording (T, N, 3) m pre-processed and scaled to ``robot_length`` m at t = 0:
+    (N_T, N_S, 3) m.  Raises ValueError for a recording the chain cannot encode: too few
+    frames or points for the degree-7 fit, non-finite values, an arm of zero length
+    (``octopus.check_arm_length``), or a backbone that folds back (``octopus.check_backbone``).
+    """
+    raw = octopus.check_arm_length(
+        raw, min_frames=SMOOTHING_DEGREE + 1, min_points=SMOOTHING_DEGREE + 1
     )
+    points = octopus.preprocess(
+        raw, n_s=N_S, n_t=N_T, degree=SMOOTHING_DEGREE, robot_length=robot_length
+    )
+    return octopus.check_backbone(points)
+
+
+def scaled_reach(robot_length: float) -> np.ndarray:
+    """The built-in octopus reach, pre-processed and scaled: ``scale_recording``."""
+    return scale_recording(octopus.generate_reach(), robot_length)
 
 
 def build_demonstration(
@@ -252,10 +270,13 @@ def build_demonstration(
     kp: float = KP,
     channel_std: float = CHANNEL_STD,
     gmm_seed: int = GMM_SEED,
+    raw: np.ndarray | None = None,
 ) -> Demonstration:
-    """Generate, pre-process and encode the octopus reach (module docstring, points 1-5),
-    scaled to ``robot_length`` m at t = 0, for the robot ``robot``."""
-    points = scaled_reach(robot_length)
+    """Pre-process and encode a recording (module docstring, points 1-5), scaled to
+    ``robot_length`` m at t = 0, for the robot ``robot``.  ``raw`` (T, N, 3) m: the recording
+    (default: the built-in octopus reach)."""
+    raw = octopus.generate_reach() if raw is None else raw
+    points = scale_recording(raw, robot_length)
     angles, offsets = surfaces.to_surfaces(points)
     x = np.concatenate([angles, offsets[..., None]], axis=-1)  # [theta_z, theta_y, theta_x, dL]
     t = np.linspace(0.0, 1.0, x.shape[0])

@@ -23,7 +23,9 @@ module, and fits
 
 The result is stored: ``models/stiffflop/calibration.json`` for the committed
 model (a test checks it against a fresh identification; it ships as package data,
-``resources.CALIBRATION_JSON``), and a per-user cache (``$XDG_CACHE_HOME/stiffflop``)
+``resources.CALIBRATION_JSON``), ``models/stiffflop_k{K}/calibration.json`` for the committed
+K-module arms (``resources.calibration_json(K)``, written by ``stiffflop model --modules K``),
+and a per-user cache (``$XDG_CACHE_HOME/stiffflop``)
 for any other model, keyed by ``robot.model_fingerprint``. A file that cannot be read
 gives a warning naming it, and the map is identified again.
 """
@@ -40,6 +42,7 @@ import warnings
 import mujoco
 import numpy as np
 
+from . import resources
 from .atomic import atomic_write_json
 from .resources import CALIBRATION_JSON
 from .robot import ArmLayout, model_fingerprint
@@ -47,6 +50,13 @@ from .robot import ArmLayout, model_fingerprint
 __all__ = ["ChamberMap", "identify", "load_or_identify", "COMMITTED_CALIBRATION"]
 
 COMMITTED_CALIBRATION = CALIBRATION_JSON  # the committed model's map, shipped as package data
+# Seconds each static experiment settles.  1.5 s: the committed two-module map (a 4 s settle
+# moves its k_bend by 0.7 %).  A longer chain settles more slowly: on the three-module arm, at
+# 1.5 s the proximal module is still moving (bend-fit rms 7.4e-3 N m, k_bend 9.7 % above the
+# 8 s value), at 4 s its rms is 1.1e-3 N m, at 8 s 9e-5 N m and the three modules' k_bend agree
+# within 0.2 % (as identical modules must) and with the two-module arm's 4 s value.
+SETTLE_TIME = 1.5  # s, K <= 2
+LONG_ARM_SETTLE_TIME = 8.0  # s, K >= 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,15 +152,20 @@ def _settle(model: mujoco.MjModel, data: mujoco.MjData, ctrl: np.ndarray, second
         )
 
 
-def identify(model: mujoco.MjModel, *, settle_time: float = 1.5, levels: int = 6) -> ChamberMap:
+def identify(
+    model: mujoco.MjModel, *, settle_time: float | None = None, levels: int = 6
+) -> ChamberMap:
     """Measure the static response of every module (gravity off) and fit the map.
 
-    Runs 2 * ``levels`` static experiments of ``settle_time`` seconds each: all
+    Runs 2 * ``levels`` static experiments of ``settle_time`` seconds each (None:
+    ``SETTLE_TIME``, or ``LONG_ARM_SETTLE_TIME`` for three modules or more): all
     three chambers at equal pressure (pure elongation), and chamber 0 alone
     (bending). All modules are driven at once; without gravity their chambers
     do not interact.
     """
     layout = ArmLayout(model)
+    if settle_time is None:
+        settle_time = SETTLE_TIME if layout.n_modules <= 2 else LONG_ARM_SETTLE_TIME
     work = copy.deepcopy(model)
     work.opt.gravity[:] = 0.0
     data = mujoco.MjData(work)
@@ -246,11 +261,17 @@ def write_calibration(cmap: ChamberMap, path: pathlib.Path) -> None:
 def load_or_identify(model: mujoco.MjModel, *, cache: bool = True) -> ChamberMap:
     """The committed calibration if it matches ``model``, else the cache, else identify.
 
-    The cache file is ``calibration-{fingerprint[:16]}.json``; an unreadable committed or
-    cached file warns (naming it) and the map is identified again (and re-cached).
+    Committed: ``models/stiffflop/calibration.json``, or the one in the shipped folder of the
+    model's module count (``resources.calibration_json``).  The cache file is
+    ``calibration-{fingerprint[:16]}.json``; an unreadable committed or cached file warns
+    (naming it) and the map is identified again (and re-cached).
     """
     fingerprint = model_fingerprint(model)
-    committed = _read(COMMITTED_CALIBRATION, missing_ok=False)
+    n_modules = ArmLayout(model).n_modules
+    path = COMMITTED_CALIBRATION
+    if n_modules != resources.DEFAULT_MODULES and n_modules in resources.shipped_module_counts():
+        path = resources.calibration_json(n_modules)
+    committed = _read(path, missing_ok=False)
     if committed is not None and committed.fingerprint == fingerprint:
         return committed
     cached_path = _cache_dir() / f"calibration-{fingerprint[:16]}.json"

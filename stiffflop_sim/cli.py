@@ -162,10 +162,21 @@ def _build_parser() -> argparse.ArgumentParser:
     cal.add_argument(
         "--write",
         action="store_true",
-        help="write models/stiffflop/calibration.json (committed model only)",
+        help="write the calibration.json beside a shipped scene (models/stiffflop*/ only)",
     )
 
-    mdl = _subparser(sub, "model", "regenerate models/stiffflop/*.xml from RobotParams")
+    mdl = _subparser(
+        sub,
+        "model",
+        "regenerate models/stiffflop/*.xml (or models/stiffflop_kK/ for --modules K) from "
+        "RobotParams, and identify its chamber map when calibration.json does not match",
+    )
+    mdl.add_argument(
+        "--modules",
+        type=_positive(int),
+        default=2,
+        help="number of modules K: 2 is models/stiffflop, any other K models/stiffflop_kK",
+    )
     mdl.add_argument("--check", action="store_true", help="only check that the files are current")
     mdl.add_argument(
         "--describe",

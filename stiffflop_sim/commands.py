@@ -239,41 +239,101 @@ def _cmd_calibrate(args) -> int:
         )
     )
     if args.write:
-        from . import model as model_mod
+        from . import resources
 
-        if pathlib.Path(path).resolve() != model_mod.SCENE_XML.resolve():
-            raise UserInputError("--write only applies to the shipped models/stiffflop/scene.xml")
-        _check_source_checkout(model_mod.MODEL_DIR)
-        calibration.write_calibration(cmap, calibration.COMMITTED_CALIBRATION)
-        print(f"wrote {calibration.COMMITTED_CALIBRATION}")
+        shipped = {
+            resources.scene_xml(k).resolve(): resources.calibration_json(k)
+            for k in resources.shipped_module_counts()
+        }
+        target = shipped.get(pathlib.Path(path).resolve())
+        if target is None:
+            raise UserInputError(
+                f"--write only applies to a shipped models/stiffflop*/scene.xml, not {path}"
+            )
+        _check_source_checkout(target.parent)
+        calibration.write_calibration(cmap, target)
+        print(f"wrote {target}")
     return 0
 
 
+def arm_params(n_modules: int):
+    """The ``RobotParams`` of the K-module arm in ``models/stiffflop_k{K}`` (K = 2: DEFAULT).
+
+    Every module is the default module; what depends on the arm's length scales with K: the
+    tissue surface stays at 1.2 L0 per module below the mount (``TissueParams.surface_depth``'s
+    rule).  The mount stays where it is, so an arm whose straight, fully elongated length
+    reaches the floor is refused.
+    """
+    from .params import DEFAULT
+    from .resources import _check_modules
+
+    k = _check_modules(n_modules)
+    if k == DEFAULT.n_modules:
+        return DEFAULT
+    length = k * DEFAULT.module.max_length
+    if length >= DEFAULT.sim.mount_height:
+        raise UserInputError(
+            f"--modules {k}: the fully elongated arm ({length:.2f} m) would reach the floor "
+            f"{DEFAULT.sim.mount_height:.2f} m below the mount; allowed: --modules <= "
+            f"{int(DEFAULT.sim.mount_height / DEFAULT.module.max_length - 1e-9)}"
+        )
+    depth = DEFAULT.tissue.surface_depth * k / DEFAULT.n_modules
+    return DEFAULT.replace(n_modules=k, tissue__surface_depth=depth)
+
+
+def _calibration_current(folder: pathlib.Path, model) -> bool:
+    from . import calibration
+    from .robot import model_fingerprint
+
+    path = folder / "calibration.json"
+    if not path.is_file():
+        return False
+    stored = calibration._read(path, missing_ok=False)
+    return stored is not None and stored.fingerprint == model_fingerprint(model)
+
+
 def _cmd_model(args) -> int:
+    from . import calibration, resources
     from . import model as model_mod
 
+    n_modules = getattr(args, "modules", resources.DEFAULT_MODULES)
+    params = arm_params(n_modules)
+    folder = resources.model_dir(n_modules)
     if args.describe:
         from .params import describe
 
-        described = describe()
-        described["workspace"] = _workspace(model_mod.load_model())
+        described = describe(params)
+        described["workspace"] = _workspace(model_mod.load_model(resources.scene_xml(n_modules)))
         print(json.dumps(described, indent=2))
         return 0
-    files = model_mod.model_files()
+    files = model_mod.model_files(params)
+    name = f"models/{folder.name}"
     if args.check:
         stale = [
-            name
-            for name, text in files.items()
-            if not (model_mod.MODEL_DIR / name).is_file()
-            or (model_mod.MODEL_DIR / name).read_text() != text
+            file
+            for file, text in files.items()
+            if not (folder / file).is_file() or (folder / file).read_text() != text
         ]
+        if not stale and not _calibration_current(
+            folder, model_mod.load_model(folder / "scene.xml")
+        ):
+            stale = ["calibration.json"]
         if stale:
-            raise UserInputError(f"{', '.join(stale)} out of date; run 'stiffflop model'")
-        print("models/stiffflop is current")
+            raise UserInputError(
+                f"{name}: {', '.join(stale)} out of date; run 'stiffflop model --modules "
+                f"{n_modules}'"
+            )
+        print(f"{name} is current")
         return 0
-    _check_source_checkout(model_mod.MODEL_DIR)
-    model_mod.write_model_files()
-    print(f"wrote {', '.join(files)} in {model_mod.MODEL_DIR}")
+    _check_source_checkout(folder)
+    model_mod.write_model_files(params, folder)
+    print(f"wrote {', '.join(files)} in {folder}")
+    model = model_mod.load_model(folder / "scene.xml")
+    if _calibration_current(folder, model):
+        print(f"{folder / 'calibration.json'} belongs to this model: kept")
+        return 0
+    calibration.write_calibration(calibration.identify(model), folder / "calibration.json")
+    print(f"wrote {folder / 'calibration.json'} (chamber map identified on the new model)")
     return 0
 
 

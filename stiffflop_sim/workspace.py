@@ -53,7 +53,13 @@ def default_starts(rest_length: float, n_modules: int = 2, n_azimuth: int = 5) -
 
 
 def closest_reachable_tip(controller, target, starts) -> Reach:
-    """Minimise |tip(make_feasible(cc)) - target| over cc (K, 3) from each start (K, 3)."""
+    """Minimise |tip(make_feasible(cc)) - target| over cc (K, 3) from each start (K, 3).
+
+    The starts are tried in order and the search stops as soon as a pose comes within
+    ``REACHED / 10`` of the target: the distance is a cone at 0, where Nelder-Mead's own
+    tolerances take thousands of steps more to say 0 (a later start could only find another
+    pose at distance 0).
+    """
     target = np.asarray(target, dtype=float)
     if target.shape != (3,) or not np.all(np.isfinite(target)):
         raise UserInputError(f"target must be a finite (3,) point in m; got shape {target.shape}")
@@ -73,10 +79,22 @@ def closest_reachable_tip(controller, target, starts) -> Reach:
     def distance(x):
         return float(np.linalg.norm(kinematics.tip_pose(feasible(x))[0] - target))
 
+    def stop_when_reached(intermediate_result):
+        if intermediate_result.fun < 0.1 * REACHED:
+            raise StopIteration
+
     best = None
     for start in starts:
-        result = minimize(distance, start.ravel(), method="Nelder-Mead", options=NM_OPTIONS)
+        result = minimize(
+            distance,
+            start.ravel(),
+            method="Nelder-Mead",
+            options=NM_OPTIONS,
+            callback=stop_when_reached,
+        )
         if best is None or result.fun < best.fun:
             best = result
+        if best.fun < REACHED:
+            break
     cc = feasible(best.x)
     return Reach(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])

@@ -16,9 +16,20 @@ Where each default comes from (tuning history and figures: ``docs/experiment.md`
   (chosen on a 16-run screen, ``docs/experiment.md``).
 - ``n_best`` = 30: M, the best samples kept by eq. (5)'s importance sampling; a 9-D goal needs
   M well above 9 (M = 10 never left the initial batch in 4 of 4 physics runs).
-- ``robot_length`` = 0.118 m: the octopus arm is scaled to this length at t = 0, the middle of
-  the lengths (about 0.113-0.124 m) for which all three goal tips lie in the robot's
-  pressure-feasible static workspace (``scripts/goal_workspace.py``).
+- ``demo`` = "octopus": the demonstration, a built-in motion (``pipeline.BUILTIN_MOTIONS``; the
+  synthetic octopus reach is the only one) or the path of the user's own ``.npz``/``.csv``
+  recording (``learning.octopus.load_recording``).  A file is read and checked when the config
+  is made, so a bad recording is refused before anything is written (``demo_check``), and its
+  content's SHA-256 is kept in ``demo_sha256``: a resume refuses a file that has changed.
+- ``n_modules`` = 2: the arm, the model folder ``resources.model_dir(n_modules)``
+  (``stiffflop model --modules K`` makes another); the policy stays 36-D for any K (the GMM
+  encodes the arm's surfaces, retargeted to K modules only when decoded).
+- ``robot_length`` (None: ``ROBOT_LENGTH_PER_MODULE`` x ``n_modules``, 0.118 m for two
+  modules): the octopus arm is scaled to this length at t = 0.  0.118 m is the middle of the
+  lengths (about 0.113-0.124 m) for which all three goal tips lie in the two-module robot's
+  pressure-feasible static workspace (``scripts/goal_workspace.py``); K modules keep the same
+  length per module, so the demonstration asks each module for the same bend and elongation
+  (for K = 3, 0.177 m: docs/modules_and_recordings.md, checked against the workspace there).
 - ``delta`` = 100 /m: the reward r = 1/3 sum exp(-delta |x_r - x_o|) gives 1 mm -> 0.90,
   2 mm -> 0.82, 5 mm -> 0.61, 10 mm -> 0.37, so it separates policies at the imitation's
   ~10 mm and is not flat near the 2 mm target.
@@ -41,7 +52,8 @@ import json
 import math
 import pathlib
 
-from learning import pipeline, rwr
+from learning import octopus, pipeline, rwr
+from stiffflop_sim import resources
 from stiffflop_sim.errors import UserInputError
 
 __all__ = ["EVALUATORS", "FEASIBILITY_MODES", "METHODS", "ExperimentConfig", "VideoSettings"]
@@ -54,6 +66,8 @@ CONFIG_FORMAT = "stiffflop-experiment-config"
 CONFIG_VERSION = 1
 # fields that may differ on resume: a longer budget continues the same runs
 RESUMABLE = ("iterations",)
+ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over the two modules (module docstring)
+RECORDING_SUFFIXES = (".npz", ".csv")  # learning.octopus.load_recording
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +95,10 @@ class ExperimentConfig:
     n_best: int = 30
     rwr_backtrack: float = rwr.DEFAULT_BACKTRACK
     rwr_recovery: float = rwr.DEFAULT_RECOVERY
-    robot_length: float = 0.118  # m
+    demo: str = "octopus"  # a built-in motion or a recording file
+    demo_sha256: str | None = None  # of the recording file; filled in when the config is made
+    n_modules: int = resources.DEFAULT_MODULES
+    robot_length: float | None = None  # m; None: ROBOT_LENGTH_PER_MODULE * n_modules
     n_components: int = pipeline.N_COMPONENTS
     dsgmr_kp: float = pipeline.KP
     channel_std: float = pipeline.CHANNEL_STD
@@ -96,6 +113,13 @@ class ExperimentConfig:
     timestep: float | None = None  # s; None: the model's
 
     def __post_init__(self):
+        _check_int("n_modules", self.n_modules, 1)
+        if self.robot_length is None:
+            object.__setattr__(self, "robot_length", ROBOT_LENGTH_PER_MODULE * self.n_modules)
+        if self.model_path is None and self.n_modules != resources.DEFAULT_MODULES:
+            # the evaluators load ``model_path or`` the two-module scene
+            object.__setattr__(self, "model_path", str(resources.scene_xml(self.n_modules)))
+        self._check_demo()
         for name, low in (("runs", 1), ("iterations", 0), ("seed", 0), ("n_initial", 2)):
             _check_int(name, getattr(self, name), low)
         _check_int("n_best", self.n_best, 1)
@@ -121,6 +145,39 @@ class ExperimentConfig:
         if self.timestep is not None:
             _check_positive("timestep", self.timestep)
 
+    def _check_demo(self) -> None:
+        """A built-in name, or a recording file that encodes: read it, check it, hash it."""
+        if not isinstance(self.demo, str) or not self.demo:
+            raise UserInputError(f"demo={self.demo!r}; must be a built-in motion or a file")
+        if self.demo in pipeline.BUILTIN_MOTIONS:
+            if self.demo_sha256 is not None:
+                raise UserInputError(f"demo_sha256 is for a recording file, not demo={self.demo!r}")
+            return
+        path = pathlib.Path(self.demo)
+        if path.suffix not in RECORDING_SUFFIXES:
+            raise UserInputError(
+                f"demo={self.demo!r}; allowed: a built-in motion "
+                f"({', '.join(pipeline.BUILTIN_MOTIONS)}) or a {'/'.join(RECORDING_SUFFIXES)} "
+                "recording (learning.octopus.load_recording)"
+            )
+        digest, _ = demo_check(path, self.robot_length)
+        object.__setattr__(self, "demo", str(path.resolve()))
+        if self.demo_sha256 is None:  # a config read back from config.json keeps its hash
+            object.__setattr__(self, "demo_sha256", digest)
+
+    def demo_recording(self):
+        """The raw recording (T, N, 3) m that ``demo`` names (``pipeline.BUILTIN_MOTIONS``, or
+        the file, refused if its content is no longer the one ``demo_sha256`` records)."""
+        if self.demo in pipeline.BUILTIN_MOTIONS:
+            return pipeline.BUILTIN_MOTIONS[self.demo]()
+        digest, raw = demo_check(pathlib.Path(self.demo), self.robot_length)
+        if digest != self.demo_sha256:
+            raise UserInputError(
+                f"demo {self.demo} has changed since this config was made (sha256 "
+                f"{self.demo_sha256[:12]}... then, {digest[:12]}... now)"
+            )
+        return raw
+
     @property
     def budget(self) -> int:
         """Rollouts per run: the initial batch and one per iteration."""
@@ -131,6 +188,18 @@ class ExperimentConfig:
         return ("rwr", "cma") if self.method == "both" else (self.method,)
 
     def replace(self, **changes) -> ExperimentConfig:
+        """A copy with ``changes``; what was derived from a changed field is derived again
+        (``robot_length`` and ``model_path`` from ``n_modules``, ``demo_sha256`` from
+        ``demo``) unless it is given too."""
+        if "n_modules" in changes:
+            if self.robot_length == ROBOT_LENGTH_PER_MODULE * self.n_modules:
+                changes.setdefault("robot_length", None)
+            if self.n_modules != resources.DEFAULT_MODULES and self.model_path == str(
+                resources.scene_xml(self.n_modules)
+            ):
+                changes.setdefault("model_path", None)
+        if "demo" in changes:
+            changes.setdefault("demo_sha256", None)
         return dataclasses.replace(self, **changes)
 
     # ---- the file in the output folder ---------------------------------------------------
@@ -157,12 +226,38 @@ class ExperimentConfig:
             if field.name in RESUMABLE:
                 continue
             mine, theirs = getattr(self, field.name), getattr(stored, field.name)
+            if field.name == "demo_sha256" and mine != theirs and self.demo == stored.demo:
+                raise UserInputError(
+                    f"resume: the recording {self.demo} has changed since the checkpoints were "
+                    f"written (sha256 {theirs[:12]}... then, {mine[:12]}... now); restore it or "
+                    "start a new output folder"
+                )
             if mine != theirs:
                 raise UserInputError(
                     f"resume: {field.name}={mine!r} differs from the checkpoints' "
                     f"{field.name}={theirs!r}; resume with the settings in {CONFIG_FILE} "
                     "(only --iterations and --workers may change)"
                 )
+
+
+def demo_check(path: pathlib.Path, robot_length: float):
+    """(SHA-256 of the file's bytes, its recording (T, N, 3) m), after checking that the
+    recording encodes (``pipeline.scale_recording``); anything wrong is one UserInputError."""
+    import hashlib
+
+    try:
+        content = path.read_bytes()
+    except OSError as error:
+        raise UserInputError(f"demo {path}: cannot read the recording ({error})") from error
+    try:
+        raw = octopus.load_recording(path)
+        pipeline.scale_recording(raw, robot_length)
+    except (FileNotFoundError, ValueError) as error:
+        text = str(error)
+        raise UserInputError(
+            text if text.startswith(str(path)) else f"demo {path}: {text}"
+        ) from error
+    return hashlib.sha256(content).hexdigest(), raw
 
 
 def read_config(out_dir: pathlib.Path) -> ExperimentConfig | None:

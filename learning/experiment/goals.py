@@ -1,10 +1,11 @@
-"""How far the octopus goals lie from the robot's pressure-feasible static workspace.
+"""How far the demonstration's goals lie from the robot's pressure-feasible static workspace.
 
-``goal_reachability`` applies ``stiffflop_sim.workspace.closest_reachable_tip`` to the octopus
-goals (the tips at t = 0.2, 0.5, 1) for a range of octopus-to-robot scalings
-(``octopus.preprocess(robot_length=...)``): the experiment's scaling (``ExperimentConfig.
-robot_length``) is chosen so that every goal lies inside that workspace
-(``scripts/goal_workspace.py``).
+``goals_to_workspace`` applies ``stiffflop_sim.workspace.closest_reachable_tip`` to the three
+goals (the tips at t = 0.2, 0.5, 1) of one robot-scaled demonstration; ``goal_reachability``
+does it for a range of octopus-to-robot scalings (``pipeline.scale_recording(robot_length=...)``):
+the experiment's scaling (``ExperimentConfig.robot_length``) is chosen so that every goal of
+the built-in reach lies inside that workspace (``scripts/goal_workspace.py``), and the report
+states the distances of the goals of whatever demonstration it ran (``task.goal_workspace``).
 """
 
 from __future__ import annotations
@@ -14,46 +15,59 @@ import numpy as np
 from learning import pipeline, retarget, surfaces
 from stiffflop_sim import workspace
 
-__all__ = ["goal_reachability"]
+__all__ = ["goal_reachability", "goals_to_workspace"]
 
 
-def goal_reachability(controller, robot_lengths, *, extra_starts: bool = True) -> list[dict]:
-    """For each octopus-to-robot scaling: the goals and their distance to the workspace.
+def goals_to_workspace(controller, points, *, extra_starts: bool = True) -> dict:
+    """The goals of the scaled demonstration ``points`` (N_T, n_s, 3) m and their distance to
+    the workspace of ``controller``'s arm.
 
-    Returns one dict per robot length: {"robot_length_m", "goal_m" (3, 3), "distance_m" (3,),
-    "cc" (3, K, 3)}.  Starts: the retargeted demonstration at that goal time, plus (with
-    ``extra_starts``) ``default_starts``.
+    Returns {"goal_m" (3, 3), "distance_m" (3,), "cc" (3, K, 3)}.  Starts: the retargeted
+    demonstration at that goal time, plus (with ``extra_starts``) ``default_starts``.
     """
-    t = np.linspace(0.0, 1.0, pipeline.N_T)
-    nodes = [int(round(g * (pipeline.N_T - 1))) for g in pipeline.GOAL_TIMES]
+    points = np.asarray(points, dtype=float)
+    t = np.linspace(0.0, 1.0, points.shape[0])
+    nodes = [int(np.argmin(np.abs(t - g))) for g in pipeline.GOAL_TIMES]
     rest = float(np.mean(controller.map.rest_length))
     n_modules = controller.layout.n_modules
+    angles, offsets = surfaces.to_surfaces(points)
+    cc_demo = retarget.to_modules(
+        angles,
+        offsets,
+        n_modules,
+        rest_length=rest,
+        max_elongation=controller.max_elongation,
+        max_beta=controller.max_beta,
+        clip=True,
+    )
+    goal = pipeline.goal_from_tip_path(points[:, -1], t).reshape(-1, 3)
+    reaches = []
+    for node, point in zip(nodes, goal, strict=True):
+        starts = [cc_demo[node]] + (
+            workspace.default_starts(rest, n_modules) if extra_starts else []
+        )
+        reaches.append(workspace.closest_reachable_tip(controller, point, starts))
+    return {
+        "goal_m": goal,
+        "distance_m": np.array([r.distance for r in reaches]),
+        "cc": np.stack([r.cc for r in reaches]),
+    }
+
+
+def goal_reachability(
+    controller, robot_lengths, *, raw=None, extra_starts: bool = True
+) -> list[dict]:
+    """For each octopus-to-robot scaling: the goals and their distance to the workspace.
+
+    ``raw`` (T, N, 3) m: the recording (default: the built-in octopus reach).  Returns one dict
+    per robot length: {"robot_length_m", "goal_m" (3, 3), "distance_m" (3,), "cc" (3, K, 3)}.
+    """
     rows = []
     for robot_length in robot_lengths:
-        points = pipeline.scaled_reach(float(robot_length))
-        angles, offsets = surfaces.to_surfaces(points)
-        cc_demo = retarget.to_modules(
-            angles,
-            offsets,
-            n_modules,
-            rest_length=rest,
-            max_elongation=controller.max_elongation,
-            max_beta=controller.max_beta,
-            clip=True,
-        )
-        goal = pipeline.goal_from_tip_path(points[:, -1], t).reshape(-1, 3)
-        reaches = []
-        for node, point in zip(nodes, goal, strict=True):
-            starts = [cc_demo[node]] + (
-                workspace.default_starts(rest, n_modules) if extra_starts else []
-            )
-            reaches.append(workspace.closest_reachable_tip(controller, point, starts))
-        rows.append(
-            {
-                "robot_length_m": float(robot_length),
-                "goal_m": goal,
-                "distance_m": np.array([r.distance for r in reaches]),
-                "cc": np.stack([r.cc for r in reaches]),
-            }
-        )
+        if raw is None:
+            points = pipeline.scaled_reach(float(robot_length))
+        else:
+            points = pipeline.scale_recording(raw, float(robot_length))
+        row = goals_to_workspace(controller, points, extra_starts=extra_starts)
+        rows.append({"robot_length_m": float(robot_length), **row})
     return rows

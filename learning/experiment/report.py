@@ -2,7 +2,11 @@
 
 ``build_report``: per method, per run and per iteration k (after n_initial + k rollouts) the
 best-so-far reward, its three tip distances (mm) and the new sample's reward; the final and
-imitation figures; the iteration at which 90 % of the final reward is first reached.
+imitation figures; the iteration at which 90 % of the final reward is first reached; the
+demonstration (which one: ``config.demo``, its module count, its reproduction error) and how
+far its scaled goals lie outside the robot's pressure-feasible static workspace
+(``task.goal_workspace``): a goal outside it cannot be reached by any policy, so the tip
+distances of that goal cannot fall below that distance.
 """
 
 from __future__ import annotations
@@ -145,7 +149,12 @@ def build_report(
         "config": config.to_json(),
         "workers": int(workers),
         "demonstration": {
+            "demo": config.demo,
+            "demo_sha256": config.demo_sha256,
+            "n_modules": config.n_modules,
+            "robot_length_m": config.robot_length,
             "reproduction_error": task.reproduction_error(config),
+            "goal_workspace": task.goal_workspace(config),
             "goal_m": demo.goal.tolist(),
             "goal_times": list(pipeline.GOAL_TIMES),
             "arm_length_m": demo.arm_length,
@@ -172,11 +181,29 @@ def summary_text(report: dict) -> str:
         f"imitation: reward {imitation['reward']:.3f}, tip distances "
         f"{_fmt_mm(imitation['distances_mm'])} mm"
     ]
+    reach = report["demonstration"].get("goal_workspace")
+    if reach is not None and any(reach["outside"]):
+        lines.insert(0, _outside_line(reach))
     n_runs = report["config"]["runs"]
     for name, result in report["methods"].items():
         lines.append(f"{name}: " + _method_line(result["summary"], n_runs))
     lines.append(_rollouts_line(report))
     return "\n".join(lines)
+
+
+def _outside_line(reach: dict) -> str:
+    """Which goals lie outside the feasible workspace, and by how much."""
+    parts = [
+        f"t = {t:g}: {_mm(d)} mm"
+        for t, d, out in zip(
+            pipeline.GOAL_TIMES, reach["distance_mm"], reach["outside"], strict=True
+        )
+        if out
+    ]
+    return (
+        "warning: goals outside the robot's pressure-feasible workspace (no policy reaches "
+        f"closer): {', '.join(parts)}"
+    )
 
 
 def _method_line(summary: dict, n_runs: int) -> str:

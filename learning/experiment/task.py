@@ -1,16 +1,17 @@
-"""The octopus-reaching task for a config: the robot's limits, the demonstration, its goal.
+"""The imitation task for a config: the robot's limits, the demonstration, its goal.
 
-The robot's limits come from ``stiffflop_sim.params`` (the one source of robot numbers); the
-numerical core (``learning.pipeline``) receives them as ``RobotLimits``.  The demonstration
-depends only on the config's DS-GMR settings and the robot, so it is built once per process
-and setting (``demonstration``), as is the 24-Gaussian reproduction figure.  Both are computed
-with one BLAS thread: a GMM fit whose reductions are split over another number of threads
-rounds differently, and the experiment's numbers must not depend on the machine.
+The robot's limits come from ``stiffflop_sim.params`` (the one source of robot numbers) for
+``config.n_modules`` identical modules; the numerical core (``learning.pipeline``) receives them
+as ``RobotLimits``.  The demonstration is ``config.demo`` (a built-in motion or the user's
+recording, ``ExperimentConfig.demo_recording``) scaled to ``config.robot_length``; it depends
+only on that, the module count and the DS-GMR settings, so it is built once per process and
+setting (``demonstration``), as is the 24-Gaussian reproduction figure and the goals' distance
+to the robot's workspace (``goal_workspace``).  The first two are computed with one BLAS thread:
+a GMM fit whose reductions are split over another number of threads rounds differently, and the
+experiment's numbers must not depend on the machine.
 """
 
 from __future__ import annotations
-
-import functools
 
 from threadpoolctl import threadpool_limits
 
@@ -19,7 +20,7 @@ from stiffflop_sim.params import DEFAULT, RobotParams
 
 from .config import ExperimentConfig
 
-__all__ = ["demonstration", "reproduction_error", "robot_limits"]
+__all__ = ["demonstration", "goal_workspace", "reproduction_error", "robot_limits"]
 
 
 def robot_limits(params: RobotParams = DEFAULT) -> pipeline.RobotLimits:
@@ -33,8 +34,15 @@ def robot_limits(params: RobotParams = DEFAULT) -> pipeline.RobotLimits:
     )
 
 
+def _robot(config: ExperimentConfig) -> pipeline.RobotLimits:
+    return robot_limits(DEFAULT.replace(n_modules=config.n_modules))
+
+
 def _demo_key(config: ExperimentConfig) -> tuple:
+    """What the demonstration depends on: a recording by its content (not its path)."""
     return (
+        config.demo_sha256 or config.demo,
+        config.n_modules,
         config.robot_length,
         config.n_components,
         config.dsgmr_kp,
@@ -43,33 +51,77 @@ def _demo_key(config: ExperimentConfig) -> tuple:
     )
 
 
-@functools.lru_cache(maxsize=4)
-def _demonstration(key: tuple, robot: pipeline.RobotLimits) -> pipeline.Demonstration:
-    robot_length, n_components, kp, channel_std, gmm_seed = key
-    with threadpool_limits(1):  # the same numbers whatever BLAS's default thread count
-        return pipeline.build_demonstration(
-            robot,
-            robot_length=robot_length,
-            n_components=n_components,
-            kp=kp,
-            channel_std=channel_std,
-            gmm_seed=gmm_seed,
-        )
+_CACHE_SIZE = 4  # settings kept per cache: a process rarely uses more
+_DEMOS: dict = {}
+_REPRODUCTION: dict = {}
+_WORKSPACE: dict = {}
+
+
+def _cached(cache: dict, key, compute):
+    """``cache[key]``, computed by ``compute()`` on a miss; the oldest entry goes beyond
+    ``_CACHE_SIZE``."""
+    if key not in cache:
+        if len(cache) >= _CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[key] = compute()
+    return cache[key]
 
 
 def demonstration(config: ExperimentConfig | None = None) -> pipeline.Demonstration:
-    """The encoded octopus demonstration for ``config`` (default settings if None)."""
+    """The encoded demonstration for ``config`` (default settings if None)."""
     config = ExperimentConfig() if config is None else config
-    return _demonstration(_demo_key(config), robot_limits())
 
+    def build():
+        with threadpool_limits(1):  # the same numbers whatever BLAS's default thread count
+            return pipeline.build_demonstration(
+                robot_limits(DEFAULT.replace(n_modules=config.n_modules)),
+                robot_length=config.robot_length,
+                n_components=config.n_components,
+                kp=config.dsgmr_kp,
+                channel_std=config.channel_std,
+                gmm_seed=config.gmm_seed,
+                raw=config.demo_recording(),
+            )
 
-@functools.lru_cache(maxsize=4)
-def _reproduction_error(key: tuple) -> dict:
-    with threadpool_limits(1):
-        return pipeline.reproduction_error(_demonstration(key, robot_limits()))
+    return _cached(_DEMOS, _demo_key(config), build)
 
 
 def reproduction_error(config: ExperimentConfig | None = None) -> dict:
     """``pipeline.reproduction_error`` of the demonstration (a copy; computed once)."""
     config = ExperimentConfig() if config is None else config
-    return dict(_reproduction_error(_demo_key(config)))
+
+    def compute():
+        with threadpool_limits(1):
+            return pipeline.reproduction_error(demonstration(config))
+
+    return dict(_cached(_REPRODUCTION, _demo_key(config), compute))
+
+
+def goal_workspace(config: ExperimentConfig | None = None) -> dict:
+    """How far each goal (t = 0.2, 0.5, 1) lies outside the robot's pressure-feasible static
+    workspace (``goals.goals_to_workspace``; 0 = reached): {"distance_mm" (3,),
+    "max_distance_mm", "outside" (3,) bools, "reached_below_mm"}.  Computed once per setting."""
+    config = ExperimentConfig() if config is None else config
+
+    def compute():
+        from stiffflop_sim import model, workspace
+        from stiffflop_sim.controller import CCController
+
+        from .goals import goals_to_workspace
+
+        # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
+        scene = model.load_model(config.model_path or model.SCENE_XML)
+        row = goals_to_workspace(
+            CCController(scene, feasibility="module"), demonstration(config).points
+        )
+        mm = 1e3 * row["distance_m"]
+        return {
+            "distance_mm": mm.tolist(),
+            "max_distance_mm": float(mm.max()),
+            "outside": [bool(d >= workspace.REACHED) for d in row["distance_m"]],
+            "reached_below_mm": 1e3 * workspace.REACHED,
+        }
+
+    key = (*_demo_key(config), config.model_path)
+    out = _cached(_WORKSPACE, key, compute)
+    return {k: (list(v) if isinstance(v, list) else v) for k, v in out.items()}
