@@ -17,14 +17,17 @@ this module measures, on the folder's evaluator (physics by default):
 
 "Best" is the rollout of the highest reward; tip distances are to g', in mm.
 
-Goal ridge.  A refined search keeps samples clustered within ~1 mm of the old goal, so g' lies
-many of their std outside them and the linear regression extrapolates.  The goal block gets a
-ridge of ``GOAL_RIDGE`` = 1 mm std (Sigma0_goal = (1 mm)^2 I).  Measured on kinematic rollouts
-(4 refined runs of 80 iterations x 8 goals, shifts of 5-20 mm along x and y, rotations of 10
-and 30 deg): the zero-rollout distance averaged 25.8 mm with no ridge (9 of 32 better than the
-imitation, 15.9 mm), 12.0 mm at 0.5 mm (30/32), 12.9 mm at 1 mm (32/32), 14.0 mm at 2 mm,
-14.8 mm at 5 mm; after 10 iterations 12.0 mm with no ridge, 8.7 mm at 1 mm, fresh at equal
-budget 15.3 mm.  Figures and commands: ``docs/new_goals.md``.
+Goal ridge.  A refined search's kept samples lie near the old goal (median 0.3-3.7 mm from it,
+std 0.06-1.3 mm per goal coordinate: 4 kinematic runs and one physics run of 80 iterations),
+so g' lies 10-100 of their std outside them and the linear regression extrapolates.  The
+goal block gets a ridge of ``GOAL_RIDGE`` = 1 mm std (Sigma0_goal = (1 mm)^2 I,
+``--goal-ridge-mm``), the smallest tried with which the zero-rollout policy beat the imitation
+for every goal.  Measured on kinematic rollouts (4 refined runs x 8 goals: shifts of 5, 10,
+20 mm along x and along y, rotations of 10 and 30 deg), mean tip distance of the zero-rollout
+policy: 25.8 mm with no ridge (9 of 32 closer than the imitation's 15.9 mm), 12.0 mm at 0.5 mm
+(30/32), 12.9 mm at 1 mm (32/32), 14.0 mm at 2 mm, 14.8 mm at 5 mm; after 10 iterations 11.7,
+9.3, 9.2, 10.5, 13.9 mm, against 15.2 mm for a fresh start at the same budget.
+Commands: ``docs/new_goals.md``.
 
 Outputs in ``--out``: report.json and goals/NNN.json (one per goal, written as it finishes;
 a rerun with ``--resume`` keeps those whose settings match and measures the rest).
@@ -161,11 +164,11 @@ def _summary(rollouts: list[Rollout]) -> dict:
     }
 
 
-def _one_goal(goal, source, demo, config, pool, imitation, iterations, seed) -> dict:
+def _one_goal(goal, source, demo, config, pool, imitation, iterations, seed, ridge) -> dict:
     """Both searches for one goal, in lockstep (their rollouts share the pool's batches)."""
     seed_cond, seed_fresh = seed.spawn(2)
     arms = {
-        "conditioned": ConditionedRWR(source, goal, config.delta, GOAL_RIDGE, seed_cond),
+        "conditioned": ConditionedRWR(source, goal, config.delta, ridge, seed_cond),
         "fresh": RWR(demo, config, seed_fresh, desired_goal=goal),
     }
     budget = config.n_initial + iterations  # both: the fresh search's usual budget
@@ -243,13 +246,15 @@ def measure_new_goals(
     seed: int = 0,
     workers: int = 1,
     evaluator: str | None = None,
+    goal_ridge: float = GOAL_RIDGE,
     resume: bool = False,
     force: bool = False,
     progress: bool = False,
 ) -> dict:
     """Measure every goal of ``goals_path`` from the refined RWR run ``run`` (default: the best
     run) of the experiment in ``source_dir``; writes ``out_dir``/report.json, returns it.
-    ``evaluator`` overrides the folder's ("physics" / "kinematic")."""
+    ``evaluator`` overrides the folder's ("physics" / "kinematic"); ``goal_ridge`` (m) is the
+    std of the goal-block ridge (module docstring)."""
     source_dir, out_dir = pathlib.Path(source_dir), pathlib.Path(out_dir)
     config = read_config(source_dir)
     if config is None:
@@ -262,6 +267,8 @@ def measure_new_goals(
         raise UserInputError(f"--workers {workers!r}; must be an integer >= 1")
     if run is not None and not (isinstance(run, int) and 0 <= run < config.runs):
         raise UserInputError(f"--run {run!r}; allowed: 0 .. {config.runs - 1} ({source_dir})")
+    if not (np.isfinite(goal_ridge) and goal_ridge >= 0.0):
+        raise UserInputError(f"--goal-ridge-mm {1e3 * goal_ridge!r}; must be finite and >= 0")
     if evaluator is not None:
         config = config.replace(evaluator=evaluator)  # checked by ExperimentConfig
     names, goals = read_goals(goals_path, max_reach())
@@ -274,7 +281,7 @@ def measure_new_goals(
         "source_samples": source.n_samples,
         "iterations": iterations,
         "seed": seed,
-        "goal_ridge_m": GOAL_RIDGE,
+        "goal_ridge_m": goal_ridge,
         "config": config.to_json(),
     }
     demo = task.demonstration(config)
@@ -292,7 +299,9 @@ def measure_new_goals(
                 if {k: stored.get(k) for k in key} == key:
                     rows.append(stored)
                     continue
-            row = key | _one_goal(goal, source, demo, config, pool, imitation, iterations, seeds[i])
+            row = key | _one_goal(
+                goal, source, demo, config, pool, imitation, iterations, seeds[i], goal_ridge
+            )
             atomic_write_json(path, row)
             rows.append(row)
             if progress:
@@ -380,6 +389,12 @@ def add_arguments(parser):
         default=None,
         help="rollouts (default: the folder's)",
     )
+    parser.add_argument(
+        "--goal-ridge-mm",
+        type=float,
+        default=1e3 * GOAL_RIDGE,
+        help=f"std of the goal-block ridge, mm (default: {1e3 * GOAL_RIDGE:g})",
+    )
     parser.add_argument("--resume", action="store_true", help="keep the finished goals in --out")
     parser.add_argument("--force", action="store_true", help="start --out afresh")
     parser.add_argument("--quiet", dest="progress", action="store_false", help="no line per goal")
@@ -407,6 +422,7 @@ def main(args) -> int:
         seed=args.seed,
         workers=args.workers,
         evaluator=args.evaluator,
+        goal_ridge=1e-3 * args.goal_ridge_mm,
         resume=args.resume,
         force=args.force,
         progress=args.progress,
@@ -418,3 +434,16 @@ def main(args) -> int:
         )
     )
     return 0
+
+
+if __name__ == "__main__":  # python -m learning.experiment.<this module>, until the CLI has it
+    import argparse
+    import sys
+
+    from stiffflop_sim.errors import UserInputError as _Refused
+
+    _parser = add_arguments(argparse.ArgumentParser(description=__doc__.splitlines()[0]))
+    try:
+        sys.exit(main(_parser.parse_args()))
+    except _Refused as _error:
+        sys.exit(f"error: {_error}")

@@ -18,7 +18,8 @@ Measured, per schedule and disturbance, on the movement's record (time 0 to 2 s)
 ``tip_error``: |tip - tip_target| (the target tip by CC kinematics of the commanded
 modules), RMS and max over the movement and over the disturbance's window (its start to 0.3 s
 after its end); ``deflection``: |tip - tip of the same schedule without the load|, max;
-and, undisturbed, the tip distances to the octopus goal at t = 0.2, 0.5, 1.
+and, undisturbed, the tip distances to the octopus goal at t = 0.2, 0.5, 1 and the fraction
+of steps with a chamber command at its bound (a jammed module that must move saturates them).
 """
 
 from __future__ import annotations
@@ -133,6 +134,11 @@ def measure_variability(
         calm = _run(model, controller, config, times, cc, stiffness, None)
         tips = np.stack([np.interp(times, calm.time, calm.tip[:, i]) for i in range(3)], -1)
         row = {"undisturbed": _errors(calm, (0.0, config.motion_duration))}
+        row["undisturbed"]["chamber_at_limit_fraction"] = _at_limit(model, controller, calm)
+        error = 1e3 * np.linalg.norm(calm.tip - calm.tip_target, axis=-1)
+        row["undisturbed"]["tip_error_mm_every_0.2_s"] = [
+            float(np.interp(at, calm.time, error)) for at in np.arange(0.0, 2.01, 0.2)
+        ]
         row["undisturbed"]["goal_distances_mm"] = _goal_distances(demo, tips)
         for label_d, (start, end) in DISTURBANCES.items():
             pushed = _run(
@@ -164,6 +170,14 @@ def measure_variability(
     out_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out_dir / "report.json", report)
     return report
+
+
+def _at_limit(model, controller, record) -> float:
+    """Fraction of recorded steps with a chamber command at its range's bound (within 1 Pa)."""
+    chambers = controller.layout.actuators.ravel()
+    low, high = model.actuator_ctrlrange[chambers].T
+    ctrl = record.ctrl[:, chambers]
+    return float(np.mean(np.any((ctrl <= low + 1.0) | (ctrl >= high - 1.0), axis=1)))
 
 
 def _goal_distances(demo, tips: np.ndarray) -> list[float]:
@@ -203,3 +217,16 @@ def main(args) -> int:
         cells += [f"{k} {v['window_rms_mm']:.2f}" for k, v in row.items() if k != "undisturbed"]
         print(f"{name}: tip error RMS (mm) " + ", ".join(cells))
     return 0
+
+
+if __name__ == "__main__":  # python -m learning.experiment.<this module>, until the CLI has it
+    import argparse
+    import sys
+
+    from stiffflop_sim.errors import UserInputError as _Refused
+
+    _parser = add_arguments(argparse.ArgumentParser(description=__doc__.splitlines()[0]))
+    try:
+        sys.exit(main(_parser.parse_args()))
+    except _Refused as _error:
+        sys.exit(f"error: {_error}")
