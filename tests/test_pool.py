@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import signal
@@ -16,6 +17,7 @@ from learning.experiment import task
 from learning.experiment.config import ExperimentConfig
 from learning.experiment.evaluators import KinematicEvaluator
 from learning.experiment.pool import RolloutPool, WorkersKeepDying
+from learning.experiment.report import numbers
 from learning.experiment.runner import reproduce
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -117,3 +119,44 @@ def test_resume_after_ctrl_c_gives_the_numbers_of_an_uninterrupted_run(tmp_path)
     fresh = reproduce(tmp_path / "fresh", config, **options)
     for name in ("methods", "imitation", "best"):
         assert resumed[name] == fresh[name]
+
+
+class _StopsAfter(RolloutPool):
+    """A pool that raises KeyboardInterrupt, as the runner's signal handler does, once
+    ``limit`` rollouts have come back."""
+
+    limit = 0
+
+    def next_done(self):
+        if self.limit <= 0:
+            raise KeyboardInterrupt
+        type(self).limit -= 1
+        return super().next_done()
+
+
+@pytest.mark.parametrize("limit", [25, 45, 52])  # in run 1's initial batch, in the iterations
+def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
+    tmp_path, monkeypatch, limit
+):
+    from learning.experiment import schedule
+
+    config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12)
+    options = {"workers": 1, "video": False, "progress": False}
+    fresh = reproduce(tmp_path / "fresh", config, **options)
+    monkeypatch.setattr(schedule, "CHECKPOINT_EVERY_S", 3600.0)  # only the last flush writes
+    monkeypatch.setattr(_StopsAfter, "limit", limit)
+    monkeypatch.setattr(
+        schedule,
+        "RolloutPool",
+        lambda decoder, evaluator, workers, **kw: _StopsAfter(decoder, evaluator, workers, **kw),
+    )
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path / "run", config, **options)
+    monkeypatch.undo()
+    on_disk = [
+        len(json.loads(p.read_text())["history"]["rewards"])
+        for p in sorted((tmp_path / "run" / "checkpoints").glob("rwr_run*.json"))
+    ]
+    assert 0 < sum(on_disk) < 2 * config.budget  # the run stopped midway, its state written
+    resumed = reproduce(tmp_path / "run", config, resume=True, **options)
+    assert numbers(resumed) == numbers(fresh)

@@ -25,7 +25,7 @@ from learning.experiment.runner import reproduce
 ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-KINEMATIC = ExperimentConfig(runs=3, iterations=3, evaluator="kinematic", method="both")
+KINEMATIC = ExperimentConfig(runs=2, iterations=3, evaluator="kinematic", method="both")
 # physics with a short horizon: 2 runs x (1 + 2 initial + 1 iteration) rollouts
 PHYSICS = ExperimentConfig(runs=2, iterations=1, n_initial=3, motion_duration=0.4, settle=0.1)
 
@@ -114,12 +114,12 @@ def test_without_ray_installed_the_error_says_how_to_install_it(tmp_path):
     assert "needs the ray package" in lines[0] and "pip install" in lines[0]
 
 
-LONG = ExperimentConfig(runs=2, iterations=400, evaluator="kinematic")
+LONG = ExperimentConfig(runs=2, iterations=200, evaluator="kinematic")
 
 
 def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(local_ray, tmp_path):
     out = tmp_path / "run"
-    options = ["--evaluator", "kinematic", "--runs", "2", "--iterations", "400", "--no-video"]
+    options = ["--evaluator", "kinematic", "--runs", "2", "--iterations", "200", "--no-video"]
     process = _cli(
         "--out", str(out), *options, "--backend", "ray", "--address", local_ray,
         start_new_session=True,  # its own process group, as a terminal's foreground job
@@ -129,7 +129,8 @@ def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(lo
         assert process.poll() is None, process.communicate()
         assert time.monotonic() < deadline, "no checkpoint within 120 s"
         time.sleep(0.1)
-    time.sleep(1.0)  # well into the iterations
+    # both initial batches are on disk: 360 rollouts to go, seconds of work
+    assert process.poll() is None, "the run ended before it could be interrupted"
     os.killpg(process.pid, signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
