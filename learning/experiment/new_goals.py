@@ -43,6 +43,7 @@ import numpy as np
 from learning.rwr import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.params import DEFAULT
 
 from . import task
 from .config import ExperimentConfig, read_config, read_json
@@ -132,9 +133,9 @@ def read_goals(path, max_reach: float) -> tuple[list[str], np.ndarray]:
     return names, goals
 
 
-def max_reach() -> float:
+def max_reach(n_modules: int) -> float:
     """The fully elongated arm's length, m: K L0 (1 + max elongation) from params."""
-    robot = task.robot_limits()
+    robot = task.robot_limits(DEFAULT.replace(n_modules=n_modules))
     return robot.n_modules * robot.rest_length * (1.0 + robot.max_elongation)
 
 
@@ -271,7 +272,7 @@ def measure_new_goals(
         raise UserInputError(f"--goal-ridge-mm {1e3 * goal_ridge!r}; must be finite and >= 0")
     if evaluator is not None:
         config = config.replace(evaluator=evaluator)  # checked by ExperimentConfig
-    names, goals = read_goals(goals_path, max_reach())
+    names, goals = read_goals(goals_path, max_reach(config.n_modules))
     run = _best_run(source_dir, config) if run is None else run
     source = load_rwr_search(source_dir, run)
     _prepare(out_dir, resume, force)
@@ -436,14 +437,18 @@ def main(args) -> int:
     return 0
 
 
-if __name__ == "__main__":  # python -m learning.experiment.<this module>, until the CLI has it
+def run_as_script(add, run, doc: str) -> None:
+    """``python -m`` entry of an experiment module: parse, run, refusals on one line, exit."""
     import argparse
     import sys
 
-    from stiffflop_sim.errors import UserInputError as _Refused
-
-    _parser = add_arguments(argparse.ArgumentParser(description=__doc__.splitlines()[0]))
+    parser = add(argparse.ArgumentParser(description=doc.splitlines()[0]))
     try:
-        sys.exit(main(_parser.parse_args()))
-    except _Refused as _error:
-        sys.exit(f"error: {_error}")
+        sys.exit(run(parser.parse_args()))
+    except UserInputError as error:  # as ``stiffflop_sim.cli`` does: one line, exit 2
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":  # python -m learning.experiment.new_goals, until the CLI has it
+    run_as_script(add_arguments, main, __doc__)

@@ -35,6 +35,7 @@ from stiffflop_sim.errors import UserInputError
 
 from . import task
 from .config import ExperimentConfig, read_config
+from .evaluators import PhysicsEvaluator
 
 __all__ = [
     "DISTURBANCES",
@@ -105,7 +106,6 @@ def measure_variability(
 ) -> dict:
     """Play the three schedules under every disturbance; writes out_dir/report.json (15
     rollouts: cheap, so not resumable; an existing report is kept unless ``overwrite``)."""
-    from stiffflop_sim import model as model_module
     from stiffflop_sim.controller import CCController
     from stiffflop_sim.params import DEFAULT
 
@@ -125,7 +125,7 @@ def measure_variability(
 
         policy, label = load_rwr_search(source, 0).best[0], f"best policy of RWR run 0 of {source}"
     cc = demo.decoder.cc(policy)
-    model = model_module.load_model(config.model_path or model_module.SCENE_XML)
+    model = PhysicsEvaluator(demo.goal, config).model  # the experiment's model and timestep
     controller = CCController(model, feasibility=config.feasibility)
     times = config.motion_duration * demo.t
     plans, variance = schedules(demo, cc.shape[1], DEFAULT.jamming.k_max)
@@ -219,14 +219,7 @@ def main(args) -> int:
     return 0
 
 
-if __name__ == "__main__":  # python -m learning.experiment.<this module>, until the CLI has it
-    import argparse
-    import sys
+if __name__ == "__main__":  # python -m learning.experiment.variability, until the CLI has it
+    from .new_goals import run_as_script
 
-    from stiffflop_sim.errors import UserInputError as _Refused
-
-    _parser = add_arguments(argparse.ArgumentParser(description=__doc__.splitlines()[0]))
-    try:
-        sys.exit(main(_parser.parse_args()))
-    except _Refused as _error:
-        sys.exit(f"error: {_error}")
+    run_as_script(add_arguments, main, __doc__)
