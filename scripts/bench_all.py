@@ -2,7 +2,9 @@
 
 The machine is shared and noisy, so each figure is a ratio to a baseline timed in the same
 process, right before and right after it (bare ``mj_step`` over the same number of steps), and
-the two baseline timings are kept beside it:
+the two baseline timings are kept beside it.  Beside each wall-time efficiency, where it can
+be had, is the same ratio in this process's CPU time (``*_cpu``): on a machine shared with
+other jobs, less disturbed by them.
 
 - ``bare_mj_step``: steps/s of ``mj_step(model, data, nstep)`` on the default scene;
 - ``controlled``: ``stiffflop_sim.bench.run_benchmark`` (the controlled loop and the whole
@@ -57,17 +59,23 @@ def bare_seconds(model: mujoco.MjModel, n_steps: int) -> float:
 def _bracketed(model, n_steps: int, work) -> dict:
     """Time ``work()`` between two bare ``mj_step`` timings of ``n_steps``; the efficiency is
     their mean over the work's wall time."""
+    before_cpu = time.process_time()
     before = bare_seconds(model, n_steps)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     result = work()
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    after_cpu = time.process_time()
     after = bare_seconds(model, n_steps)
+    bare_cpu = 0.5 * (start_cpu - before_cpu + time.process_time() - after_cpu)
     bare = 0.5 * (before + after)
     return {
         "wall_time_s": wall,
         "bare_mj_step_s_before": before,
         "bare_mj_step_s_after": after,
         "efficiency": bare / wall,
+        # CPU time of this process alone: on a shared machine, less disturbed by the others
+        "cpu_time_s": cpu,
+        "efficiency_cpu": bare_cpu / cpu,
         "result": result,
     }
 
@@ -105,12 +113,16 @@ def search_efficiency(config: ExperimentConfig, model) -> dict:
     task.demonstration(config)  # built once per process, as in any long-lived session
     per_rollout = steps_per_rollout(config, model)
     n_expected = config.budget * per_rollout
+    cpu = time.process_time()
     before = bare_seconds(model, n_expected) / n_expected
+    before_cpu = (time.process_time() - cpu) / n_expected
     with tempfile.TemporaryDirectory() as out:
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         summary = runner.reproduce(out, config, workers=1, force=True, video=False, progress=False)
-        total_wall = time.perf_counter() - started
+        total_wall, total_cpu = time.perf_counter() - started, time.process_time() - cpu
+    cpu = time.process_time()
     after = bare_seconds(model, n_expected) / n_expected
+    after_cpu = (time.process_time() - cpu) / n_expected
     timing = summary["timing"][config.methods[0]]
     n_steps = int(timing["rollouts"]) * per_rollout
     bare = 0.5 * (before + after) * n_steps
@@ -124,6 +136,8 @@ def search_efficiency(config: ExperimentConfig, model) -> dict:
         "bare_mj_step_s_per_step_after": after,
         "efficiency": bare / timing["wall_time_s"],
         "efficiency_whole_command": bare / total_wall,
+        "reproduce_cpu_time_s": total_cpu,
+        "efficiency_whole_command_cpu": 0.5 * (before_cpu + after_cpu) * n_steps / total_cpu,
     }
 
 
