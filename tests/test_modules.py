@@ -135,3 +135,20 @@ def test_a_physics_rollout_runs_on_three_modules_from_rest_at_its_first_target(
 def test_the_default_controller_tracks_the_three_module_imitation_within_1_mm(physics_imitation):
     record = physics_imitation.record
     assert np.max(np.linalg.norm(record.tip - record.tip_target, axis=1)) < 1e-3
+
+
+def test_model_check_passes_for_the_committed_folders_and_names_a_stale_file(
+    tmp_path, monkeypatch, capsys
+):
+    assert cli.main(["model", "--modules", "3", "--check"]) == 0
+    assert "models/stiffflop_k3 is current" in capsys.readouterr().out
+    # a copy of the folder with one file edited is stale, and the message says what to run
+    stale = tmp_path / "stiffflop_k3"
+    stale.mkdir()
+    for path in resources.model_dir(3).iterdir():
+        (stale / path.name).write_bytes(path.read_bytes())
+    (stale / "scene.xml").write_text((stale / "scene.xml").read_text().replace("0.45", "0.46"))
+    monkeypatch.setattr(resources, "_models_root", lambda: tmp_path)
+    assert cli.main(["model", "--modules", "3", "--check"]) == 2
+    err = capsys.readouterr().err
+    assert "scene.xml out of date" in err and "stiffflop model --modules 3" in err
