@@ -165,6 +165,7 @@ def test_goal_variants_are_the_shifts_and_rotations_asked_for():
         (np.zeros((2, 6)), r"shape \(2, 6\); allowed: \(n, 9\)"),
         (np.array([[np.nan] * 9, [0.0] * 9]), r"goals \[0\] are not finite"),
         (np.full((1, 9), 50.0), "from the base; allowed: at most"),  # mm, not m
+        (np.array(["a"] * 9), "'goals' is not numeric"),
     ],
 )
 def test_bad_goals_files_are_refused_in_one_line(tmp_path, goals, message):

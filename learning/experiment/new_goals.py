@@ -105,12 +105,16 @@ def read_goals(path, max_reach: float) -> tuple[list[str], np.ndarray]:
     path = pathlib.Path(path)
     try:
         with np.load(path, allow_pickle=False) as data:
-            if "goals" not in data:
-                raise UserInputError(f"--goals {path} has no array 'goals' (has {data.files})")
-            goals = np.array(data["goals"], dtype=float)
-            names = [str(n) for n in data["names"]] if "names" in data else None
+            arrays = {key: np.array(data[key]) for key in data.files}
     except (OSError, ValueError) as error:
         raise UserInputError(f"--goals {path} is not a readable .npz ({error})") from error
+    if "goals" not in arrays:
+        raise UserInputError(f"--goals {path} has no array 'goals' (has {sorted(arrays)})")
+    try:
+        goals = arrays["goals"].astype(float)
+    except (TypeError, ValueError) as error:
+        raise UserInputError(f"--goals {path}: 'goals' is not numeric ({error})") from error
+    names = [str(n) for n in np.ravel(arrays["names"])] if "names" in arrays else None
     if goals.ndim == 1 and goals.size == 9:
         goals = goals[None]
     if goals.ndim != 2 or goals.shape[1] != 9 or goals.shape[0] == 0:
