@@ -23,8 +23,10 @@ CORE_MODULES = (
     "learning.octopus",
     "learning.pipeline",
     "learning.policy",
+    "learning.primitives",
     "learning.retarget",
     "learning.rwr",
+    "learning.stiffness",
     "learning.surfaces",
 )
 COMMAND_LINE = "cli.py"  # stiffflop_sim's one module allowed to import learning
