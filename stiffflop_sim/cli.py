@@ -1,10 +1,11 @@
-"""``stiffflop`` command line: simulate, render, bench, calibrate, tip-errors, reproduce, model.
+"""``stiffflop`` command line: simulate, render, bench, calibrate, tip-errors, model, and the
+learning commands reproduce, primitives, new-goals, variability.
 
 Two errors end with one line on stderr and a non-zero exit: ``UserInputError`` (bad file,
 shape, value or option, an infeasible target in ``--strict``), exit 2, and
 ``SimulationUnstableError``, exit 3 (its partial record is still written).  Anything else is
 an internal error and keeps its traceback.  This module is the one place where the simulator
-and the learning package meet: ``reproduce`` dispatches to ``learning.experiment``.
+and the learning package meet: the learning commands dispatch to ``learning.experiment``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,26 @@ from .errors import SimulationUnstableError, UserInputError
 __all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
+# the commands of learning.experiment: name -> (module with add_arguments and main, help)
+LEARNING_COMMANDS = {
+    "reproduce": (
+        "learning.experiment.cli",
+        "the paper's experiment: imitation + RWR on physics",
+    ),
+    "primitives": (
+        "learning.experiment.primitives",
+        "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
+    ),
+    "new-goals": (
+        "learning.experiment.new_goals",
+        "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
+    ),
+    "variability": (
+        "learning.experiment.variability",
+        "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
+        "under a tip load",
+    ),
+}
 
 
 def _positive(kind):
@@ -184,18 +205,20 @@ def _build_parser() -> argparse.ArgumentParser:
         help="print the model's physical parameters as JSON, each with its unit and source",
     )
 
-    from learning.experiment.cli import add_arguments
+    import importlib
 
-    rep = _subparser(sub, "reproduce", "the paper's experiment: imitation + RWR on physics")
-    add_arguments(rep)
+    for name, (module, help_text) in LEARNING_COMMANDS.items():
+        importlib.import_module(module).add_arguments(_subparser(sub, name, help_text))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
-    if args.command == "reproduce":
-        from learning.experiment.cli import main as handler
+    if args.command in LEARNING_COMMANDS:
+        import importlib
+
+        handler = importlib.import_module(LEARNING_COMMANDS[args.command][0]).main
     else:
         handler = HANDLERS[args.command]
     try:
