@@ -8,9 +8,11 @@ Ray.
 
 Each worker builds its evaluator once (model, controller) in the pool's initializer.  Rollouts
 are deterministic (the controller is reset per run) and nothing random runs in the workers, so
-results are identical for any number of workers.  A worker sends back the slim ``Rollout``
-unless ``keep_records`` (a physics ``RunRecord`` is about 4 MB pickled: the experiment
-re-simulates the one rollout whose record it needs instead of shipping every one).
+results are identical for any number of workers.  Unless ``keep_records``, rollouts are
+simulated without a ``RunRecord`` (``evaluator.with_records(False)``: the physics runs in C
+between control updates, and a slim ``Rollout`` of ~10 kB travels back instead of ~4 MB; the
+numbers are the same to the bit): the experiment re-simulates the one rollout whose record it
+needs.
 
 What a long run on a shared machine needs from a pool:
 
@@ -58,16 +60,15 @@ def keep_dying_message(what: str = "rollout workers") -> str:
 _WORKER: dict = {}
 
 
-def _init_worker(decoder, evaluator, keep_records: bool) -> None:
+def _init_worker(decoder, evaluator) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     threadpool_limits(1)  # see ``RolloutPool``
     evaluator.setup()
-    _WORKER.update(decoder=decoder, evaluator=evaluator, keep_records=keep_records)
+    _WORKER.update(decoder=decoder, evaluator=evaluator)
 
 
 def _work(theta: np.ndarray) -> Rollout:
-    rollout = evaluate_policy(theta, _WORKER["decoder"], _WORKER["evaluator"])
-    return rollout if _WORKER["keep_records"] else rollout.without_record()
+    return evaluate_policy(theta, _WORKER["decoder"], _WORKER["evaluator"])
 
 
 class RolloutPool:
@@ -76,7 +77,7 @@ class RolloutPool:
     Use as a context manager.  ``submit(key, policy)`` queues a rollout; ``next_done()``
     returns ``(key, rollout)`` of a finished one (the earliest submitted among those finished);
     ``pending`` counts those not yet returned.  ``map(policies)`` returns rollouts in order.
-    ``keep_records=False`` drops each physics rollout's ``RunRecord`` in the worker.
+    ``keep_records=False`` simulates without physics records (module docstring).
 
     Inside the pool (and in every worker) BLAS runs one thread (``threadpoolctl``): the
     rollouts' matrices are tiny, so threads only add overhead and, with rollouts already one
@@ -91,8 +92,8 @@ class RolloutPool:
     def __init__(self, decoder, evaluator, workers: int = 1, *, keep_records: bool = True):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers={workers!r}; must be an integer >= 1")
-        self.decoder, self.evaluator, self.workers = decoder, evaluator, workers
-        self.keep_records = keep_records
+        self.decoder, self.workers = decoder, workers
+        self.evaluator = evaluator.with_records(keep_records)
         self.restarts = 0  # broken pools replaced so far (for the record)
         self._executor = None
         self._queue: collections.OrderedDict = collections.OrderedDict()  # seq -> (key, policy)
@@ -115,7 +116,7 @@ class RolloutPool:
                 self.workers,
                 mp_context=multiprocessing.get_context("spawn"),  # no forked MuJoCo/GL state
                 initializer=_init_worker,
-                initargs=(self.decoder, self.evaluator, self.keep_records),
+                initargs=(self.decoder, self.evaluator),
             )
         return self._executor
 
@@ -169,8 +170,7 @@ class RolloutPool:
             raise RuntimeError("next_done() with no rollout pending")
         if self.workers == 1:  # the evaluator sets itself up on first use
             seq, (key, policy) = self._queue.popitem(last=False)
-            rollout = evaluate_policy(policy, self.decoder, self.evaluator)
-            return key, rollout if self.keep_records else rollout.without_record()
+            return key, evaluate_policy(policy, self.decoder, self.evaluator)
         try:
             return self._next_from_pool()
         except BaseException:

@@ -112,24 +112,23 @@ class RaySession:
             self.ray.shutdown()
 
 
-_CONTEXTS: dict = {}  # in each Ray worker: object id -> (decoder, evaluator, keep_records)
+_CONTEXTS: dict = {}  # in each Ray worker: object id -> (decoder, evaluator)
 
 
 def _rollout(context: list, policy: np.ndarray) -> Rollout:
-    """One rollout in a Ray worker; ``context`` = [ObjectRef of (decoder, evaluator, keep)],
-    in a list so that Ray passes the reference and the worker fetches it once."""
+    """One rollout in a Ray worker; ``context`` = [ObjectRef of (decoder, evaluator)], in a
+    list so that Ray passes the reference and the worker fetches it once."""
     import ray
 
     key = context[0].hex()
     if key not in _CONTEXTS:
         threadpool_limits(1)  # as in ``RolloutPool``'s workers: same numbers, no contention
-        decoder, evaluator, keep_records = ray.get(context[0])
+        decoder, evaluator = ray.get(context[0])
         evaluator.setup()
         _CONTEXTS.clear()  # one experiment at a time per worker process
-        _CONTEXTS[key] = (decoder, evaluator, keep_records)
-    decoder, evaluator, keep_records = _CONTEXTS[key]
-    rollout = evaluate_policy(policy, decoder, evaluator)
-    return rollout if keep_records else rollout.without_record()
+        _CONTEXTS[key] = (decoder, evaluator)
+    decoder, evaluator = _CONTEXTS[key]
+    return evaluate_policy(policy, decoder, evaluator)
 
 
 class RayPool:
@@ -141,7 +140,7 @@ class RayPool:
         self.ray = ray = session.ray
         self.workers = session.cpus
         self.restarts = 0  # Ray re-runs lost rollouts itself; not counted here
-        self._context = [ray.put((decoder, evaluator, keep_records))]
+        self._context = [ray.put((decoder, evaluator.with_records(keep_records)))]
         self._task = ray.remote(num_cpus=1, max_retries=MAX_RESTARTS)(_rollout)
         self._refs: dict = {}  # ObjectRef -> key
 

@@ -183,10 +183,10 @@ def _copy_history(history: History) -> History:
 
 
 def make_pool(backend, session, demo, evaluator, workers: int):
-    """The rollout pool of ``backend``: with one process, rollouts keep their records (nothing
-    is shipped); workers send back slim rollouts (``pool`` module docstring)."""
+    """The rollout pool of ``backend``; its rollouts carry no physics record (the faster
+    path, same numbers: ``pool`` module docstring)."""
     if backend == "ray":
         from .ray_backend import RayPool
 
-        return RayPool(demo.decoder, evaluator, session)
-    return RolloutPool(demo.decoder, evaluator, workers, keep_records=workers == 1)
+        return RayPool(demo.decoder, evaluator, session, keep_records=False)
+    return RolloutPool(demo.decoder, evaluator, workers, keep_records=False)
