@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         choices=BACKENDS,
         default="process",
         help="where rollouts run: worker processes, or Ray tasks (needs the ray extra; "
-        "default: process)",
+        "default: %(default)s)",
     )
     parser.add_argument(
         "--address",
