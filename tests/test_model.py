@@ -147,16 +147,20 @@ def test_every_package_and_model_file_is_in_the_wheel_configuration():
         ".".join(init.parent.relative_to(root).parts)
         for top in ("stiffflop_sim", "learning")
         for init in (root / top).rglob("__init__.py")
-    } | {"stiffflop_sim._models", "stiffflop_sim._models.stiffflop"}
+    } | {"stiffflop_sim._models"}
+    model_folders = sorted(path for path in (root / "models").glob("stiffflop*") if path.is_dir())
+    found |= {f"stiffflop_sim._models.{folder.name}" for folder in model_folders}
     listed = set(config["packages"])
     assert not found - listed, f"add to [tool.setuptools] packages: {sorted(found - listed)}"
     assert not listed - found, f"no such package: {sorted(listed - found)}"
     assert config["package-dir"] == {"stiffflop_sim._models": "models"}
-    shipped = set(config["package-data"]["stiffflop_sim._models.stiffflop"])
-    on_disk = {path.name for path in MODEL_DIR.iterdir() if path.is_file()}
-    assert shipped == on_disk, (
-        f"package-data lists {sorted(shipped)}; the folder has {sorted(on_disk)}"
-    )
+    assert {folder.name for folder in model_folders} >= {"stiffflop", "stiffflop_k3"}
+    for folder in model_folders:
+        shipped = set(config["package-data"][f"stiffflop_sim._models.{folder.name}"])
+        on_disk = {path.name for path in folder.iterdir() if path.is_file()}
+        assert shipped == on_disk, (
+            f"{folder.name}: package-data lists {sorted(shipped)}; the folder has {sorted(on_disk)}"
+        )
 
 
 def test_committed_scene_loads_with_plain_mujoco(scene):

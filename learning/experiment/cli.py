@@ -67,6 +67,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=_DEFAULT.feasibility,
         help="how the controller moves infeasible targets (default: tip)",
     )
+    parser.add_argument(
+        "--demo",
+        default=_DEFAULT.demo,
+        help="the demonstration: a built-in motion (octopus) or a .npz/.csv arm recording "
+        "(learning.octopus.load_recording: 'points' (T, N, 3) in m, or frame,index,x,y,z rows)",
+    )
+    parser.add_argument(
+        "--modules",
+        type=int,
+        default=_DEFAULT.n_modules,
+        help="modules of the arm; K other than 2 uses models/stiffflop_kK "
+        "('stiffflop model --modules K' makes it)",
+    )
     parser.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
     parser.add_argument(
         "--force",
@@ -89,6 +102,8 @@ def main(args: argparse.Namespace) -> int:
     from .runner import ExperimentInterrupted, reproduce
 
     config = ExperimentConfig(
+        demo=args.demo,
+        n_modules=args.modules,
         runs=args.runs,
         iterations=args.iterations,
         seed=args.seed,
