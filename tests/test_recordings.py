@@ -5,6 +5,7 @@ anything is written; config.json records the file and its hash, and a resume ref
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -133,6 +134,28 @@ def test_a_bad_recording_is_one_line_before_anything_is_written(tmp_path, make, 
     with pytest.raises(UserInputError, match=message) as refused:
         run(out, ExperimentConfig(demo=str(path), **SHORT))
     assert "\n" not in str(refused.value) and str(path) in str(refused.value)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: octopus.generate_reach(n_frames=5), "at least 8"),
+        (_hairpin, "folds back on itself"),
+        (lambda: _nan(octopus.generate_reach()), "not finite"),
+        (lambda: np.zeros((20, 20, 3)), "zero length"),
+    ],
+    ids=["few-frames", "folds-back", "nan", "zero-length"],
+)
+def test_the_command_line_refuses_a_bad_recording_with_exit_2(tmp_path, capsys, make, message):
+    from stiffflop_sim import cli
+
+    path = tmp_path / "bad.npz"
+    np.savez(path, points=make())
+    out = tmp_path / "out"
+    code = cli.main(["reproduce", "--out", str(out), "--demo", str(path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and re.search(message, err) and err.count("\n") == 1, err
     assert not out.exists()
 
 
