@@ -159,6 +159,8 @@ class CCController:
         tau_p = model.actuator_dynprm[self.layout.actuators, 0]  # (K, 3) s
         self._lag = np.where(tau_p > 0, np.exp(-self.control_period / np.maximum(tau_p, 1e-300)), 0)
         self.pneumatic_lag = bool((tau_p > 0).any()) and gains.lag_compensation
+        self._lag_flat, self._lag_gain = self._lag.ravel(), (1.0 - self._lag).ravel()
+        self._readout = None  # robot.Readout of the MjData that update last saw
         self._trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
         self._trim_flat = np.tile(self._trim, self.layout.n_modules)
         self._p_max = np.broadcast_to(self.map.max_pressure, (self.layout.n_modules, 3)).ravel()
@@ -241,6 +243,9 @@ class CCController:
         self.z_int = np.zeros((k, 3))
         self.z_tip = np.zeros((k, 3))
         self.rate_f = np.zeros((k, 3))
+        # the flat views update works on
+        self._z_int_flat, self._z_tip_flat = self.z_int.reshape(-1), self.z_tip.reshape(-1)
+        self._rate_f_flat = self.rate_f.reshape(-1)
         self.saturated_updates = 0
         self.jamming.reset()
 
@@ -248,34 +253,35 @@ class CCController:
         """The valve commands (K, 3) Pa at control instant ``n`` (clamped to the last one),
         written into ``data.ctrl`` with the jamming inputs; returns the commands.
 
-        It runs at every control instant, so it works on flat (3K,) views of the (K, 3) states
-        and the reference's block-diagonal matrices: a few matrix-vector products."""
+        It runs at every control instant, so it works on flat (3K,) views of the (K, 3) states,
+        the reference's block-diagonal matrices and ``data``'s arrays fetched once per run
+        (``robot.Readout``): a few matrix-vector products."""
         n = min(n, ref.times.size - 1)
         g = self.gains
         dt = self.control_period
-        layout = self.layout
-        ratio, p_jam = self.jamming.update(data, ref.stiffness[n], ref.p_elastic[n])
-        z_tip, z_int, rate_f = (
-            self.z_tip.reshape(-1),
-            self.z_int.reshape(-1),
-            self.rate_f.reshape(-1),
-        )
-        tip_err = ref.tip[n] - layout.tip_position(data)
-        err = ref.bending[n].reshape(-1) + z_tip - layout.bending_states(data).reshape(-1)
+        read = self._readout
+        if read is None or read.data is not data:
+            read = self._readout = self.layout.readout(data)
+        jam = self.jamming
+        ratio, p_jam = jam.update(data, ref.stiffness[n], ref.p_elastic[n])
+        z_tip, z_int, rate_f = self._z_tip_flat, self._z_int_flat, self._rate_f_flat
+        tip_err = ref.tip[n] - read.tip()
+        err = ref.bending_flat[n] + z_tip - read.bending()
         # first-order low-pass on the measured rate: keeps the D term off the chain's
         # fast internal modes, which a 200 Hz zero-order hold would otherwise excite
-        rate_f += self._blend * (layout.bending_rates(data).reshape(-1) - rate_f)
-        feedback = g.kp * err + g.kd * (ref.rate[n].reshape(-1) - rate_f)
-        locked = self.jamming.locked
-        if (ratio != 1.0).any():  # a jammed module is k(v) times stiffer
+        rate_f += self._blend * (read.rates() - rate_f)
+        feedback = g.kp * err + g.kd * (ref.rate_flat[n] - rate_f)
+        engaged = jam.engaged  # a jammed module is k(v) times stiffer, and holds still
+        if engaged:
             feedback = np.repeat(ratio, 3) * feedback
         command = z_tip + z_int + feedback
-        base = ref.p_ff[n].reshape(-1)
-        if isinstance(p_jam, np.ndarray):  # the locked modules' extra load
+        base = ref.p_ff_flat[n]
+        if engaged:  # the locked modules' extra load
             base = base + p_jam.reshape(-1)
         pressures = base + ref.gain_block[n] @ command
         clipped = np.minimum(np.maximum(pressures, 0.0), self._p_max)  # np.clip, cheaper
-        free = np.repeat(~locked, 3)  # a locked module's integrators hold still
+        # a locked module's integrators hold still (all free: the products by 1 left out)
+        free = np.repeat(~jam.locked, 3) if engaged else 1.0
         if (clipped != pressures).any():
             # back-calculation anti-windup: what the clip removed, mapped back to state
             # units, bleeds out of the integrator with time constant g.antiwindup_time
@@ -284,19 +290,20 @@ class CCController:
             self.saturated_updates += 1
         else:
             z_int += free * ((dt * g.ki) * err)
-            if free.all():  # the tip loop trims small residuals; its authority is bounded
+            if not engaged:  # the tip loop trims small residuals; its authority is bounded
                 z_tip += (g.ki_tip * dt) * (ref.tip_pinv_flat[n] @ tip_err)
-                np.clip(z_tip, -self._trim_flat, self._trim_flat, out=z_tip)
-        valve = self._through_lag(data, clipped.reshape(-1, 3))
-        data.ctrl[layout.chamber_ctrl] = valve.ravel()
-        self.jamming.write(data.ctrl)
-        return valve
+                np.maximum(z_tip, -self._trim_flat, out=z_tip)  # np.clip, cheaper
+                np.minimum(z_tip, self._trim_flat, out=z_tip)
+        valve = self._through_lag(read, clipped)
+        read.ctrl[self.layout.chamber_ctrl] = valve
+        jam.write(read.ctrl)
+        return valve.reshape(-1, 3)
 
-    def _through_lag(self, data: mujoco.MjData, pressures: np.ndarray) -> np.ndarray:
-        """The valve commands whose lagged chamber pressures reach ``pressures`` (module
-        docstring); the pressures themselves for an ideal actuator."""
+    def _through_lag(self, read, pressures: np.ndarray) -> np.ndarray:
+        """The valve commands (3K,) whose lagged chamber pressures reach ``pressures`` (3K,)
+        (module docstring); the pressures themselves for an ideal actuator."""
         if not self.pneumatic_lag:
             return pressures
-        now = self.layout.chamber_pressures(data)
-        valve = (pressures - self._lag * now) / (1.0 - self._lag)
-        return np.clip(valve, 0.0, self.map.max_pressure)
+        now = read.chamber_pressures().reshape(-1)
+        valve = (pressures - self._lag_flat * now) / self._lag_gain
+        return np.minimum(np.maximum(valve, 0.0), self._p_max)  # np.clip, cheaper

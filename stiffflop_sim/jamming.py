@@ -38,15 +38,15 @@ class JamLock:
         self.q_lock = np.zeros((k, n))  # joint positions when locking began
         self.p_lock = np.zeros((k, 3))  # the elastic feed-forward pressures then
         self.ratio = np.ones(k)  # k(v) now
+        self.engaged = False  # is any module locked (locked.any(), as a plain bool)
         self._written = False  # whether the jam ctrl holds non-zero values
 
     def update(self, data: mujoco.MjData, v: np.ndarray, p_elastic: np.ndarray):
         """Lock or release the modules for inputs ``v`` (K,); returns (k(v) (K,), extra (K, 3))
         Pa, the feed-forward that the locked modules' added stiffness needs."""
-        on = v > 0.0
-        if not on.any() and not self.locked.any():
-            self.ratio[:] = 1.0
+        if not self.engaged and not v.any():  # v >= 0: nothing on, nothing was locked
             return self.ratio, 0.0
+        on = v > 0.0
         if not self.layout.has_jamming:
             raise UserInputError("this model has no jamming actuators (m{i}_j{j}_*_jam)")
         start = on & ~self.locked
@@ -54,15 +54,16 @@ class JamLock:
             self.q_lock[start] = data.qpos[self.layout.jam_qpos[start]]
             self.p_lock[start] = p_elastic[start]
         self.locked = on
-        self.ratio = self.params.stiffness_ratio(np.where(on, v, 0.0))
+        self.engaged = bool(on.any())
+        self.ratio = self.params.stiffness_ratio(np.where(on, v, 0.0))  # 1 where released
         extra = (self.ratio - 1.0)[:, None] * (p_elastic - self.p_lock)
         return self.ratio, extra
 
     def write(self, ctrl: np.ndarray) -> None:
         """The jamming actuators' ctrl: u = k(v) - 1 and h = u q_L per joint."""
-        if self.layout.jam_gain is None or (not self.locked.any() and not self._written):
+        if self.layout.jam_gain is None or (not self.engaged and not self._written):
             return
         u = self.ratio - 1.0
         ctrl[self.layout.jam_gain] = u[:, None]
         ctrl[self.layout.jam_hold] = u[:, None] * self.q_lock
-        self._written = bool(self.locked.any())
+        self._written = self.engaged

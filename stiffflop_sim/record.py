@@ -191,14 +191,15 @@ def bad_state_flags(data: mujoco.MjData) -> list:
     return [data.warning[w] for w in _BAD_STATE]
 
 
-def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None) -> bool:
+def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None, qpos=None) -> bool:
     """MuJoCo flagged (and reset) a non-finite state, or the chain diverged; ``flags``:
-    ``bad_state_flags(data)``, fetched once for a loop."""
+    ``bad_state_flags(data)``, and ``qpos``: ``data.qpos``, fetched once for a loop."""
     flags = bad_state_flags(data) if flags is None else flags
     if flags[0].number or flags[1].number or flags[2].number:
         return True
     # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged
-    return not np.abs(data.qpos).max() <= np.pi
+    qpos = data.qpos if qpos is None else qpos
+    return not (qpos.max() <= np.pi and qpos.min() >= -np.pi)
 
 
 def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
@@ -255,7 +256,8 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
     times = np.empty(n_ctrl)
     xpos, xmat = np.empty((n_ctrl, sites.size, 3)), np.empty((n_ctrl, sites.size, 9))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    flags = bad_state_flags(data)
+    flags, qpos = bad_state_flags(data), data.qpos
+    site_xpos, site_xmat = data.site_xpos, data.site_xmat  # views, fetched once
     step, failed_at = 0, None
     for n in range(n_ctrl):
         chunk = min(spc, n_steps - step)
@@ -265,15 +267,15 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
         times[n] = data.time
         if rk4:
             mujoco.mj_kinematics(model, data)
-            xpos[n], xmat[n] = data.site_xpos[sites], data.site_xmat[sites]
+            xpos[n], xmat[n] = site_xpos[sites], site_xmat[sites]
             mujoco.mj_step(model, data, nstep=chunk)
         else:
             mujoco.mj_step(model, data)
-            xpos[n], xmat[n] = data.site_xpos[sites], data.site_xmat[sites]
+            xpos[n], xmat[n] = site_xpos[sites], site_xmat[sites]
             if chunk > 1:
                 mujoco.mj_step(model, data, nstep=chunk - 1)
         step += chunk
-        if unstable(data, layout, flags):
+        if unstable(data, layout, flags, qpos):
             failed_at = step - 1
             n_ctrl = n + 1
             break

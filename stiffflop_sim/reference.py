@@ -65,12 +65,21 @@ class Reference:
     gain_block: np.ndarray | None = None
     gain_inv_block: np.ndarray | None = None
     tip_pinv_flat: np.ndarray | None = None
+    # and bending, rate and p_ff as (M, 3K) views
+    bending_flat: np.ndarray | None = None
+    rate_flat: np.ndarray | None = None
+    p_ff_flat: np.ndarray | None = None
 
     def __post_init__(self):
         if self.gain_block is None:
             self.gain_block = _block_diagonal(self.gain)
             self.gain_inv_block = _block_diagonal(self.gain_inv)
             self.tip_pinv_flat = self.tip_pinv.reshape(self.tip_pinv.shape[0], -1, 3)
+        n = self.times.size
+        if self.bending_flat is None:
+            self.bending_flat = self.bending.reshape(n, -1)
+            self.rate_flat = self.rate.reshape(n, -1)
+            self.p_ff_flat = self.p_ff.reshape(n, -1)
 
     def stiffness_at(self, t: np.ndarray) -> np.ndarray:
         """The jamming input (N, K) in force at times t (N,) s: held between control instants."""

@@ -18,12 +18,17 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
+from .chainfk import ChainKinematics
 from .robot import ArmLayout
 
 __all__ = ["Statics", "joint_targets"]
 
 STIFFNESS_STEP = 1e-6  # rad or m: central-difference step of the static stiffness
 GRAVITY_BLOCK = 256  # poses per vectorised block of ``gravity_along`` (bounds its memory)
+# from this many poses on, the chain's frames and gravity load come from one numpy pass
+# (``chainfk``, ~0.8 ms + 13 us per pose) instead of MuJoCo's stages pose by pose (~40 us per
+# pose): measured crossover ~25 poses; both give the same numbers to round-off (~1e-15)
+VECTORISED_POSES = 32
 
 
 def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
@@ -73,6 +78,10 @@ class Statics:
         self._gear = model.actuator_gear[self._act, 0]  # the chamber areas, m^2
         self._hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
         self._tendons = self._chamber_tendons()
+        # the distinct sites the tendons run through, and each tendon site's place among them
+        self._sites, self._site_index = np.unique(self._tendons[0], return_inverse=True)
+        self._site_index = self._site_index.reshape(self._tendons[0].shape)
+        self._chain = ChainKinematics(model, self._sites)
 
     def _chamber_tendons(self) -> tuple[np.ndarray, np.ndarray]:
         """The chambers' spatial tendons: sites (C, S) each runs through in order (a shorter one
@@ -113,33 +122,29 @@ class Statics:
         """The weighted fit's matrices (M, nv, C) and right-hand sides (M, nv) at rest at
         every row of ``qpos`` (M, nq); C = K * 3 chambers.
 
-        The right-hand side is qfrc_bias from MuJoCo's own stages (kinematics, centre-of-mass
-        frames, recursive Newton-Euler at qvel = 0): the very numbers ``mj_forward`` gives,
-        without its collision detection, constraints and solver.  The chambers' moments are
-        the derivatives of their spatial tendons' lengths, L = sum |x_(s+1) - x_s| over the
-        tendon's sites, by the chain rule, for all rows at once: with f_s = u_(s-1) - u_s (the
-        unit directions of the segments into and out of site s), dL/dq_j = a_j . sum_s
-        (x_s - p_j) x f_s over the sites that hinge j (axis a_j, anchor p_j) moves, a_j . sum_s
-        f_s for a slide; times the gear (the chamber area).  Equal to ``mj_forward``'s
-        actuator_moment to round-off (tested); ``mj_tendon`` would build a dense Jacobian per
-        site, most of the cost.
+        The right-hand side is qfrc_bias at rest, and the frames come with it: for fewer than
+        ``VECTORISED_POSES`` rows from MuJoCo's own stages pose by pose (``_mujoco_frames``: the
+        very numbers ``mj_forward`` gives, without its collision detection, constraints and
+        solver), for more from one numpy pass over the chain (``chainfk``: the same numbers to
+        round-off, a fraction of the cost for a rollout's ~400 control instants).  The
+        chambers' moments are the derivatives of their spatial tendons' lengths, L = sum
+        |x_(s+1) - x_s| over the tendon's sites, by the chain rule, for all rows at once: with
+        f_s = u_(s-1) - u_s (the unit directions of the segments into and out of site s),
+        dL/dq_j = a_j . sum_s (x_s - p_j) x f_s over the sites that hinge j (axis a_j, anchor
+        p_j) moves, a_j . sum_s f_s for a slide; times the gear (the chamber area).  Equal to
+        ``mj_forward``'s actuator_moment to round-off (tested); ``mj_tendon`` would build a
+        dense Jacobian per site, most of the cost.
         """
-        model, data = self.model, self._data
+        model = self.model
         n = qpos.shape[0]
-        bias = np.empty((n, model.nv))
-        xpos = np.empty((n, model.nsite, 3))
-        frame = np.empty((n, 2, model.njnt, 3))  # joint anchors and axes, world frame
-        data.qvel[:] = 0.0
-        for row in range(n):
-            data.qpos[:] = qpos[row]
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            mujoco.mj_comVel(model, data)  # zero at rest; the recursion reads it
-            mujoco.mj_rne(model, data, 0, bias[row])
-            xpos[row], frame[row, 0], frame[row, 1] = data.site_xpos, data.xanchor, data.xaxis
+        if n >= VECTORISED_POSES:
+            chain = self._chain.frames(qpos)
+            xpos, anchor, axis, bias = (chain[k] for k in ("site_xpos", "anchor", "axis", "bias"))
+        else:
+            xpos, anchor, axis, bias = self._mujoco_frames(qpos)
         sites, first = self._tendons
         # component first, (3, M, C, S): every operation below runs over contiguous rows
-        x = np.moveaxis(xpos, -1, 0)[:, :, sites]
+        x = np.moveaxis(xpos, -1, 0)[:, :, self._site_index]
         seg = x[..., 1:] - x[..., :-1]  # exactly 0 between padding sites
         norm = np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
         unit = seg / np.where(norm > 0, norm, 1.0)
@@ -148,7 +153,7 @@ class Statics:
         force[..., :-1] -= unit
         # a . ((x - p) x f) = [a, -(a x p)] . [x x f, f] for a hinge, [0, a] . [x x f, f] for a
         # slide: one 6-vector per joint (6, M, njnt) and one per site (6, M, C, S)
-        anchor, axis = np.moveaxis(frame[:, 0], -1, 0), np.moveaxis(frame[:, 1], -1, 0)
+        anchor, axis = np.moveaxis(anchor, -1, 0), np.moveaxis(axis, -1, 0)
         joint = np.concatenate([axis * self._hinge, -_cross(axis, anchor) * self._hinge])
         joint[3:] += axis * ~self._hinge
         site = np.concatenate([_cross(x, force), force])
@@ -161,6 +166,26 @@ class Statics:
         moment = np.zeros((n, model.nv, sites.shape[0]))
         moment[:, model.jnt_dofadr] = per_joint * self._gear
         return moment * self._weight[:, None], bias * self._weight
+
+    def _mujoco_frames(self, qpos: np.ndarray) -> tuple:
+        """The tendon sites' positions (M, S, 3), joint anchors and axes (M, njnt, 3) and
+        qfrc_bias (M, nv) at rest at every row of ``qpos``, from MuJoCo's stages pose by pose
+        (kinematics, centre-of-mass frames, recursive Newton-Euler at qvel = 0)."""
+        model, data = self.model, self._data
+        n = qpos.shape[0]
+        bias = np.empty((n, model.nv))
+        xpos = np.empty((n, self._sites.size, 3))
+        anchor, axis = np.empty((n, model.njnt, 3)), np.empty((n, model.njnt, 3))
+        data.qvel[:] = 0.0
+        for row in range(n):
+            data.qpos[:] = qpos[row]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_comVel(model, data)  # zero at rest; the recursion reads it
+            mujoco.mj_rne(model, data, 0, bias[row])
+            xpos[row] = data.site_xpos[self._sites]
+            anchor[row], axis[row] = data.xanchor, data.xaxis
+        return xpos, anchor, axis, bias
 
     def gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:
         """Chamber pressures (M, K, 3) Pa that hold the static gravity load at every row of

@@ -1,0 +1,65 @@
+"""The chain's numpy forward kinematics and gravity load against MuJoCo's own stages, and the
+gravity fit through either route: the same numbers to round-off."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from stiffflop_sim import model, statics
+from stiffflop_sim.chainfk import ChainKinematics
+from stiffflop_sim.statics import Statics, joint_targets
+
+
+@pytest.fixture(scope="module")
+def arm():
+    m = model.load_model()
+    return m, Statics(m)
+
+
+def test_frames_and_bias_match_mujoco_pose_by_pose(arm):
+    m, stat = arm
+    sites = np.arange(m.nsite)
+    chain = ChainKinematics(m, sites)
+    qpos = np.random.default_rng(0).uniform(-0.4, 0.4, (40, m.nq))  # bent out of CC shapes too
+    out = chain.frames(qpos)
+    data = mujoco.MjData(m)
+    for row, q in enumerate(qpos):
+        data.qpos[:], data.qvel[:] = q, 0.0
+        mujoco.mj_kinematics(m, data)
+        mujoco.mj_comPos(m, data)
+        mujoco.mj_comVel(m, data)
+        bias = np.zeros(m.nv)
+        mujoco.mj_rne(m, data, 0, bias)
+        # measured: 3e-15 relative (rotation matrices here, quaternions in MuJoCo)
+        for name, ref in (
+            ("site_xpos", data.site_xpos),
+            ("anchor", data.xanchor),
+            ("axis", data.xaxis),
+            ("bias", bias),
+        ):
+            assert np.abs(out[name][row] - ref).max() <= 1e-12 * np.abs(ref).max(), name
+
+
+def test_the_vectorised_gravity_fit_is_the_pose_by_pose_one(arm, monkeypatch):
+    m, stat = arm
+    rng = np.random.default_rng(1)
+    k = stat.layout.n_modules
+    n = 2 * statics.VECTORISED_POSES
+    cc = np.stack(
+        [
+            stat.layout.rest_length * rng.uniform(1.0, 1.3, (n, k)),
+            rng.uniform(-np.pi, np.pi, (n, k)),
+            rng.uniform(0.0, 1.5, (n, k)),
+        ],
+        axis=-1,
+    )
+    qpos = joint_targets(stat.layout, cc, m.nq)
+    a_vec, b_vec = stat._gravity_systems(qpos)  # noqa: SLF001  numpy route
+    vectorised = stat.gravity_along(cc)
+    monkeypatch.setattr(statics, "VECTORISED_POSES", n + 1)
+    a_one, b_one = stat._gravity_systems(qpos)  # noqa: SLF001  MuJoCo's stages
+    by_pose = stat.gravity_along(cc)
+    # measured: 2e-13 (moments), 2e-15 (bias), 2e-14 (pressures: 4e-10 Pa of 1.9e4 Pa)
+    assert np.abs(a_vec - a_one).max() <= 1e-12 * np.abs(a_one).max()
+    assert np.abs(b_vec - b_one).max() <= 1e-12 * np.abs(b_one).max()
+    assert np.abs(vectorised - by_pose).max() <= 1e-12 * np.abs(by_pose).max()
