@@ -46,6 +46,7 @@ from learning.surfaces import euler_zyx_to_matrix, validate_surfaces
 __all__ = [
     "module_boundaries",
     "to_modules",
+    "to_modules_stack",
     "to_modules_with_report",
 ]
 
@@ -60,20 +61,24 @@ def module_boundaries(n_links: int, n_modules: int) -> np.ndarray:
 
 
 def _segment_products(relative: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """S_k = Rrel_(b_(k-1)) ... Rrel_(b_k - 1) (T, K, 3, 3): each module's link rotations.
+    """S_k = Rrel_(b_(k-1)) ... Rrel_(b_k - 1) (..., T, K, 3, 3): each module's link rotations.
 
     The K products run side by side, left to right, shorter segments padded with the
-    identity (exact in floating point), so a module costs one batched product per link.
+    identity (exact in floating point), so a module costs one batched product per link;
+    leading dims ``...`` (a stack of movements) ride along in the same products.
     """
-    n_frames, n_modules = relative.shape[0], bounds.size - 1
+    n_modules = bounds.size - 1
     lengths = np.diff(bounds)
-    padded = np.empty((n_frames, n_modules, int(lengths.max()), 3, 3))
+    lead = relative.shape[:-3]
+    # link axis first: every factor of the products below is one contiguous block
+    padded = np.empty((int(lengths.max()),) + lead + (n_modules, 3, 3))
     padded[...] = np.eye(3)
     for k in range(n_modules):
-        padded[:, k, : lengths[k]] = relative[:, bounds[k] : bounds[k + 1]]
-    product = padded[:, :, 0]
-    for step in range(1, padded.shape[2]):
-        product = product @ padded[:, :, step]
+        links = relative[..., bounds[k] : bounds[k + 1], :, :]
+        padded[: lengths[k], ..., k, :, :] = np.moveaxis(links, -3, 0)
+    product = padded[0]
+    for step in range(1, padded.shape[0]):
+        product = product @ padded[step]
     return product
 
 
@@ -109,6 +114,50 @@ def _half_rotation(angles: np.ndarray) -> np.ndarray:
     return out
 
 
+def _clip_limits(clip, rest_length, max_elongation, max_beta) -> tuple | None:
+    """None without ``clip``, else the checked (rest_length, max_elongation, max_beta)."""
+    if not clip:
+        return None
+    if rest_length is None or not np.isfinite(rest_length) or rest_length <= 0.0:
+        raise ValueError(f"clip=True needs rest_length > 0 m (L0), got {rest_length}")
+    if max_elongation is None or max_beta is None:
+        raise ValueError(
+            "clip=True needs the robot's max_elongation and max_beta "
+            "(stiffflop_sim.params.ModuleParams)"
+        )
+    if not np.isfinite(max_elongation) or max_elongation < 0.0:
+        raise ValueError(f"max_elongation must be finite and >= 0, got {max_elongation}")
+    if not np.isfinite(max_beta) or not 0.0 < max_beta <= np.pi:
+        raise ValueError(f"max_beta must lie in (0, pi] rad, got {max_beta}")
+    return rest_length, max_elongation, max_beta
+
+
+def _modules(angles, offsets, bounds, limits) -> tuple[np.ndarray, int]:
+    """cc (..., T, K, 3) of validated surfaces (..., T, n, 3), (..., T, n); ``limits``:
+    None or (rest_length, max_elongation, max_beta) to clip to.  Leading dims ``...`` are
+    independent movements (alpha is unwrapped along each one's T)."""
+    relative = euler_zyx_to_matrix(angles, half_tangent=True)  # Rrel_j, (..., T, n, 3, 3)
+    segments = _segment_products(relative, bounds)  # S_k, (..., T, K, 3, 3)
+    half = _half_rotation(angles[..., bounds[1:] - 1, :])  # H_k of each module's last link
+    # F_k = S_1 ... S_k H_k, F_0 = I, so F_(k-1)^T F_k = H_(k-1)^T S_k H_k (H_0 = I)
+    rel = segments @ half
+    rel[..., 1:, :, :] = np.swapaxes(half[..., :-1, :, :], -1, -2) @ rel[..., 1:, :, :]
+    r13, r23, r33 = rel[..., 0, 2], rel[..., 1, 2], rel[..., 2, 2]
+    alpha = np.unwrap(np.arctan2(r23, r13), axis=-2)  # alpha = atan(R23 / R13), along T
+    beta = np.arctan2(np.hypot(r13, r23), r33)  # beta = arccos(R33)
+    length = np.add.reduceat(offsets, bounds[:-1], axis=-1)  # L = sum Delta L
+    n_clipped = 0
+    if limits is not None:
+        rest_length, max_elongation, max_beta = limits
+        # hard limits L0 <= L <= (1 + 0.8) L0 and beta <= 2 pi / 3
+        clipped_length = np.clip(length, rest_length, (1.0 + max_elongation) * rest_length)
+        clipped_beta = np.minimum(beta, max_beta)
+        n_clipped = int(np.count_nonzero(clipped_length != length))
+        n_clipped += int(np.count_nonzero(clipped_beta != beta))
+        length, beta = clipped_length, clipped_beta
+    return np.stack([length, alpha, beta], axis=-1), n_clipped
+
+
 def to_modules_with_report(
     angles,
     offsets,
@@ -121,38 +170,31 @@ def to_modules_with_report(
 ) -> tuple[np.ndarray, int]:
     """``to_modules`` that also returns how many L or beta entries were clipped."""
     angles, offsets = validate_surfaces(angles, offsets)
-    n_links = offsets.shape[1]
-    bounds = module_boundaries(n_links, n_modules)
-    relative = euler_zyx_to_matrix(angles, half_tangent=True)  # Rrel_j, (T, n, 3, 3)
-    segments = _segment_products(relative, bounds)  # S_k, (T, K, 3, 3)
-    half = _half_rotation(angles[:, bounds[1:] - 1])  # H_k of each module's last link
-    # F_k = S_1 ... S_k H_k, F_0 = I, so F_(k-1)^T F_k = H_(k-1)^T S_k H_k (H_0 = I)
-    rel = segments @ half
-    rel[:, 1:] = np.swapaxes(half[:, :-1], -1, -2) @ rel[:, 1:]
-    r13, r23, r33 = rel[..., 0, 2], rel[..., 1, 2], rel[..., 2, 2]
-    alpha = np.unwrap(np.arctan2(r23, r13), axis=0)  # alpha = atan(R23 / R13)
-    beta = np.arctan2(np.hypot(r13, r23), r33)  # beta = arccos(R33)
-    length = np.add.reduceat(offsets, bounds[:-1], axis=1)  # L = sum Delta L
-    n_clipped = 0
-    if clip:
-        if rest_length is None or not np.isfinite(rest_length) or rest_length <= 0.0:
-            raise ValueError(f"clip=True needs rest_length > 0 m (L0), got {rest_length}")
-        if max_elongation is None or max_beta is None:
-            raise ValueError(
-                "clip=True needs the robot's max_elongation and max_beta "
-                "(stiffflop_sim.params.ModuleParams)"
-            )
-        if not np.isfinite(max_elongation) or max_elongation < 0.0:
-            raise ValueError(f"max_elongation must be finite and >= 0, got {max_elongation}")
-        if not np.isfinite(max_beta) or not 0.0 < max_beta <= np.pi:
-            raise ValueError(f"max_beta must lie in (0, pi] rad, got {max_beta}")
-        # hard limits L0 <= L <= (1 + 0.8) L0 and beta <= 2 pi / 3
-        clipped_length = np.clip(length, rest_length, (1.0 + max_elongation) * rest_length)
-        clipped_beta = np.minimum(beta, max_beta)
-        n_clipped = int(np.count_nonzero(clipped_length != length))
-        n_clipped += int(np.count_nonzero(clipped_beta != beta))
-        length, beta = clipped_length, clipped_beta
-    return np.stack([length, alpha, beta], axis=-1), n_clipped
+    bounds = module_boundaries(offsets.shape[1], n_modules)
+    limits = _clip_limits(clip, rest_length, max_elongation, max_beta)
+    return _modules(angles, offsets, bounds, limits)
+
+
+def to_modules_stack(angles, offsets, n_modules: int = 2, **limits) -> np.ndarray:
+    """``to_modules`` of B movements at once: angles (B, T, n, 3), offsets (B, T, n) ->
+    cc (B, T, K, 3), entry b that of ``to_modules(angles[b], offsets[b], n_modules,
+    **limits)`` (the same operations, batched; equal to round-off)."""
+    angles, offsets = np.asarray(angles, dtype=float), np.asarray(offsets, dtype=float)
+    if angles.ndim != 4 or offsets.shape != angles.shape[:3]:
+        raise ValueError(
+            f"angles must be (B, T, n, 3) and offsets (B, T, n); got {angles.shape}, "
+            f"{offsets.shape}"
+        )
+    flat = angles.reshape((-1,) + angles.shape[2:]), offsets.reshape(-1, offsets.shape[2])
+    validate_surfaces(*flat)
+    bounds = module_boundaries(offsets.shape[2], n_modules)
+    options = {"clip": False, "rest_length": None, "max_elongation": None, "max_beta": None}
+    unknown = set(limits) - set(options)
+    if unknown:
+        raise TypeError(f"to_modules_stack got unexpected keywords {sorted(unknown)}")
+    options.update(limits)
+    clip_limits = _clip_limits(**options)
+    return _modules(angles, offsets, bounds, clip_limits)[0]
 
 
 def to_modules(

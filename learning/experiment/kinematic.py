@@ -1,0 +1,223 @@
+"""Kinematic rollouts of a stack of policies in one call (issue 10, item 4).
+
+``evaluate_policies(policies, decoder, evaluator)`` returns, for B policies theta (B, P), the
+``Rollout`` list that ``[evaluate_policy(theta, decoder, evaluator) for theta in policies]``
+returns with a ``KinematicEvaluator``: the same chain (``pipeline.PolicyDecoder.cc``, then
+``KinematicEvaluator.evaluate``), the same operations in the same order, each with a leading
+batch axis, so the numbers agree to round-off (tests: 1e-12).  One rollout alone costs a few
+hundred numpy calls on arrays of a few thousand numbers, so its time is call overhead; a
+stack shares those calls:
+
+1. policy -> GMM (``policy.gmm_from_policy``): QR and covariances of all B x K components;
+2. GMR of y given (t, s) (``gmr.condition``, ``ConditionalGMM.mean_on_grid``) on the fine
+   t grid x s, per-axis terms as there, batched;
+3. eq. (4) (``dsgmr._integrate``): the cached linear map applied to every policy's attractor;
+4. retargeting (``retarget.to_modules_stack``) and the tip (``kinematics.tip_pose``) of the
+   whole stack; goals, distances and rewards as arrays.
+
+Policies are taken ``chunk`` at a time (default 16: ~2 MB per full-grid array, which stays
+in cache).  Failures are those of the one-at-a-time path, by that path: a policy whose
+numbers are not all finite anywhere along the chain (a non-finite theta, an overflowing
+covariance, a GMR mean or reproduction that is not finite) or whose covariances do not
+factorise is handed to ``evaluate_policy`` itself, which gives the failed rollout
+(``pipeline.DecodingError``) or raises what it raises.  Other evaluators (physics) are
+evaluated one at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from learning import retarget
+from learning.dsgmr import DEFAULT_SUBSTEPS, _fine_nodes, _response
+from learning.pipeline import GOAL_TIMES, PolicyDecoder
+from learning.rwr import reward_from_distances
+from stiffflop_sim import kinematics
+
+from .evaluators import KinematicEvaluator, Rollout, evaluate_policy
+
+__all__ = ["DEFAULT_CHUNK", "evaluate_policies"]
+
+DEFAULT_CHUNK = 16  # policies per batched pass (module docstring); the numbers do not depend on it
+_LOG_2PI = np.log(2.0 * np.pi)
+# Where the batched arithmetic could part from the one-at-a-time one by more than round-off,
+# the policy is decoded one at a time instead (never for the search's policies: figures in
+# tests/test_kinematic_batch.py):
+# - the sum of the GMR weights shifted per t (``_grid_mean``) below exp(-92) somewhere: the
+#   log-weights are then < -92, whose round-off (1e-14) would reach the means;
+# - an attractor beyond 1e3 in the scaled channels (their std is 3 over the demonstration), or
+#   a reproduced link angle beyond 100 rad (the demonstration's are < 1): round-off grows with
+#   the size of the numbers (the rotation of a 1e11 rad angle is known to a few digits).
+_SMALLEST_TOTAL = 1e-40
+_LARGEST_ATTRACTOR = 1e3
+_LARGEST_ANGLE = 100.0  # rad
+
+
+def evaluate_policies(
+    policies, decoder: PolicyDecoder, evaluator, *, chunk: int = DEFAULT_CHUNK
+) -> list[Rollout]:
+    """``[evaluate_policy(theta, decoder, evaluator) for theta in policies]``, batched for a
+    ``KinematicEvaluator`` (module docstring)."""
+    policies = np.asarray(policies, dtype=float)
+    if policies.ndim != 2:
+        raise ValueError(f"policies must be a (B, P) stack; got shape {policies.shape}")
+    if isinstance(chunk, bool) or not isinstance(chunk, int | np.integer) or chunk < 1:
+        raise ValueError(f"chunk={chunk!r}; must be an int >= 1")
+    if type(evaluator) is not KinematicEvaluator or policies.shape[1] != decoder.policy_dim:
+        return [evaluate_policy(theta, decoder, evaluator) for theta in policies]
+    out: list[Rollout] = []
+    for start in range(0, policies.shape[0], int(chunk)):
+        out.extend(_evaluate_chunk(policies[start : start + int(chunk)], decoder, evaluator))
+    return out
+
+
+def _evaluate_chunk(policies, decoder: PolicyDecoder, evaluator) -> list[Rollout]:
+    clean = np.all(np.isfinite(policies), axis=1)
+    rollouts: list[Rollout | None] = [None] * policies.shape[0]
+    index = np.flatnonzero(clean)
+    if index.size:
+        with np.errstate(all="ignore"):  # a policy redone alone below warns as it does there
+            cc, ok = _decode(policies[index], decoder)
+        index = index[ok]  # cc holds the decoded ones only
+        for i, rollout in zip(index, _score(cc, decoder.t, evaluator), strict=True):
+            rollouts[i] = rollout
+    for i, rollout in enumerate(rollouts):  # the failures, by the one-at-a-time path
+        if rollout is None:
+            rollouts[i] = evaluate_policy(policies[i], decoder, evaluator)
+    return rollouts
+
+
+def _stack_cholesky(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower Cholesky factors of (B, ...) stacks and a (B,) mask of those that factorise."""
+    try:
+        return np.linalg.cholesky(matrices), np.ones(matrices.shape[0], dtype=bool)
+    except np.linalg.LinAlgError:
+        pass
+    ok = np.ones(matrices.shape[0], dtype=bool)
+    out = np.zeros_like(matrices)
+    for b, stack in enumerate(matrices):
+        try:
+            out[b] = np.linalg.cholesky(stack)
+        except np.linalg.LinAlgError:
+            ok[b] = False
+            out[b] = np.eye(matrices.shape[-1])  # a placeholder; the policy is redone alone
+    return out, ok
+
+
+def _gmm_stack(policies: np.ndarray, template) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``gmm_from_policy`` of every policy: priors (K,), means (B, K, D), covs (B, K, D, D)."""
+    n_comp, dim = template.n_components, template.dim
+    pairs = policies.reshape(-1, n_comp, 2, dim)  # [mu_k, u_k] per component
+    means, main_axes = pairs[:, :, 0], pairs[:, :, 1]
+    lengths = np.sqrt(np.einsum("bkd,bkd->bk", main_axes, main_axes))  # |u_k|
+    spare = np.stack(  # v_1 where u = 0: orthogonal to the template's trailing axes
+        [np.linalg.qr(rest, mode="complete")[0][:, -1] for rest in template.eigvecs_rest]
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        first = np.where(lengths[..., None] > 0.0, main_axes / lengths[..., None], spare)
+    rest = np.broadcast_to(template.eigvecs_rest, first.shape[:2] + template.eigvecs_rest.shape[1:])
+    basis, upper = np.linalg.qr(np.concatenate([first[..., None], rest], -1))
+    diagonal = np.diagonal(upper, axis1=-2, axis2=-1)
+    basis = basis * np.where(diagonal < 0.0, -1.0, 1.0)[..., None, :]  # column 0 = +v_1
+    basis[..., 0] = first
+    rest_vals = np.broadcast_to(template.eigvals_rest, lengths.shape + (dim - 1,))
+    eigvals = np.maximum(
+        np.concatenate([lengths[..., None] ** 2, rest_vals], -1), template.eig_floor
+    )
+    cov = (basis * eigvals[..., None, :]) @ np.swapaxes(basis, -1, -2)
+    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))  # as GMM.from_parameters stores it
+    return template.priors / template.priors.sum(), means, cov
+
+
+def _grid_mean(priors, means, covs, t_nodes, s) -> tuple[np.ndarray, np.ndarray]:
+    """GMR mean of y given (t, s) on t_nodes x s, (B, n_t, Do, n_s), and a (B,) mask of the
+    policies whose input blocks factorise: ``condition(...).mean_on_grid((t_nodes, s))``."""
+    s_ii, s_oi = covs[..., :2, :2], covs[..., 2:, :2]
+    chol, ok = _stack_cholesky(s_ii)
+    chol_inv = np.tril(np.linalg.inv(chol))  # L_i^-1
+    chol_inv_t = np.swapaxes(chol_inv, -1, -2)
+    gain_t = np.swapaxes((s_oi @ chol_inv_t) @ chol_inv, -1, -2)  # gain^T
+    proj = np.concatenate([chol_inv_t, gain_t], axis=-1)  # (B, K, 2, 2 + Do)
+    log_det = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=-2, axis2=-1)), axis=-1)
+    with np.errstate(divide="ignore"):
+        log_const = np.log(priors) - 0.5 * (2 * _LOG_2PI + log_det)  # (B, K)
+    off_t = np.swapaxes(t_nodes - means[..., 0, None], 1, 2)[..., None]  # (B, n_t, K, 1)
+    off_s = (s - means[..., 1, None])[:, None]  # (B, 1, K, n_s)
+    proj = proj[:, None]  # (B, 1, K, 2, 2 + Do)
+    z_t = off_t * proj[..., 0, 0, None]  # z_i0 = (L^-1)_00 (t - mu_it)
+    partial = log_const[:, None, :, None] - 0.5 * z_t**2  # log pi_i N - z_i1^2 / 2 to come
+    # shifted by its max over i at each t, an upper bound of log pi_i N(x | mu_i^I, S_i^II)
+    # at every (t, s) (the log-sum-exp shift, taken per t rather than per point)
+    partial -= np.max(partial, axis=2, keepdims=True)
+    half = np.sqrt(0.5)  # z_i1^2 / 2 = (z_i1 / sqrt 2)^2
+    weights = off_t * (half * proj[..., 0, 1, None]) + off_s * (half * proj[..., 1, 1, None])
+    weights *= weights
+    np.subtract(partial, weights, out=weights)  # log pi_i N(x | ...) - shift, (B, n_t, K, n_s)
+    np.exp(weights, out=weights)
+    total = np.sum(weights, axis=2, keepdims=True)
+    # the shift is exact to round-off unless every component underflows at some point: such a
+    # policy is left to the one-at-a-time path (per-point shift)
+    ok = ok & (np.min(total, axis=(1, 2, 3)) > _SMALLEST_TOTAL)
+    # mean = sum_i h_i [mu_i^O + gain_i (x - mu_i^I)] = sum_i h_i a_i(t) + s sum_i h_i g_i with
+    # a_i(t) = mu_i^O + g_it (t - mu_it) - g_is mu_is, g_i = g_is: per (b, t) one product
+    # [a(t) | g] (Do, 2K) @ [h; s h] (2K, n_s)
+    n_comp = weights.shape[2]
+    stacked = np.empty(weights.shape[:2] + (2 * n_comp, weights.shape[3]))  # (B, n_t, 2K, n_s)
+    np.divide(weights, total, out=stacked[:, :, :n_comp])  # h_i
+    np.multiply(stacked[:, :, :n_comp], s, out=stacked[:, :, n_comp:])
+    gain_t, gain_s = proj[..., 0, 2:], proj[:, 0, :, 1, 2:]  # (B, 1, K, Do), (B, K, Do)
+    coef = np.empty(weights.shape[:2] + (2 * n_comp, gain_s.shape[-1]))  # (B, n_t, 2K, Do)
+    coef[:, :, :n_comp] = off_t * gain_t + (means[..., 2:] - means[..., 1, None] * gain_s)[:, None]
+    coef[:, :, n_comp:] = gain_s[:, None]
+    mean = np.matmul(np.swapaxes(coef, -1, -2), stacked)  # (B, n_t, Do, n_s)
+    return mean, ok
+
+
+def _decode(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray, np.ndarray]:
+    """cc (B, n_t, K, 3) of finite policies, and the (B,) mask of those decoded here."""
+    priors, means, covs = _gmm_stack(policies, decoder.template)
+    ok = np.all(np.isfinite(covs), axis=(1, 2, 3))
+    _, factorises = _stack_cholesky(np.where(ok[:, None, None, None], covs, np.eye(covs.shape[-1])))
+    ok &= factorises
+    t_nodes = _fine_nodes(decoder.t, DEFAULT_SUBSTEPS)
+    y, conditioned = _grid_mean(priors, means, covs, t_nodes, decoder.s)
+    n_batch, n_nodes = y.shape[:2]
+    y = y.reshape(n_batch, n_nodes, -1)
+    ok &= conditioned & np.all(np.abs(y) <= _LARGEST_ATTRACTOR, axis=(1, 2))  # False for NaN
+    response = _response(t_nodes.tobytes(), DEFAULT_SUBSTEPS, decoder.kp, decoder.kv)
+    x = response[:, 2 : 2 + n_nodes] @ y  # eq. (4): the cached linear map, per policy
+    x += response[:, 0, None] * y[:, None, 0]  # x0 = y(t_0); xd0 = 0
+    x = np.swapaxes(x.reshape(n_batch, -1, 4, decoder.s.size), -1, -2) * decoder.channel_scale
+    ok &= np.all(np.isfinite(x), axis=(1, 2, 3))
+    ok &= np.all(np.abs(x[..., :3]) <= _LARGEST_ANGLE, axis=(1, 2, 3))
+    x = x[ok]  # (B, n_t, n_s, 4)
+    robot = decoder.robot
+    offsets = np.maximum(x[..., 3], 0.0)  # a link length cannot be negative
+    return retarget.to_modules_stack(
+        x[..., :3], offsets, robot.n_modules, **robot.clip_options()
+    ), ok
+
+
+def _score(cc: np.ndarray, t: np.ndarray, evaluator: KinematicEvaluator) -> list[Rollout]:
+    """``KinematicEvaluator.evaluate`` of every cc (B, n_t, K, 3), batched."""
+    tips = kinematics.tip_pose(cc)[0]  # (B, n_t, 3)
+    finite = np.all(np.isfinite(tips), axis=(1, 2))
+    j = np.clip(np.searchsorted(t, GOAL_TIMES, side="right") - 1, 0, t.size - 2)
+    slope = (tips[:, j + 1] - tips[:, j]) / (t[j + 1] - t[j])[:, None]  # np.interp's
+    goals = slope * (np.asarray(GOAL_TIMES) - t[j])[:, None] + tips[:, j]  # (B, 3 times, 3)
+    goals = np.where((np.asarray(GOAL_TIMES) == t[-1])[:, None], tips[:, -1:], goals)
+    distances = np.linalg.norm(goals - evaluator.desired_goal.reshape(-1, 3), axis=-1)
+    rewards = np.zeros(cc.shape[0])
+    if np.any(finite):
+        rewards[finite] = reward_from_distances(distances[finite], evaluator.config.delta)
+    goals = goals.reshape(cc.shape[0], 9)
+    out = []
+    for b in range(cc.shape[0]):
+        if not finite[b]:
+            out.append(evaluator.evaluate(cc[b], t))  # the failed rollout, as one at a time
+            continue
+        out.append(
+            Rollout(True, float(rewards[b]), goals[b].copy(), distances[b].copy(), tips[b].copy())
+        )
+    return out
