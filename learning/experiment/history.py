@@ -86,7 +86,7 @@ def _encode(value):
     """JSON-safe copy: arrays -> nested lists with NaN as None; dicts and lists recursively."""
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "f":
-            return [_encode(v) for v in value] if value.ndim > 1 else _floats(value)
+            return _floats(value)
         return value.tolist()
     if isinstance(value, dict):
         return {str(k): _encode(v) for k, v in value.items()}
@@ -99,8 +99,14 @@ def _encode(value):
     return value
 
 
-def _floats(row: np.ndarray) -> list:
-    return [float(v) if np.isfinite(v) else None for v in row]
+def _floats(array: np.ndarray) -> list:
+    """Nested lists of Python floats, NaN and inf as None (one C pass when all are finite)."""
+    finite = np.isfinite(array)
+    if finite.all():
+        return array.tolist()
+    out = array.astype(object)
+    out[~finite] = None
+    return out.tolist()
 
 
 def _decode(value) -> np.ndarray:
