@@ -132,17 +132,48 @@ def _clip_limits(clip, rest_length, max_elongation, max_beta) -> tuple | None:
     return rest_length, max_elongation, max_beta
 
 
-def _modules(angles, offsets, bounds, limits) -> tuple[np.ndarray, int]:
+def _rotate_e3_through_modules(angles, bounds, half) -> np.ndarray:
+    """Rrel_k e3 = H_(k-1)^T S_k H_k e3 (..., T, K, 3) without forming S_k: H_k e3 rotated by
+    module k's link rotations from its last link to its first, each Rz Ry Rx applied as three
+    plane rotations (cos and sin from one tan of the half angle, as ``euler_zyx_to_matrix``
+    with ``half_tangent``).  The matrix products' column 3 to round-off, at a third of their
+    cost: a stack's retargeting (``to_modules_stack``)."""
+    lengths = np.diff(bounds)
+    steps = np.arange(int(lengths.max()))
+    pad = steps[None, :] >= lengths[:, None]  # (K, m): identity links after a short module
+    links = np.where(pad, 0, bounds[:-1, None] + steps[None, :])
+    gathered = np.where(pad[..., None], 0.0, angles[..., links, :])  # (..., T, K, m, 3)
+    u = np.tan(0.5 * np.moveaxis(gathered, (-2, -1), (1, 0)))  # (3, m, ..., T, K)
+    u_sq = u * u
+    scale = 1.0 / (1.0 + u_sq)
+    cos, sin = (1.0 - u_sq) * scale, 2.0 * u * scale  # angle rows theta_z, theta_y, theta_x
+    v0, v1, v2 = (half[..., 0, 2], half[..., 1, 2], half[..., 2, 2])  # H_k e3
+    for j in reversed(range(steps.size)):
+        (cz, cy, cx), (sz, sy, sx) = cos[:, j], sin[:, j]
+        v1, v2 = cx * v1 - sx * v2, sx * v1 + cx * v2  # Rx
+        v0, v2 = cy * v0 + sy * v2, cy * v2 - sy * v0  # Ry
+        v0, v1 = cz * v0 - sz * v1, sz * v0 + cz * v1  # Rz
+    out = np.stack([v0, v1, v2], axis=-1)
+    prev = half[..., :-1, :, :]  # H_(k-1) for k >= 2: out_k <- H_(k-1)^T out_k
+    out[..., 1:, :] = np.einsum("...ji,...j->...i", prev, out[..., 1:, :])
+    return out
+
+
+def _modules(angles, offsets, bounds, limits, *, by_vectors=False) -> tuple[np.ndarray, int]:
     """cc (..., T, K, 3) of validated surfaces (..., T, n, 3), (..., T, n); ``limits``:
     None or (rest_length, max_elongation, max_beta) to clip to.  Leading dims ``...`` are
-    independent movements (alpha is unwrapped along each one's T)."""
-    relative = euler_zyx_to_matrix(angles, half_tangent=True)  # Rrel_j, (..., T, n, 3, 3)
-    segments = _segment_products(relative, bounds)  # S_k, (..., T, K, 3, 3)
+    independent movements (alpha is unwrapped along each one's T).  ``by_vectors``: the
+    module tangents by ``_rotate_e3_through_modules`` (the same to round-off)."""
     half = _half_rotation(angles[..., bounds[1:] - 1, :])  # H_k of each module's last link
-    # F_k = S_1 ... S_k H_k, F_0 = I, so F_(k-1)^T F_k = H_(k-1)^T S_k H_k (H_0 = I)
-    rel = segments @ half
-    rel[..., 1:, :, :] = np.swapaxes(half[..., :-1, :, :], -1, -2) @ rel[..., 1:, :, :]
-    r13, r23, r33 = rel[..., 0, 2], rel[..., 1, 2], rel[..., 2, 2]
+    if by_vectors:
+        r13, r23, r33 = np.moveaxis(_rotate_e3_through_modules(angles, bounds, half), -1, 0)
+    else:
+        relative = euler_zyx_to_matrix(angles, half_tangent=True)  # Rrel_j, (..., T, n, 3, 3)
+        segments = _segment_products(relative, bounds)  # S_k, (..., T, K, 3, 3)
+        # F_k = S_1 ... S_k H_k, F_0 = I, so F_(k-1)^T F_k = H_(k-1)^T S_k H_k (H_0 = I)
+        rel = segments @ half
+        rel[..., 1:, :, :] = np.swapaxes(half[..., :-1, :, :], -1, -2) @ rel[..., 1:, :, :]
+        r13, r23, r33 = rel[..., 0, 2], rel[..., 1, 2], rel[..., 2, 2]
     alpha = np.unwrap(np.arctan2(r23, r13), axis=-2)  # alpha = atan(R23 / R13), along T
     beta = np.arctan2(np.hypot(r13, r23), r33)  # beta = arccos(R33)
     length = np.add.reduceat(offsets, bounds[:-1], axis=-1)  # L = sum Delta L
@@ -178,7 +209,8 @@ def to_modules_with_report(
 def to_modules_stack(angles, offsets, n_modules: int = 2, **limits) -> np.ndarray:
     """``to_modules`` of B movements at once: angles (B, T, n, 3), offsets (B, T, n) ->
     cc (B, T, K, 3), entry b that of ``to_modules(angles[b], offsets[b], n_modules,
-    **limits)`` (the same operations, batched; equal to round-off)."""
+    **limits)`` (batched, the module tangents by ``_rotate_e3_through_modules``; equal to
+    round-off)."""
     angles, offsets = np.asarray(angles, dtype=float), np.asarray(offsets, dtype=float)
     if angles.ndim != 4 or offsets.shape != angles.shape[:3]:
         raise ValueError(
@@ -194,7 +226,7 @@ def to_modules_stack(angles, offsets, n_modules: int = 2, **limits) -> np.ndarra
         raise TypeError(f"to_modules_stack got unexpected keywords {sorted(unknown)}")
     options.update(limits)
     clip_limits = _clip_limits(**options)
-    return _modules(angles, offsets, bounds, clip_limits)[0]
+    return _modules(angles, offsets, bounds, clip_limits, by_vectors=True)[0]
 
 
 def to_modules(

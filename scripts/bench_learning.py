@@ -6,6 +6,12 @@ Figures (one thread: run under ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``):
   experiment's own chain (policy -> DS-GMR -> retargeting -> CC kinematics -> tip -> reward) on
   ``n`` policies drawn around the demonstration's (the search's 0.03 natural-scale spread);
   ``per_cpu_s`` counts this thread's CPU time, ``per_wall_s`` wall time;
+- ``kinematic_batched`` (where the tree has ``learning.experiment.kinematic``): the same
+  policies one at a time and through ``kinematic.evaluate_policies`` in stacks of
+  ``BATCH_SIZES`` (20: the search's initial batch, ``ExperimentConfig.n_initial``; 100), the
+  three timed in turn in each repeat (side by side under the same load), with the speed-ups
+  (batched rollouts/s over one-at-a-time rollouts/s) and the largest differences of cc, tip
+  paths, goals and rewards between the two;
 - ``dsgmr_integrate``: ``learning.dsgmr._integrate`` on the experiment's grid (51 times,
   4 substeps, 49 links x 4 channels); the first call apart (where the tree caches the linear
   map of eq. (4), it is cleared first, so the first call builds it);
@@ -31,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import json
 import os
 import pathlib
@@ -48,6 +55,10 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 SPREAD = 0.03  # ExperimentConfig.initial_spread: the policies a search starts from
 N_QUERIES = 2500  # issue 10, item 5
 PACKAGE_COV_QUERIES = 250  # the gmr package conditions one query at a time
+BATCH_SIZES = (
+    20,
+    100,
+)  # the search's initial batch (ExperimentConfig.n_initial) and a larger stack
 
 
 def cpu_and_wall(work, repeats: int) -> tuple[float, float]:
@@ -91,6 +102,60 @@ def kinematic(n_rollouts: int, repeats: int) -> tuple[dict, dict]:
         "per_wall_s": n_rollouts / wall,
     }
     return figures, arrays
+
+
+def kinematic_batched(n_rollouts: int, repeats: int) -> dict | None:
+    if importlib.util.find_spec("learning.experiment.kinematic") is None:
+        return None  # a tree from before the batched path
+    from learning.experiment import evaluators, kinematic, task
+    from learning.experiment.config import ExperimentConfig
+
+    config = ExperimentConfig()
+    demo = task.demonstration(config)
+    evaluator = evaluators.KinematicEvaluator(demo.goal, config)
+    noise = np.random.default_rng(0).standard_normal((n_rollouts, demo.policy.size))
+    policies = demo.policy + SPREAD * demo.natural_scale * noise  # those of ``kinematic``
+
+    def one_at_a_time():
+        return [evaluators.evaluate_policy(theta, demo.decoder, evaluator) for theta in policies]
+
+    def batched(size):
+        stacks = [policies[i : i + size] for i in range(0, n_rollouts, size)]
+        return [r for p in stacks for r in kinematic.evaluate_policies(p, demo.decoder, evaluator)]
+
+    works = {"one_at_a_time": one_at_a_time}
+    works.update({f"batch_{size}": lambda s=size: batched(s) for size in BATCH_SIZES})
+    for work in works.values():
+        work()  # warm caches
+    best = {name: [np.inf, np.inf] for name in works}
+    for _ in range(repeats):  # in turn, so that all three see the same load
+        for name, work in works.items():
+            cpu, wall = cpu_and_wall(work, 1)
+            best[name] = [min(best[name][0], cpu), min(best[name][1], wall)]
+    out = {"rollouts": n_rollouts, "chunk": kinematic.DEFAULT_CHUNK}
+    for name, (cpu, wall) in best.items():
+        out[name] = {
+            "cpu_s": cpu,
+            "wall_s": wall,
+            "per_cpu_s": n_rollouts / cpu,
+            "per_wall_s": n_rollouts / wall,
+        }
+    out["speedup_cpu"] = {n: best["one_at_a_time"][0] / best[n][0] for n in works if n[0] == "b"}
+    out["speedup_wall"] = {n: best["one_at_a_time"][1] / best[n][1] for n in works if n[0] == "b"}
+    single, stacked = one_at_a_time(), batched(max(BATCH_SIZES))
+    cc, decoded = kinematic._decode(policies, demo.decoder)
+    expected = np.stack([demo.decoder.cc(theta) for theta in policies[decoded]])
+    out["failed"] = [int(sum(not r.ok for r in rs)) for rs in (single, stacked)]
+    out["decoded_alone"] = int(np.count_nonzero(~decoded))  # left to the one-at-a-time path
+    pairs = list(zip(single, stacked, strict=True))
+    out["max_abs_differences"] = {
+        "cc": float(np.abs(cc - expected).max()),
+        **{
+            name: float(max(np.abs(getattr(a, name) - getattr(b, name)).max() for a, b in pairs))
+            for name in ("tip_path", "goal", "distances", "reward")
+        },
+    }
+    return out
 
 
 def dsgmr_integrate(repeats: int) -> dict:
@@ -175,6 +240,7 @@ def measure(n_rollouts: int, repeats: int, arrays_path: str | None) -> dict:
         np.savez(arrays_path, **arrays)
     return {
         "kinematic": figures,
+        "kinematic_batched": kinematic_batched(n_rollouts, repeats),
         "dsgmr_integrate": dsgmr_integrate(repeats),
         "gmr": gmr_figures(repeats),
     }

@@ -20,6 +20,10 @@ def test_measure_times_the_kinematic_rollouts_of_the_experiment(tmp_path):
     assert figures["gmr"]["queries"] == 2500
     assert {"with_covariances", "conditioned_predict", "conditioned_mean"} <= set(figures["gmr"])
     assert figures["dsgmr_integrate"]["cpu_s"] > 0.0
+    batched = figures["kinematic_batched"]  # the same 3 policies, one at a time and stacked
+    assert batched["failed"] == [0, 0] and batched["decoded_alone"] == 0
+    assert {"one_at_a_time", "batch_20", "batch_100"} <= set(batched)
+    assert max(batched["max_abs_differences"].values()) < 1e-12
     # the saved numbers are those of evaluate_policy on the search's first policies
     config = ExperimentConfig()
     demo = task.demonstration(config)
