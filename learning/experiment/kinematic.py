@@ -3,25 +3,28 @@
 ``evaluate_policies(policies, decoder, evaluator)`` returns, for B policies theta (B, P), the
 ``Rollout`` list that ``[evaluate_policy(theta, decoder, evaluator) for theta in policies]``
 returns with a ``KinematicEvaluator``: the same chain (``pipeline.PolicyDecoder.cc``, then
-``KinematicEvaluator.evaluate``), the same operations in the same order, each with a leading
-batch axis, so the numbers agree to round-off (tests: 1e-12).  One rollout alone costs a few
-hundred numpy calls on arrays of a few thousand numbers, so its time is call overhead; a
-stack shares those calls:
+``KinematicEvaluator.evaluate``) with a leading batch axis, the numbers equal to round-off
+(tests: 1e-12; 1e-15 measured).  A rollout alone is a few hundred numpy calls on small
+arrays; a stack shares the calls, and three steps are rearranged to do less work:
 
 1. policy -> GMM (``policy.gmm_from_policy``): QR and covariances of all B x K components;
 2. GMR of y given (t, s) (``gmr.condition``, ``ConditionalGMM.mean_on_grid``) on the fine
-   t grid x s, per-axis terms as there, batched;
-3. eq. (4) (``dsgmr._integrate``): the cached linear map applied to every policy's attractor;
-4. retargeting (``retarget.to_modules_stack``) and the tip (``kinematics.tip_pose``) of the
-   whole stack; goals, distances and rewards as arrays.
+   t grid x s: log-sum-exp shift per t (the max over i of the t-only part, an upper bound)
+   rather than per point, and the mean as one small product per (b, t), sum_i h_i a_i(t) +
+   s sum_i h_i g_i (``_grid_mean``);
+3. eq. (4) (``dsgmr._integrate``): the cached linear map applied to every policy's attractor,
+   in row blocks that skip its zeros (``_integrate``);
+4. retargeting (``retarget.to_modules_stack``: the module tangents by rotating a vector
+   through the link rotations, not by 3 x 3 products) and the tip (``kinematics.tip_pose``);
+   goals, distances and rewards as arrays.
 
-Policies are taken ``chunk`` at a time (default 16: ~2 MB per full-grid array, which stays
-in cache).  Failures are those of the one-at-a-time path, by that path: a policy whose
-numbers are not all finite anywhere along the chain (a non-finite theta, an overflowing
-covariance, a GMR mean or reproduction that is not finite) or whose covariances do not
-factorise is handed to ``evaluate_policy`` itself, which gives the failed rollout
-(``pipeline.DecodingError``) or raises what it raises.  Other evaluators (physics) are
-evaluated one at a time.
+Steps 1-3 take ``chunk`` policies at a time, step 4 ``_RETARGET_CHUNK``.  Failures are those
+of the one-at-a-time path, by that path: a policy that is not finite, whose covariances or
+input blocks do not factorise, whose numbers are not finite anywhere along the chain, or
+where the batched arithmetic could part from the one-at-a-time one by more than round-off
+(the guards below) is handed to ``evaluate_policy`` itself, which gives the rollout, the
+failed rollout (``pipeline.DecodingError``) or raises what it raises.  Other evaluators
+(physics, or a subclass) are evaluated one at a time.
 """
 
 from __future__ import annotations
@@ -38,19 +41,27 @@ from .evaluators import KinematicEvaluator, Rollout, evaluate_policy
 
 __all__ = ["DEFAULT_CHUNK", "evaluate_policies"]
 
-DEFAULT_CHUNK = 16  # policies per batched pass (module docstring); the numbers do not depend on it
+# policies per batched pass: up to the surfaces (full-grid arrays of ~240 kB per policy, kept
+# within a 2 MB cache), and through retargeting and scoring (arrays of ~60 kB per policy; the
+# loop over links is call overhead, shared by more); fastest of 2..32 here, and the numbers do
+# not depend on them
+DEFAULT_CHUNK = 8
+_RETARGET_CHUNK = 32
 _LOG_2PI = np.log(2.0 * np.pi)
 # Where the batched arithmetic could part from the one-at-a-time one by more than round-off,
 # the policy is decoded one at a time instead (never for the search's policies: figures in
 # tests/test_kinematic_batch.py):
 # - the sum of the GMR weights shifted per t (``_grid_mean``) below exp(-92) somewhere: the
 #   log-weights are then < -92, whose round-off (1e-14) would reach the means;
-# - an attractor beyond 1e3 in the scaled channels (their std is 3 over the demonstration), or
-#   a reproduced link angle beyond 100 rad (the demonstration's are < 1): round-off grows with
+# - a coefficient of the GMR mean beyond 1e3 (``_grid_mean``: a_i(t), g_i, in the scaled
+#   channels, whose std is 3 over the demonstration): they are summed in another order than
+#   there, so their round-off (1e-13 at 1e3) reaches the attractor;
+# - a reproduced link angle beyond 100 rad (the demonstration's are < 1): round-off grows with
 #   the size of the numbers (the rotation of a 1e11 rad angle is known to a few digits).
 _SMALLEST_TOTAL = 1e-40
-_LARGEST_ATTRACTOR = 1e3
+_LARGEST_COEFFICIENT = 1e3
 _LARGEST_ANGLE = 100.0  # rad
+_INTEGRATION_BLOCKS = 4  # row blocks of the eq. (4) map (``_integrate``): 38 % fewer products
 
 
 def evaluate_policies(
@@ -65,23 +76,24 @@ def evaluate_policies(
         raise ValueError(f"chunk={chunk!r}; must be an int >= 1")
     if type(evaluator) is not KinematicEvaluator or policies.shape[1] != decoder.policy_dim:
         return [evaluate_policy(theta, decoder, evaluator) for theta in policies]
-    out: list[Rollout] = []
-    for start in range(0, policies.shape[0], int(chunk)):
-        out.extend(_evaluate_chunk(policies[start : start + int(chunk)], decoder, evaluator))
-    return out
-
-
-def _evaluate_chunk(policies, decoder: PolicyDecoder, evaluator) -> list[Rollout]:
-    clean = np.all(np.isfinite(policies), axis=1)
+    policies = policies.copy()  # a stack that does not change while it is evaluated
+    index = np.flatnonzero(np.all(np.isfinite(policies), axis=1))
+    surfaces, decoded = [], []
+    with np.errstate(all="ignore"):  # a policy redone alone below warns as it does there
+        for start in range(0, index.size, int(chunk)):
+            part = index[start : start + int(chunk)]
+            x, ok = _surfaces(policies[part], decoder)
+            surfaces.append(x)
+            decoded.append(part[ok])
     rollouts: list[Rollout | None] = [None] * policies.shape[0]
-    index = np.flatnonzero(clean)
-    if index.size:
-        with np.errstate(all="ignore"):  # a policy redone alone below warns as it does there
-            cc, ok = _decode(policies[index], decoder)
-        index = index[ok]  # cc holds the decoded ones only
-        for i, rollout in zip(index, _score(cc, decoder.t, evaluator), strict=True):
-            rollouts[i] = rollout
-    for i, rollout in enumerate(rollouts):  # the failures, by the one-at-a-time path
+    if surfaces:
+        decoded, surfaces = np.concatenate(decoded), np.concatenate(surfaces)
+        for start in range(0, decoded.size, _RETARGET_CHUNK):  # retargeting, tips, rewards
+            cc = _cc(surfaces[start : start + _RETARGET_CHUNK], decoder)
+            scored = _score(cc, decoder.t, evaluator)
+            for i, rollout in zip(decoded[start : start + _RETARGET_CHUNK], scored, strict=True):
+                rollouts[i] = rollout
+    for i, rollout in enumerate(rollouts):  # the others by the one-at-a-time path, in order
         if rollout is None:
             rollouts[i] = evaluate_policy(policies[i], decoder, evaluator)
     return rollouts
@@ -170,12 +182,28 @@ def _grid_mean(priors, means, covs, t_nodes, s) -> tuple[np.ndarray, np.ndarray]
     coef = np.empty(weights.shape[:2] + (2 * n_comp, gain_s.shape[-1]))  # (B, n_t, 2K, Do)
     coef[:, :, :n_comp] = off_t * gain_t + (means[..., 2:] - means[..., 1, None] * gain_s)[:, None]
     coef[:, :, n_comp:] = gain_s[:, None]
+    ok &= np.all(np.abs(coef) <= _LARGEST_COEFFICIENT, axis=(1, 2, 3))  # False for NaN
     mean = np.matmul(np.swapaxes(coef, -1, -2), stacked)  # (B, n_t, Do, n_s)
     return mean, ok
 
 
-def _decode(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray, np.ndarray]:
-    """cc (B, n_t, K, 3) of finite policies, and the (B,) mask of those decoded here."""
+def _integrate(response: np.ndarray, y: np.ndarray, substeps: int) -> np.ndarray:
+    """x (B, n_t, cols) = the eq. (4) map applied to the attractors y (B, n, cols) at the fine
+    nodes (x0 = y at t_0, xd0 = 0): ``dsgmr._integrate``'s product, in row blocks that skip
+    the map's zeros (x at grid node j depends on the fine nodes up to j * substeps only)."""
+    n_t = response.shape[0]
+    x = np.empty((y.shape[0], n_t, y.shape[2]))
+    edges = np.linspace(0, n_t, _INTEGRATION_BLOCKS + 1).round().astype(int)
+    for first, end in zip(edges[:-1], edges[1:], strict=True):
+        used = (end - 1) * substeps + 1  # fine nodes that rows first..end-1 depend on
+        np.matmul(response[first:end, 2 : 2 + used], y[:, :used], out=x[:, first:end])
+    x += response[:, 0, None] * y[:, None, 0]  # x0 = y(t_0); xd0 = 0 adds nothing
+    return x
+
+
+def _surfaces(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray, np.ndarray]:
+    """Surfaces x (B', n_t, n_s, 4) of the finite policies (B, P) that decode here, and the
+    (B,) mask of those (``PolicyDecoder.surfaces``, batched)."""
     priors, means, covs = _gmm_stack(policies, decoder.template)
     ok = np.all(np.isfinite(covs), axis=(1, 2, 3))
     _, factorises = _stack_cholesky(np.where(ok[:, None, None, None], covs, np.eye(covs.shape[-1])))
@@ -184,19 +212,27 @@ def _decode(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray, n
     y, conditioned = _grid_mean(priors, means, covs, t_nodes, decoder.s)
     n_batch, n_nodes = y.shape[:2]
     y = y.reshape(n_batch, n_nodes, -1)
-    ok &= conditioned & np.all(np.abs(y) <= _LARGEST_ATTRACTOR, axis=(1, 2))  # False for NaN
+    ok &= conditioned
     response = _response(t_nodes.tobytes(), DEFAULT_SUBSTEPS, decoder.kp, decoder.kv)
-    x = response[:, 2 : 2 + n_nodes] @ y  # eq. (4): the cached linear map, per policy
-    x += response[:, 0, None] * y[:, None, 0]  # x0 = y(t_0); xd0 = 0
+    x = _integrate(response, y, DEFAULT_SUBSTEPS)  # eq. (4), (B, n_t, 4 * n_s)
     x = np.swapaxes(x.reshape(n_batch, -1, 4, decoder.s.size), -1, -2) * decoder.channel_scale
     ok &= np.all(np.isfinite(x), axis=(1, 2, 3))
     ok &= np.all(np.abs(x[..., :3]) <= _LARGEST_ANGLE, axis=(1, 2, 3))
-    x = x[ok]  # (B, n_t, n_s, 4)
-    robot = decoder.robot
+    return x[ok], ok
+
+
+def _cc(x: np.ndarray, decoder: PolicyDecoder) -> np.ndarray:
+    """cc (B, n_t, K, 3) of surfaces x (B, n_t, n_s, 4): ``PolicyDecoder.cc``, batched."""
     offsets = np.maximum(x[..., 3], 0.0)  # a link length cannot be negative
-    return retarget.to_modules_stack(
-        x[..., :3], offsets, robot.n_modules, **robot.clip_options()
-    ), ok
+    robot = decoder.robot
+    return retarget.to_modules_stack(x[..., :3], offsets, robot.n_modules, **robot.clip_options())
+
+
+def _decode(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray, np.ndarray]:
+    """cc (B', n_t, K, 3) of the finite policies (B, P) decoded here, and the (B,) mask."""
+    with np.errstate(all="ignore"):
+        x, ok = _surfaces(policies, decoder)
+    return _cc(x, decoder), ok
 
 
 def _score(cc: np.ndarray, t: np.ndarray, evaluator: KinematicEvaluator) -> list[Rollout]:
