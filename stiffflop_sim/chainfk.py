@@ -52,6 +52,13 @@ class ChainKinematics:
         self._body_pos = [_terms(v) for v in model.body_pos]
         self._jnt_pos = [_terms(v) for v in model.jnt_pos]
         self._jnt_axis = [_terms(v) for v in model.jnt_axis]
+        self._ipos = [_terms(v) for v in model.body_ipos]
+        # per body: which of ``sites`` sit on it (rows) and their offsets in its frame
+        site_body = model.site_bodyid[self.sites]
+        self._site_rows = {}
+        for body in range(model.nbody):
+            rows = np.flatnonzero(site_body == body)
+            self._site_rows[body] = (rows, model.site_pos[self.sites[rows]])
         self._hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
         # qfrc_bias at rest is gravity alone (fluid forces vanish at rest and, like gravity
         # compensation, are passive forces in MuJoCo, not part of the bias)
@@ -63,24 +70,30 @@ class ChainKinematics:
         ``sites``, joint ``anchor`` and ``axis`` (M, njnt, 3), and ``bias`` (M, nv), the
         generalised gravity force at rest (qfrc_bias at qvel = 0).
 
-        The poses run along the last axis (frames (3, 3, M), vectors (3, M)), so every product
-        below is one broadcast multiply and sum over contiguous rows."""
+        The poses run along the last axis: a frame is its three columns (3, M) each, a vector
+        (3, M), so that a hinge about a coordinate axis makes two new columns and nothing else
+        is copied."""
         model = self.model
         qpos = np.asarray(qpos, dtype=float)
         n = qpos.shape[0]
         angle = (qpos[:, model.jnt_qposadr] - model.qpos0[model.jnt_qposadr]).T  # (njnt, M)
         cos, sin = np.cos(angle), np.sin(angle)
-        pos = np.zeros((model.nbody, 3, n))
-        rot = np.zeros((model.nbody, 3, 3, n))
-        rot[0] = np.eye(3)[:, :, None]
+        world = np.zeros((3, n))
+        unit = [np.zeros((3, n)) for _ in range(3)]
+        for k in range(3):
+            unit[k][k] = 1.0
+        pos, rot = {0: world}, {0: unit}
+        com = np.zeros((model.nbody, 3, n))
         anchor = np.zeros((model.njnt, 3, n))
         axis = np.zeros((model.njnt, 3, n))
+        site_xpos = np.zeros((self.sites.size, 3, n))
         for body in self._bodies:
             parent = model.body_parentid[body]
             r = rot[parent]
             x = pos[parent] + _apply(r, self._body_pos[body])
             if not self._identity[body]:
-                r = np.einsum("ijm,jk->ikm", r, self._rot[body])
+                local = self._rot[body]
+                r = [sum(r[i] * local[i, k] for i in range(3)) for k in range(3)]
             first = model.body_jntadr[body]
             for j in range(first, first + model.body_jntnum[body]):
                 axis[j] = _apply(r, self._jnt_axis[j])
@@ -91,12 +104,11 @@ class ChainKinematics:
                 else:
                     x = x + axis[j] * angle[j]
             pos[body], rot[body] = x, r
-        site_body = model.site_bodyid[self.sites]
-        site_xpos = pos[site_body] + np.einsum(
-            "sijm,sj->sim", rot[site_body], model.site_pos[self.sites]
-        )
+            com[body] = x + _apply(r, self._ipos[body])
+            rows, offsets = self._site_rows[body]
+            if rows.size:  # x + R site_pos for the sites on this body, (S_b, 3, M)
+                site_xpos[rows] = x + sum(r[k] * offsets[:, k, None, None] for k in range(3))
         # subtree mass and first mass moment, children into parents (parents precede children)
-        com = pos + np.einsum("bijm,bj->bim", rot, model.body_ipos)
         moment = model.body_mass[:, None, None] * com
         mass = model.body_mass.copy()
         for body in range(model.nbody - 1, 0, -1):
@@ -106,10 +118,11 @@ class ChainKinematics:
         jbody = model.jnt_bodyid
         lever = moment[jbody] - mass[jbody][:, None, None] * anchor  # (njnt, 3, M)
         torque = np.cross(lever, -self._gravity, axisa=1, axisc=1)
+        # plain products and sums (not einsum): a pose's numbers do not depend on its batch
         per_joint = np.where(
             self._hinge[:, None],
-            np.einsum("jkm,jkm->jm", axis, torque),
-            -mass[jbody][:, None] * np.einsum("jkm,k->jm", axis, self._gravity),
+            (axis * torque).sum(axis=1),
+            -mass[jbody][:, None] * (axis * self._gravity[:, None]).sum(axis=1),
         )
         bias = np.zeros((n, model.nv))
         bias[:, model.jnt_dofadr] = per_joint.T
@@ -132,29 +145,30 @@ def _terms(vec: np.ndarray) -> list[tuple[int, float]]:
     return [(int(k), float(vec[k])) for k in np.flatnonzero(vec)]
 
 
-def _apply(rot: np.ndarray, terms: list[tuple[int, float]]) -> np.ndarray | float:
-    """R v (3, M) for frames R (3, 3, M) and one vector v given by its non-zero components
-    ``terms`` (``_terms``): most of the chain's offsets and axes lie along one coordinate axis."""
+def _apply(rot: list, terms: list[tuple[int, float]]) -> np.ndarray | float:
+    """R v (3, M) for a frame R given by its columns (3 of (3, M)) and one vector v given by
+    its non-zero components ``terms`` (``_terms``): most of the chain's offsets and axes lie
+    along one coordinate axis."""
     out = 0.0
     for k, value in terms:
-        out = out + (rot[:, k] if value == 1.0 else rot[:, k] * value)
+        out = out + (rot[k] if value == 1.0 else rot[k] * value)
     return out
 
 
-def _turn(rot: np.ndarray, k: int, axis: np.ndarray, cos: np.ndarray, sin: np.ndarray):
-    """R R(axis, angle) (3, 3, M), given cos and sin (M,) of the angle.  About the coordinate
-    axis e_k (k >= 0) only the columns i, j (e_i x e_j = e_k) change: c R_i + s R_j and
-    c R_j - s R_i; about another axis, Rodrigues' formula."""
+def _turn(rot: list, k: int, axis: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> list:
+    """The columns of R R(axis, angle), given cos and sin (M,) of the angle.  About the
+    coordinate axis e_k (k >= 0) only the columns i, j (e_i x e_j = e_k) change: c R_i + s R_j
+    and c R_j - s R_i; about another axis, Rodrigues' formula."""
     if k >= 0:
         i, j = (k + 1) % 3, (k + 2) % 3
-        out = rot.copy()
-        out[:, i] = cos * rot[:, i] + sin * rot[:, j]
-        out[:, j] = cos * rot[:, j] - sin * rot[:, i]
+        out = list(rot)
+        out[i] = cos * rot[i] + sin * rot[j]
+        out[j] = cos * rot[j] - sin * rot[i]
         return out
     skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    local = (
-        cos * np.eye(3)[:, :, None]
-        + sin * skew[:, :, None]
-        + (1.0 - cos) * np.outer(axis, axis)[:, :, None]
-    )
-    return (rot[:, :, None] * local[None]).sum(axis=1)
+    outer = np.outer(axis, axis)
+    local = [
+        [cos * (a == b) + sin * skew[a, b] + (1.0 - cos) * outer[a, b] for b in range(3)]
+        for a in range(3)
+    ]  # R(axis, angle)[a][b], (M,) each
+    return [sum(rot[a] * local[a][b] for a in range(3)) for b in range(3)]

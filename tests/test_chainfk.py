@@ -16,6 +16,14 @@ def arm():
     return m, Statics(m)
 
 
+def _shapes(stat: Statics, n: int, seed: int) -> np.ndarray:
+    """n random CC targets (n, K, 3) inside the kinematic limits."""
+    rng = np.random.default_rng(seed)
+    k = stat.layout.n_modules
+    length = stat.layout.rest_length * rng.uniform(1.0, 1.3, (n, k))
+    return np.stack([length, rng.uniform(-np.pi, np.pi, (n, k)), rng.uniform(0, 1.5, (n, k))], -1)
+
+
 def test_frames_and_bias_match_mujoco_pose_by_pose(arm):
     m, stat = arm
     sites = np.arange(m.nsite)
@@ -42,17 +50,8 @@ def test_frames_and_bias_match_mujoco_pose_by_pose(arm):
 
 def test_the_vectorised_gravity_fit_is_the_pose_by_pose_one(arm, monkeypatch):
     m, stat = arm
-    rng = np.random.default_rng(1)
-    k = stat.layout.n_modules
     n = 2 * statics.VECTORISED_POSES
-    cc = np.stack(
-        [
-            stat.layout.rest_length * rng.uniform(1.0, 1.3, (n, k)),
-            rng.uniform(-np.pi, np.pi, (n, k)),
-            rng.uniform(0.0, 1.5, (n, k)),
-        ],
-        axis=-1,
-    )
+    cc = _shapes(stat, n, seed=1)
     qpos = joint_targets(stat.layout, cc, m.nq)
     a_vec, b_vec = stat._gravity_systems(qpos)  # noqa: SLF001  numpy route
     vectorised = stat.gravity_along(cc)
@@ -63,3 +62,13 @@ def test_the_vectorised_gravity_fit_is_the_pose_by_pose_one(arm, monkeypatch):
     assert np.abs(a_vec - a_one).max() <= 1e-12 * np.abs(a_one).max()
     assert np.abs(b_vec - b_one).max() <= 1e-12 * np.abs(b_one).max()
     assert np.abs(vectorised - by_pose).max() <= 1e-12 * np.abs(by_pose).max()
+
+
+def test_a_pose_gets_the_same_gravity_pressures_in_any_batch(arm):
+    # the projection's prefix answers rely on it: a sample's numbers depend on no other sample
+    m, stat = arm
+    n = statics.VECTORISED_POSES + 8
+    cc = _shapes(stat, n, seed=2)
+    whole = stat.gravity_along(cc)
+    np.testing.assert_array_equal(whole[: n - 5], stat.gravity_along(cc[: n - 5]))
+    np.testing.assert_array_equal(whole[3:], stat.gravity_along(cc[3:]))
