@@ -9,11 +9,12 @@ arrays; a stack shares the calls, and three steps are rearranged to do less work
 
 1. policy -> GMM (``policy.gmm_from_policy``): QR and covariances of all B x K components;
 2. GMR of y given (t, s) (``gmr.condition``, ``ConditionalGMM.mean_on_grid``) on the fine
-   t grid x s: log-sum-exp shift per t (the max over i of the t-only part, an upper bound)
-   rather than per point, and the mean as one small product per (b, t), sum_i h_i a_i(t) +
-   s sum_i h_i g_i (``_grid_mean``);
-3. eq. (4) (``dsgmr._integrate``): the cached linear map applied to every policy's attractor,
-   in row blocks that skip its zeros (``_integrate``);
+   t grid x s, as responsibilities h_i and the affine component means alpha_i + beta_i t +
+   g_i s, with the log-sum-exp shift taken per t (the max over i of the t-only part, an upper
+   bound) rather than per point (``_gmr_terms``);
+3. eq. (4) (``dsgmr._integrate``), the cached linear map R, applied to h rather than to y
+   (y itself is never formed): [R; R t] h in row blocks that skip R's zeros, then the
+   coefficients at each of the n_t grid nodes rather than at the fine nodes (``_reproduce``);
 4. retargeting (``retarget.to_modules_stack``: the module tangents by rotating a vector
    through the link rotations, not by 3 x 3 products) and the tip (``kinematics.tip_pose``);
    goals, distances and rewards as arrays.
@@ -49,11 +50,11 @@ DEFAULT_CHUNK = 8
 _RETARGET_CHUNK = 32
 _LOG_2PI = np.log(2.0 * np.pi)
 # Where the batched arithmetic could part from the one-at-a-time one by more than round-off,
-# the policy is decoded one at a time instead (never for the search's policies: figures in
-# tests/test_kinematic_batch.py):
-# - the sum of the GMR weights shifted per t (``_grid_mean``) below exp(-92) somewhere: the
+# the policy is decoded one at a time instead (none of 37 policies up to 1 natural scale from the
+# demonstration in tests/test_kinematic_batch.py, nor bench_learning's 500: decoded_alone):
+# - the sum of the GMR weights shifted per t (``_gmr_terms``) below exp(-92) somewhere: the
 #   log-weights are then < -92, whose round-off (1e-14) would reach the means;
-# - a coefficient of the GMR mean beyond 1e3 (``_grid_mean``: a_i(t), g_i, in the scaled
+# - a coefficient of the GMR mean beyond 1e3 (``_gmr_terms``: alpha_i, beta_i, g_i, in the scaled
 #   channels, whose std is 3 over the demonstration): they are summed in another order than
 #   there, so their round-off (1e-13 at 1e3) reaches the attractor;
 # - a reproduced link angle beyond 100 rad (the demonstration's are < 1): round-off grows with
@@ -61,7 +62,7 @@ _LOG_2PI = np.log(2.0 * np.pi)
 _SMALLEST_TOTAL = 1e-40
 _LARGEST_COEFFICIENT = 1e3
 _LARGEST_ANGLE = 100.0  # rad
-_INTEGRATION_BLOCKS = 4  # row blocks of the eq. (4) map (``_integrate``): 38 % fewer products
+_INTEGRATION_BLOCKS = 4  # row blocks of the eq. (4) map (``_reproduce``): 38 % fewer products
 
 
 def evaluate_policies(
@@ -142,9 +143,11 @@ def _gmm_stack(policies: np.ndarray, template) -> tuple[np.ndarray, np.ndarray, 
     return template.priors / template.priors.sum(), means, cov
 
 
-def _grid_mean(priors, means, covs, t_nodes, s) -> tuple[np.ndarray, np.ndarray]:
-    """GMR mean of y given (t, s) on t_nodes x s, (B, n_t, Do, n_s), and a (B,) mask of the
-    policies whose input blocks factorise: ``condition(...).mean_on_grid((t_nodes, s))``."""
+def _gmr_terms(priors, means, covs, t_nodes, s):
+    """The GMR attractor y of (t, s) on t_nodes x s (``condition(...).mean_on_grid``) as
+    y(t, s) = sum_i h_i(t, s) (alpha_i + beta_i t + g_i s): responsibilities h (B, n_t, K, n_s),
+    coefficients [alpha | beta | g] (B, Do, 3K), and a (B,) mask of the policies whose input
+    blocks factorise and whose numbers stay within the guards."""
     s_ii, s_oi = covs[..., :2, :2], covs[..., 2:, :2]
     chol, ok = _stack_cholesky(s_ii)
     chol_inv = np.tril(np.linalg.inv(chol))  # L_i^-1
@@ -171,33 +174,38 @@ def _grid_mean(priors, means, covs, t_nodes, s) -> tuple[np.ndarray, np.ndarray]
     # the shift is exact to round-off unless every component underflows at some point: such a
     # policy is left to the one-at-a-time path (per-point shift)
     ok = ok & (np.min(total, axis=(1, 2, 3)) > _SMALLEST_TOTAL)
-    # mean = sum_i h_i [mu_i^O + gain_i (x - mu_i^I)] = sum_i h_i a_i(t) + s sum_i h_i g_i with
-    # a_i(t) = mu_i^O + g_it (t - mu_it) - g_is mu_is, g_i = g_is: per (b, t) one product
-    # [a(t) | g] (Do, 2K) @ [h; s h] (2K, n_s)
-    n_comp = weights.shape[2]
-    stacked = np.empty(weights.shape[:2] + (2 * n_comp, weights.shape[3]))  # (B, n_t, 2K, n_s)
-    np.divide(weights, total, out=stacked[:, :, :n_comp])  # h_i
-    np.multiply(stacked[:, :, :n_comp], s, out=stacked[:, :, n_comp:])
-    gain_t, gain_s = proj[..., 0, 2:], proj[:, 0, :, 1, 2:]  # (B, 1, K, Do), (B, K, Do)
-    coef = np.empty(weights.shape[:2] + (2 * n_comp, gain_s.shape[-1]))  # (B, n_t, 2K, Do)
-    coef[:, :, :n_comp] = off_t * gain_t + (means[..., 2:] - means[..., 1, None] * gain_s)[:, None]
-    coef[:, :, n_comp:] = gain_s[:, None]
-    ok &= np.all(np.abs(coef) <= _LARGEST_COEFFICIENT, axis=(1, 2, 3))  # False for NaN
-    mean = np.matmul(np.swapaxes(coef, -1, -2), stacked)  # (B, n_t, Do, n_s)
-    return mean, ok
+    np.divide(weights, total, out=weights)  # h_i, (B, n_t, K, n_s)
+    # m_i = mu_i^O + g_it (t - mu_it) + g_is (s - mu_is) = alpha_i + beta_i t + g_i s
+    gain_t, gain_s = proj[:, 0, :, 0, 2:], proj[:, 0, :, 1, 2:]  # (B, K, Do) each
+    alpha = means[..., 2:] - means[..., 0, None] * gain_t - means[..., 1, None] * gain_s
+    coef = np.swapaxes(np.concatenate([alpha, gain_t, gain_s], axis=1), 1, 2)  # (B, Do, 3K)
+    ok &= np.all(np.abs(coef) <= _LARGEST_COEFFICIENT, axis=(1, 2))  # False for NaN
+    return weights, coef, ok
 
 
-def _integrate(response: np.ndarray, y: np.ndarray, substeps: int) -> np.ndarray:
-    """x (B, n_t, cols) = the eq. (4) map applied to the attractors y (B, n, cols) at the fine
-    nodes (x0 = y at t_0, xd0 = 0): ``dsgmr._integrate``'s product, in row blocks that skip
-    the map's zeros (x at grid node j depends on the fine nodes up to j * substeps only)."""
+def _reproduce(h, coef, t_nodes, s, response, substeps) -> np.ndarray:
+    """x (B, n_t, Do, n_s) of eq. (4), x_j = R_j0 y(t_0) + sum_n R_jn y(t_n) (``dsgmr._integrate``,
+    x0 = y(t_0), xd0 = 0), without forming y: sum_n R_jn h_i(t_n) (alpha_i + beta_i t_n + g_i s)
+    is alpha_i P_i + beta_i Q_i + g_i s P_i with P = R h and Q = (R t) h, one product per policy
+    for [P; Q], in row blocks that skip the map's zeros (x_j depends on the fine nodes up to
+    j * substeps only), then [alpha | beta | g] @ [P; Q; s P] at each grid node."""
+    n_batch, n_nodes, n_comp, n_s = h.shape
     n_t = response.shape[0]
-    x = np.empty((y.shape[0], n_t, y.shape[2]))
+    flat = h.reshape(n_batch, n_nodes, n_comp * n_s)
+    terms = np.empty((n_batch, n_t, 3 * n_comp, n_s))  # [P; Q; s P] at each grid node
+    p_and_q = terms[:, :, : 2 * n_comp].reshape(n_batch, n_t, 2, n_comp * n_s)
     edges = np.linspace(0, n_t, _INTEGRATION_BLOCKS + 1).round().astype(int)
     for first, end in zip(edges[:-1], edges[1:], strict=True):
         used = (end - 1) * substeps + 1  # fine nodes that rows first..end-1 depend on
-        np.matmul(response[first:end, 2 : 2 + used], y[:, :used], out=x[:, first:end])
-    x += response[:, 0, None] * y[:, None, 0]  # x0 = y(t_0); xd0 = 0 adds nothing
+        rows = response[first:end, 2 : 2 + used]
+        both = np.concatenate([rows, rows * t_nodes[:used]])  # [R; R t], (2m, used)
+        block = np.matmul(both, flat[:, :used])  # (B, 2m, K n_s)
+        p_and_q[:, first:end, 0] = block[:, : end - first]
+        p_and_q[:, first:end, 1] = block[:, end - first :]
+    np.multiply(terms[:, :, :n_comp], s, out=terms[:, :, 2 * n_comp :])
+    x = np.matmul(coef[:, None], terms)  # (B, n_t, Do, n_s)
+    start = np.concatenate([h[:, 0], t_nodes[0] * h[:, 0], s * h[:, 0]], axis=1)  # (B, 3K, n_s)
+    x += response[:, 0, None, None] * np.matmul(coef, start)[:, None]  # R_j0 y(t_0)
     return x
 
 
@@ -209,13 +217,11 @@ def _surfaces(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray,
     _, factorises = _stack_cholesky(np.where(ok[:, None, None, None], covs, np.eye(covs.shape[-1])))
     ok &= factorises
     t_nodes = _fine_nodes(decoder.t, DEFAULT_SUBSTEPS)
-    y, conditioned = _grid_mean(priors, means, covs, t_nodes, decoder.s)
-    n_batch, n_nodes = y.shape[:2]
-    y = y.reshape(n_batch, n_nodes, -1)
+    h, coef, conditioned = _gmr_terms(priors, means, covs, t_nodes, decoder.s)
     ok &= conditioned
     response = _response(t_nodes.tobytes(), DEFAULT_SUBSTEPS, decoder.kp, decoder.kv)
-    x = _integrate(response, y, DEFAULT_SUBSTEPS)  # eq. (4), (B, n_t, 4 * n_s)
-    x = np.swapaxes(x.reshape(n_batch, -1, 4, decoder.s.size), -1, -2) * decoder.channel_scale
+    x = _reproduce(h, coef, t_nodes, decoder.s, response, DEFAULT_SUBSTEPS)  # eq. (4)
+    x = np.swapaxes(x, -1, -2) * decoder.channel_scale  # (B, n_t, n_s, 4)
     ok &= np.all(np.isfinite(x), axis=(1, 2, 3))
     ok &= np.all(np.abs(x[..., :3]) <= _LARGEST_ANGLE, axis=(1, 2, 3))
     return x[ok], ok
