@@ -1,4 +1,5 @@
-"""``stiffflop reproduce --backend ray``: the numbers of the process pool, clear refusals, Ctrl-C.
+"""``stiffflop reproduce --backend ray``: the numbers of the process pool (rollouts or whole runs
+as Ray tasks), resume, clear refusals, Ctrl-C.
 
 One local Ray (2 CPUs, as on CI) serves every test of this module: a start costs seconds.
 The interrupted run joins it through ``--address``, as it would join a cluster.
@@ -6,9 +7,11 @@ The interrupted run joins it through ``--address``, as it would join a cluster.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import pathlib
+import shutil
 import signal
 import socket
 import subprocess
@@ -52,14 +55,43 @@ def test_ray_gives_the_numbers_of_the_process_pool_and_of_one_worker(local_ray, 
         "one": _run(tmp_path / "one", config, workers=1),
         "pool": _run(tmp_path / "pool", config, workers=2),
         "ray": _run(tmp_path / "ray", config, backend="ray"),
+        "runs": _run(tmp_path / "runs", config, backend="ray", ray_tasks="runs"),
     }
+    assert numbers(reports["runs"]) == numbers(reports["one"])
     assert numbers(reports["ray"]) == numbers(reports["one"])
     assert numbers(reports["pool"]) == numbers(reports["one"])
     checkpoints = {name: _checkpoints(tmp_path / name) for name in reports}
     assert len(checkpoints["one"]) == config.runs * len(config.methods)
-    assert checkpoints["ray"] == checkpoints["one"] and checkpoints["pool"] == checkpoints["one"]
-    timing = reports["ray"]["timing"][config.methods[0]]
-    assert timing["backend"] == "ray" and timing["workers"] == 2  # the cluster's CPUs
+    for name in ("pool", "ray", "runs"):
+        assert checkpoints[name] == checkpoints["one"], name
+    for name, tasks in [("ray", "rollouts"), ("runs", "runs")]:
+        timing = reports[name]["timing"][config.methods[0]]
+        assert timing["backend"] == "ray" and timing["workers"] == 2  # the cluster's CPUs
+        assert timing["ray_tasks"] == tasks
+
+
+def test_run_tasks_resume_keeps_finished_runs_and_continues_the_others(local_ray, tmp_path):
+    """Run 0 finished at 6 iterations, run 1 checkpointed at 3: only run 1 is submitted again,
+    from its checkpoint, and the result is the uninterrupted experiment's, bit for bit."""
+    longer = dataclasses.replace(KINEMATIC, iterations=6)
+    fresh = _run(tmp_path / "fresh", longer, workers=2)
+    _run(tmp_path / "mixed", KINEMATIC, backend="ray", ray_tasks="runs")
+    for method in longer.methods:
+        name = f"{method}_run000.json"
+        shutil.copy(tmp_path / "fresh" / CHECKPOINT_DIR / name, tmp_path / "mixed" / CHECKPOINT_DIR)
+    resumed = _run(tmp_path / "mixed", longer, resume=True, backend="ray", ray_tasks="runs")
+    assert numbers(resumed) == numbers(fresh)
+    assert _checkpoints(tmp_path / "mixed") == _checkpoints(tmp_path / "fresh")
+    for method in longer.methods:  # run 1's three new rollouts only: run 0 was not run again
+        assert resumed["timing"][method]["rollouts"] == 3
+
+
+def test_run_tasks_need_the_ray_backend(tmp_path):
+    process = _cli("--out", str(tmp_path / "run"), "--ray-tasks", "runs")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2 and len(stderr.strip().splitlines()) == 1, stderr
+    assert "--ray-tasks runs schedules Ray tasks: add --backend ray" in stderr
+    assert not (tmp_path / "run").exists()
 
 
 def _cli(*args: str, **popen) -> subprocess.Popen:
@@ -117,11 +149,15 @@ def test_without_ray_installed_the_error_says_how_to_install_it(tmp_path):
 LONG = ExperimentConfig(runs=2, iterations=200, evaluator="kinematic")
 
 
-def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(local_ray, tmp_path):
+@pytest.mark.parametrize("tasks", ["rollouts", "runs"])
+def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(
+    local_ray, tmp_path, tasks
+):
     out = tmp_path / "run"
     options = ["--evaluator", "kinematic", "--runs", "2", "--iterations", "200", "--no-video"]
     process = _cli(
         "--out", str(out), *options, "--backend", "ray", "--address", local_ray,
+        "--ray-tasks", tasks,
         start_new_session=True,  # its own process group, as a terminal's foreground job
     )  # fmt: skip
     deadline = time.monotonic() + 120
@@ -137,7 +173,7 @@ def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(lo
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].endswith("continue with --resume"), stderr
     assert "interrupted (SIGINT) after" in lines[0]
-    resumed = _run(out, LONG, resume=True, backend="ray")
+    resumed = _run(out, LONG, resume=True, backend="ray", ray_tasks=tasks)
     fresh = _run(tmp_path / "fresh", LONG, workers=2)
     assert numbers(resumed) == numbers(fresh)
     assert _checkpoints(out) == _checkpoints(tmp_path / "fresh")

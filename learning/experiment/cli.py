@@ -7,7 +7,7 @@ import pathlib
 import sys
 
 from .config import EVALUATORS, FEASIBILITY_MODES, METHODS, ExperimentConfig, VideoSettings
-from .runner import BACKENDS
+from .runner import BACKENDS, RAY_TASKS
 
 __all__ = ["add_arguments", "main"]
 
@@ -51,6 +51,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=None,
         help="with --backend ray: the cluster's head node HOST:PORT, ray://HOST:PORT or auto "
         "(default: start a local Ray)",
+    )
+    parser.add_argument(
+        "--ray-tasks",
+        choices=RAY_TASKS,
+        default="rollouts",
+        help="with --backend ray: one Ray task per rollout, or per whole run (its search inside "
+        "the task; an interrupted run restarts from its last checkpoint; default: %(default)s)",
     )
     parser.add_argument(
         "--method", choices=METHODS, default=_DEFAULT.method, help="search (default: rwr)"
@@ -123,6 +130,7 @@ def main(args: argparse.Namespace) -> int:
             progress=args.progress,
             backend=args.backend,
             address=args.address,
+            ray_tasks=args.ray_tasks,
         )
     except ExperimentInterrupted as interrupted:
         print(f"stiffflop: {interrupted}", file=sys.stderr)

@@ -32,7 +32,7 @@ from stiffflop_sim.errors import UserInputError
 from .evaluators import Rollout, evaluate_policy
 from .pool import MAX_RESTARTS, WorkersKeepDying
 
-__all__ = ["RayPool", "RaySession", "check_address", "import_ray"]
+__all__ = ["RayPool", "RaySession", "RayTasks", "check_address", "import_ray", "worker_context"]
 
 INSTALL_HINT = "pip install 'stiffflop-sim[ray]' (in a checkout: .venv/bin/pip install -e '.[ray]')"
 # a head node answers a TCP connect in milliseconds; ray.init itself retries for minutes
@@ -115,79 +115,98 @@ class RaySession:
 _CONTEXTS: dict = {}  # in each Ray worker: object id -> (decoder, evaluator)
 
 
-def _rollout(context: list, policy: np.ndarray) -> Rollout:
-    """One rollout in a Ray worker; ``context`` = [ObjectRef of (decoder, evaluator)], in a
-    list so that Ray passes the reference and the worker fetches it once."""
+def worker_context(context: list) -> tuple:
+    """In a Ray worker: the tuple in ``context`` = [ObjectRef of (..., evaluator)] (in a list
+    so that Ray passes the reference), fetched and its evaluator set up once per process."""
     import ray
 
     key = context[0].hex()
     if key not in _CONTEXTS:
         threadpool_limits(1)  # as in ``RolloutPool``'s workers: same numbers, no contention
-        decoder, evaluator = ray.get(context[0])
-        evaluator.setup()
+        value = ray.get(context[0])
+        value[-1].setup()
         _CONTEXTS.clear()  # one experiment at a time per worker process
-        _CONTEXTS[key] = (decoder, evaluator)
-    decoder, evaluator = _CONTEXTS[key]
+        _CONTEXTS[key] = value
+    return _CONTEXTS[key]
+
+
+def _rollout(context: list, policy: np.ndarray) -> Rollout:
+    """One rollout in a Ray worker; ``context``: [ObjectRef of (decoder, evaluator)]."""
+    decoder, evaluator = worker_context(context)
     return evaluate_policy(policy, decoder, evaluator)
 
 
-class RayPool:
-    """``RolloutPool``'s queue on Ray: one task per rollout (module docstring)."""
+class RayTasks:
+    """What both Ray schedulers share: the session's CPUs, one-CPU tasks of ``function``
+    that Ray re-runs ``MAX_RESTARTS`` times when their worker dies, BLAS on one thread in the
+    driver (as ``RolloutPool`` does), and the tasks still running (``_running``) cancelled on
+    ``close``, at the end or after an interrupt or error."""
 
     backend = "ray"
 
-    def __init__(self, decoder, evaluator, session: RaySession, *, keep_records: bool = False):
-        self.ray = ray = session.ray
+    def __init__(self, session: RaySession, function):
+        self.ray = session.ray
         self.workers = session.cpus
-        self.restarts = 0  # Ray re-runs lost rollouts itself; not counted here
-        self._context = [ray.put((decoder, evaluator.with_records(keep_records)))]
-        self._task = ray.remote(num_cpus=1, max_retries=MAX_RESTARTS)(_rollout)
-        self._refs: dict = {}  # ObjectRef -> key
+        self.restarts = 0  # Ray re-runs lost tasks itself; not counted here
+        self._task = self.ray.remote(num_cpus=1, max_retries=MAX_RESTARTS)(function)
+        self._running: dict = {}  # ObjectRef or ObjectRefGenerator -> what it computes
 
-    def __enter__(self) -> RayPool:
-        self._blas = threadpool_limits(1)  # in the driver too, as ``RolloutPool`` does
+    def __enter__(self):
+        self._blas = threadpool_limits(1)
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
         self._blas.restore_original_limits()
 
+    def _died(self, what: str, error) -> WorkersKeepDying:
+        """The error after Ray lost a task's worker ``MAX_RESTARTS + 1`` times (closed)."""
+        self.close()
+        return WorkersKeepDying(
+            f"a Ray worker running {what} died {MAX_RESTARTS + 1} times ({error}); the "
+            "checkpoints are kept: continue with --resume"
+        )
+
+    def close(self) -> None:
+        """Cancel the tasks not yet returned (their workers end; Ray starts new ones)."""
+        running, self._running = list(self._running), {}
+        for task in running:  # force: a task stopped midway never leaves its worker's state
+            self.ray.cancel(task, force=True)  # a no-op for a finished one
+
+
+class RayPool(RayTasks):
+    """``RolloutPool``'s queue on Ray: one task per rollout (module docstring)."""
+
+    def __init__(self, decoder, evaluator, session: RaySession, *, keep_records: bool = False):
+        super().__init__(session, _rollout)
+        self._context = [self.ray.put((decoder, evaluator.with_records(keep_records)))]
+
     @property
     def pending(self) -> int:
-        return len(self._refs)
+        return len(self._running)
 
     def submit(self, key, policy) -> None:
         policy = np.asarray(policy, dtype=float)
-        self._refs[self._task.remote(self._context, policy)] = key
+        self._running[self._task.remote(self._context, policy)] = key
 
     def next_done(self) -> tuple[object, Rollout]:
         """``(key, rollout)`` of a finished rollout; blocks until one is."""
-        if not self._refs:
+        if not self._running:
             raise RuntimeError("next_done() with no rollout pending")
         exceptions = self.ray.exceptions
         try:
-            [ref], _ = self.ray.wait(list(self._refs), num_returns=1)
-            key = self._refs.pop(ref)
+            [ref], _ = self.ray.wait(list(self._running), num_returns=1)
+            key = self._running.pop(ref)
             return key, self.ray.get(ref)
         except (exceptions.WorkerCrashedError, exceptions.NodeDiedError) as error:
-            self.close()
-            raise WorkersKeepDying(
-                f"a Ray worker running a rollout died {MAX_RESTARTS + 1} times ({error}); the "
-                "checkpoints are kept: continue with --resume"
-            ) from None
+            raise self._died("a rollout", error) from None
         except BaseException:
             self.close()  # interrupt or a bug: nothing left running for this experiment
             raise
 
     def map(self, policies) -> list[Rollout]:
         """Rollouts of ``policies``, in order (nothing else may be pending)."""
-        if self._refs:
+        if self._running:
             raise RuntimeError("map() while other rollouts are pending")
         refs = [self._task.remote(self._context, np.asarray(p, dtype=float)) for p in policies]
         return self.ray.get(refs)
-
-    def close(self) -> None:
-        """Cancel the rollouts not yet returned (their workers end; Ray starts new ones)."""
-        refs, self._refs = list(self._refs), {}
-        for ref in refs:  # force: a rollout stopped midway never leaves its worker's state
-            self.ray.cancel(ref, force=True)  # a no-op for a finished one

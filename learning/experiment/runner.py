@@ -44,9 +44,10 @@ from .config import CONFIG_FILE, ExperimentConfig, VideoSettings, read_config, r
 from .evaluators import PhysicsEvaluator, evaluate_policy, make_evaluator
 from .history import CHECKPOINT_DIR
 
-__all__ = ["BACKENDS", "ExperimentInterrupted", "reproduce"]
+__all__ = ["BACKENDS", "RAY_TASKS", "ExperimentInterrupted", "reproduce"]
 
 BACKENDS = ("process", "ray")  # where rollouts run: worker processes, or Ray tasks
+RAY_TASKS = ("rollouts", "runs")  # what one Ray task is: a rollout, or a whole run
 
 
 class ExperimentInterrupted(Exception):
@@ -67,13 +68,16 @@ class _Signal(KeyboardInterrupt):
 
 
 @contextlib.contextmanager
-def _signals_raise():
-    """SIGINT and SIGTERM raise ``_Signal`` in the main thread (a no-op in other threads)."""
+def _signals_raise(received: list):
+    """SIGINT and SIGTERM raise ``_Signal`` in the main thread (a no-op in other threads), and
+    are appended to ``received``: a wait in Ray's C++ core that the handler interrupts raises
+    a plain ``KeyboardInterrupt`` in its place, and ``received`` still names the signal."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
+        received.append(signum)
         raise _Signal(signum)
 
     previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -166,12 +170,14 @@ def reproduce(
     progress: bool = True,
     backend: str = "process",
     address: str | None = None,
+    ray_tasks: str = "rollouts",
 ) -> dict:
     """Imitation + self-refinement of the octopus reach; writes the outputs, returns the report.
 
     ``workers`` defaults to os.cpu_count(); ``force`` deletes an earlier experiment's files in
     ``out_dir`` (``OUTPUTS``, checkpoints) first.  ``backend`` "ray" runs the rollouts as Ray
-    tasks, on the cluster at ``address`` or on a local Ray with ``workers`` CPUs.  Raises
+    tasks, on the cluster at ``address`` or on a local Ray with ``workers`` CPUs;
+    ``ray_tasks`` "runs" makes each run one Ray task instead (``ray_runs``).  Raises
     ``UserInputError`` for bad options and ``ExperimentInterrupted`` after Ctrl-C or SIGTERM
     (its checkpoints are kept).
     """
@@ -184,6 +190,10 @@ def reproduce(
         raise UserInputError(f"--workers {workers!r}; must be an integer >= 1")
     if backend not in BACKENDS:
         raise UserInputError(f"--backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if ray_tasks not in RAY_TASKS:
+        raise UserInputError(f"--ray-tasks {ray_tasks!r}; allowed: {', '.join(RAY_TASKS)}")
+    if ray_tasks != "rollouts" and backend != "ray":
+        raise UserInputError(f"--ray-tasks {ray_tasks} schedules Ray tasks: add --backend ray")
     if address is not None and backend != "ray":
         raise UserInputError(
             f"--address {address} is the address of a Ray cluster: add --backend ray"
@@ -210,11 +220,12 @@ def reproduce(
         workers = session.cpus
     workers = (os.cpu_count() or 1) if workers is None else workers
     done = schedule.Progress()
+    signals: list = []  # received by ``_signals_raise``
     total = config.budget * config.runs * len(config.methods)
     bar = tqdm(total=total, unit="rollout", desc="search", disable=not progress, leave=False)
     try:
-        pool = schedule.make_pool(backend, session, demo, evaluator, workers)
-        with session, _signals_raise(), pool:
+        pool = schedule.make_pool(backend, session, demo, evaluator, workers, ray_tasks)
+        with session, _signals_raise(signals), pool:
             config.write(out_dir)
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
             retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t).without_record()
@@ -227,14 +238,17 @@ def reproduce(
                 seconds = time.perf_counter() - started
                 timing[name] = {
                     "backend": backend,
+                    "ray_tasks": ray_tasks if backend == "ray" else None,
                     "workers": workers,
                     "wall_time_s": seconds,
                     "rollouts": n_new,
                     "rollouts_per_second": n_new / seconds if seconds > 0 else None,
                 }
             restarts = pool.restarts
-    except _Signal as interrupt:
-        raise ExperimentInterrupted(done.saved, interrupt.signum) from None
+    except KeyboardInterrupt as interrupt:  # ours (``_Signal``), or Ray's stand-in for it
+        if not signals:
+            raise  # not a signal these handlers saw
+        raise ExperimentInterrupted(done.saved, getattr(interrupt, "signum", signals[-1])) from None
     finally:
         bar.close()
         totals = _add_timing(out_dir, time.perf_counter() - wall, done.new)

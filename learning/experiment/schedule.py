@@ -26,7 +26,7 @@ from .history import History, load_checkpoint, save_checkpoint
 from .pool import RolloutPool
 from .search import make_search
 
-__all__ = ["CHECKPOINT_EVERY_S", "Progress", "Run", "advance", "make_pool", "search"]
+__all__ = ["CHECKPOINT_EVERY_S", "Progress", "Run", "advance", "make_pool", "search", "steps"]
 
 # at most this long between checkpoint writes (s): what a kill -9 or a power cut can lose
 CHECKPOINT_EVERY_S = 10.0
@@ -52,9 +52,18 @@ def advance(runs, pool, budget, demo_policy, imitation, on_told) -> None:
     ``rollouts`` were told to ``run``'s search and added to its history (the caller writes its
     checkpoint there).
     """
+    for _ in steps(runs, pool, budget, demo_policy, imitation, on_told):
+        pass
+
+
+def steps(runs, pool, budget, demo_policy, imitation, on_told):
+    """``advance`` as a generator: it pauses (yields None) after the first batches were asked
+    and after every rollout taken back (its run told, when that completed a batch), so that a
+    caller can act between batches (``ray_runs``: a snapshot of a run every few seconds)."""
     by_index = {run.index: run for run in runs}
     for run in runs:
         _ask(run, pool, budget, demo_policy, imitation, on_told)
+    yield
     while pool.pending:
         (index, k), rollout = pool.next_done()
         run = by_index[index]
@@ -62,6 +71,7 @@ def advance(runs, pool, budget, demo_policy, imitation, on_told) -> None:
         if all(r is not None for _, r in run.batch):
             _tell(run, on_told)
             _ask(run, pool, budget, demo_policy, imitation, on_told)
+        yield
 
 
 def _ask(run: Run, pool, budget, demo_policy, imitation, on_told) -> None:
@@ -98,21 +108,13 @@ class Progress:
 
 
 def search(method, config, demo, pool, imitation, out_dir, bar, progress: Progress):
-    """Run every run of ``method`` to ``config.budget`` rollouts; returns (histories, new)."""
-    seeds = np.random.SeedSequence(config.seed).spawn(config.runs)
-    runs = []
-    for index, seed in enumerate(seeds):
-        search, history = make_search(method, demo, config, seed), History(demo.policy.size)
-        load_checkpoint(out_dir, method, index, history, search)
-        if history.n > config.budget:
-            done = history.n - config.n_initial
-            raise UserInputError(
-                f"--iterations {config.iterations} is fewer than the {done} iterations already "
-                f"in the checkpoint of {method} run {index}; allowed: --iterations >= {done}"
-            )
-        runs.append(Run(index, search, history, on_disk=history.n))
-        progress.saved += history.n
+    """Run every run of ``method`` to ``config.budget`` rollouts; returns (histories, told):
+    over ``pool``'s rollouts, or, for ``ray_runs.RayRuns``, each run as one Ray task."""
+    runs = _load_runs(method, config, demo, out_dir, progress)
     bar.update(sum(run.history.n for run in runs))
+    if getattr(pool, "runs_as_tasks", False):
+        told = pool.advance(runs, method, config.budget, imitation, out_dir, bar, progress)
+        return [run.history for run in runs], told
     checkpoints = _Checkpoints(out_dir, method, progress)
     told = []
 
@@ -127,6 +129,24 @@ def search(method, config, demo, pool, imitation, out_dir, bar, progress: Progre
     finally:  # finished, interrupted, or failed: every run's last consistent state is kept
         checkpoints.flush()
     return [run.history for run in runs], sum(told)
+
+
+def _load_runs(method, config, demo, out_dir, progress: Progress) -> list[Run]:
+    """The runs of ``method``, each from its checkpoint in ``out_dir`` where it has one."""
+    seeds = np.random.SeedSequence(config.seed).spawn(config.runs)
+    runs = []
+    for index, seed in enumerate(seeds):
+        search, history = make_search(method, demo, config, seed), History(demo.policy.size)
+        load_checkpoint(out_dir, method, index, history, search)
+        if history.n > config.budget:
+            done = history.n - config.n_initial
+            raise UserInputError(
+                f"--iterations {config.iterations} is fewer than the {done} iterations already "
+                f"in the checkpoint of {method} run {index}; allowed: --iterations >= {done}"
+            )
+        runs.append(Run(index, search, history, on_disk=history.n))
+        progress.saved += history.n
+    return runs
 
 
 class _Checkpoints:
@@ -182,9 +202,14 @@ def _copy_history(history: History) -> History:
     return snapshot
 
 
-def make_pool(backend, session, demo, evaluator, workers: int):
+def make_pool(backend, session, demo, evaluator, workers: int, ray_tasks: str = "rollouts"):
     """The rollout pool of ``backend``; its rollouts carry no physics record (the faster
-    path, same numbers: ``pool`` module docstring)."""
+    path, same numbers: ``pool`` module docstring).  With ``ray_tasks="runs"``: the Ray
+    scheduler of whole runs (``ray_runs.RayRuns``)."""
+    if backend == "ray" and ray_tasks == "runs":
+        from .ray_runs import RayRuns
+
+        return RayRuns(demo, evaluator, session)
     if backend == "ray":
         from .ray_backend import RayPool
 
