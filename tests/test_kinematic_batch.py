@@ -132,3 +132,16 @@ def test_to_modules_stack_is_to_modules_of_each_movement():
         np.testing.assert_allclose(stacked, alone, rtol=0, atol=1e-14)
     with pytest.raises(ValueError, match=r"\(B, T, n, 3\)"):
         retarget.to_modules_stack(angles[0], offsets[0], 3)
+
+
+def test_a_policy_gives_the_same_bits_in_any_stack_and_chunk(setting):
+    # what keeps a search bit-identical at any worker count: a worker may evaluate one policy
+    # (a stack of one) or many, and the numbers are the same
+    demo, evaluator = setting
+    policies = search_policies(demo, 21, 0.03, 4)
+    whole = kinematic.evaluate_policies(policies, demo.decoder, evaluator)
+    for part, chunk in ((slice(None), 1), (slice(3, 17), 3), (slice(20, 21), 8)):
+        some = kinematic.evaluate_policies(policies[part], demo.decoder, evaluator, chunk=chunk)
+        for a, b in zip(some, whole[part], strict=True):
+            assert a.reward == b.reward
+            assert np.array_equal(a.tip_path, b.tip_path) and np.array_equal(a.goal, b.goal)
