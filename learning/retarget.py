@@ -142,18 +142,20 @@ def _rotate_e3_through_modules(angles, bounds, half) -> np.ndarray:
     steps = np.arange(int(lengths.max()))
     pad = steps[None, :] >= lengths[:, None]  # (K, m): identity links after a short module
     links = np.where(pad, 0, bounds[:-1, None] + steps[None, :])
-    gathered = np.where(pad[..., None], 0.0, angles[..., links, :])  # (..., T, K, m, 3)
-    u = np.tan(0.5 * np.moveaxis(gathered, (-2, -1), (1, 0)))  # (3, m, ..., T, K)
+    by_link = np.ascontiguousarray(np.moveaxis(angles, (-2, -1), (0, 1)))  # (n, 3, ..., T)
+    gathered = by_link[links]  # (K, m, 3, ..., T), contiguous
+    gathered[pad] = 0.0
+    u = np.tan(0.5 * gathered)
     u_sq = u * u
     scale = 1.0 / (1.0 + u_sq)
     cos, sin = (1.0 - u_sq) * scale, 2.0 * u * scale  # angle rows theta_z, theta_y, theta_x
-    v0, v1, v2 = (half[..., 0, 2], half[..., 1, 2], half[..., 2, 2])  # H_k e3
+    v0, v1, v2 = (np.moveaxis(half[..., i, 2], -1, 0) for i in range(3))  # H_k e3, (K, ..., T)
     for j in reversed(range(steps.size)):
-        (cz, cy, cx), (sz, sy, sx) = cos[:, j], sin[:, j]
+        (cz, cy, cx), (sz, sy, sx) = np.moveaxis(cos[:, j], 1, 0), np.moveaxis(sin[:, j], 1, 0)
         v1, v2 = cx * v1 - sx * v2, sx * v1 + cx * v2  # Rx
         v0, v2 = cy * v0 + sy * v2, cy * v2 - sy * v0  # Ry
         v0, v1 = cz * v0 - sz * v1, sz * v0 + cz * v1  # Rz
-    out = np.stack([v0, v1, v2], axis=-1)
+    out = np.moveaxis(np.stack([v0, v1, v2], axis=-1), 0, -2)  # (..., T, K, 3)
     prev = half[..., :-1, :, :]  # H_(k-1) for k >= 2: out_k <- H_(k-1)^T out_k
     out[..., 1:, :] = np.einsum("...ji,...j->...i", prev, out[..., 1:, :])
     return out
