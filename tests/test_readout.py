@@ -1,0 +1,47 @@
+"""The control loop's read-outs (``robot.Readout``) against ``ArmLayout``'s, and a controller that
+meets a new MjData reads that one."""
+
+import mujoco
+import numpy as np
+
+from stiffflop_sim import model
+from stiffflop_sim.controller import CCController
+from stiffflop_sim.robot import ArmLayout
+
+
+def test_the_readout_is_the_layouts_read_out_to_round_off():
+    m = model.load_model()
+    layout = ArmLayout(m)
+    data = mujoco.MjData(m)
+    read = layout.readout(data)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        data.qpos[:] = rng.uniform(-0.3, 0.3, m.nq)
+        data.qvel[:] = rng.standard_normal(m.nv)
+        data.act[:] = rng.uniform(0, 1e4, m.na)
+        mujoco.mj_forward(m, data)
+        # measured: 2e-16 (bending, tip), 3e-15 (rates: a matrix-vector product, not a sum)
+        np.testing.assert_allclose(read.bending(), layout.bending_states(data).ravel(), atol=1e-13)
+        np.testing.assert_allclose(read.rates(), layout.bending_rates(data).ravel(), atol=1e-13)
+        np.testing.assert_array_equal(read.tip(), layout.tip_position(data))
+        np.testing.assert_array_equal(read.chamber_pressures(), layout.chamber_pressures(data))
+
+
+def test_an_update_on_another_mjdata_reads_that_one():
+    m = model.load_model()
+    ctl = CCController(m)
+    t = np.array([0.0, 1.0])
+    cc = np.tile([[0.055, 0.3, 0.4], [0.055, -1.0, 0.3]], (2, 1, 1))
+    ref = ctl.prepare(t, cc, 1.0)
+    first, second = mujoco.MjData(m), mujoco.MjData(m)
+    second.qpos[:] = 0.05
+    for data in (first, second):
+        mujoco.mj_forward(m, data)
+    ctl.update(first, ref, 0)
+    ctl.reset()
+    on_second = ctl.update(second, ref, 0).copy()
+    fresh = CCController(m, chamber_map=ctl.map)
+    np.testing.assert_array_equal(on_second, fresh.update(second, ref, 0))
+    # written into the MjData it was given, measured from that one (not the first)
+    np.testing.assert_array_equal(second.ctrl[ctl.layout.chamber_ctrl], on_second.ravel())
+    assert not np.array_equal(first.ctrl, second.ctrl)
