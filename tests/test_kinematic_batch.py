@@ -79,6 +79,8 @@ def test_policies_that_do_not_decode_fail_as_one_at_a_time(setting):
     assert [r.ok for r in single] == [True, True, True, False, True]
     assert single[3].message.startswith("policy could not be decoded")
     assert_same_rollouts(kinematic.evaluate_policies(policies, decoder, evaluator), single)
+    alone = kinematic.evaluate_policies(policies[3:4], decoder, evaluator)  # nothing decodes
+    assert_same_rollouts(alone, single[3:4])
 
 
 @pytest.mark.parametrize("what", ["non-finite", "not positive-definite"])

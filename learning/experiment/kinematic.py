@@ -19,7 +19,8 @@ arrays; a stack shares the calls, and three steps are rearranged to do less work
    through the link rotations, not by 3 x 3 products) and the tip (``kinematics.tip_pose``);
    goals, distances and rewards as arrays.
 
-Steps 1-3 take ``chunk`` policies at a time, step 4 ``_RETARGET_CHUNK``.  Failures are those
+Steps 1-3 take ``chunk`` policies at a time, step 4 a group of such chunks
+(``_RETARGET_CHUNK``) as soon as it is decoded.  Failures are those
 of the one-at-a-time path, by that path: a policy that is not finite, whose covariances or
 input blocks do not factorise, whose numbers are not finite anywhere along the chain, or
 where the batched arithmetic could part from the one-at-a-time one by more than round-off
@@ -43,11 +44,11 @@ from .evaluators import KinematicEvaluator, Rollout, evaluate_policy
 __all__ = ["DEFAULT_CHUNK", "evaluate_policies"]
 
 # policies per batched pass: up to the surfaces (full-grid arrays of ~240 kB per policy, kept
-# within a 2 MB cache), and through retargeting and scoring (arrays of ~60 kB per policy; the
-# loop over links is call overhead, shared by more); fastest of 2..32 here, and the numbers do
-# not depend on them
+# within a 2 MB cache; fastest of 2..32 here), and through retargeting and scoring, in groups of
+# whole chunks (arrays of ~60 kB per policy, the loop over links shared by more; fastest of
+# 8..48); the numbers do not depend on either (test: the same bits in any stack and chunk)
 DEFAULT_CHUNK = 8
-_RETARGET_CHUNK = 32
+_RETARGET_CHUNK = 24
 _LOG_2PI = np.log(2.0 * np.pi)
 # Where the batched arithmetic could part from the one-at-a-time one by more than round-off,
 # the policy is decoded one at a time instead (none of 37 policies up to 1 natural scale from the
@@ -79,21 +80,21 @@ def evaluate_policies(
         return [evaluate_policy(theta, decoder, evaluator) for theta in policies]
     policies = policies.copy()  # a stack that does not change while it is evaluated
     index = np.flatnonzero(np.all(np.isfinite(policies), axis=1))
-    surfaces, decoded = [], []
-    with np.errstate(all="ignore"):  # a policy redone alone below warns as it does there
-        for start in range(0, index.size, int(chunk)):
-            part = index[start : start + int(chunk)]
-            x, ok = _surfaces(policies[part], decoder)
-            surfaces.append(x)
-            decoded.append(part[ok])
     rollouts: list[Rollout | None] = [None] * policies.shape[0]
-    if surfaces:
-        decoded, surfaces = np.concatenate(decoded), np.concatenate(surfaces)
-        for start in range(0, decoded.size, _RETARGET_CHUNK):  # retargeting, tips, rewards
-            cc = _cc(surfaces[start : start + _RETARGET_CHUNK], decoder)
-            scored = _score(cc, decoder.t, evaluator)
-            for i, rollout in zip(decoded[start : start + _RETARGET_CHUNK], scored, strict=True):
-                rollouts[i] = rollout
+    size = max(_RETARGET_CHUNK // int(chunk), 1) * int(chunk)  # whole chunks per group
+    for group in (index[i : i + size] for i in range(0, index.size, size)):  # kept in cache
+        surfaces, decoded = [], []
+        with np.errstate(all="ignore"):  # a policy redone alone below warns as it does there
+            for part in (group[i : i + int(chunk)] for i in range(0, group.size, int(chunk))):
+                x, ok = _surfaces(policies[part], decoder)
+                surfaces.append(x)
+                decoded.append(part[ok])
+        decoded = np.concatenate(decoded)
+        if decoded.size == 0:
+            continue
+        cc = _cc(np.concatenate(surfaces), decoder)  # retargeting, tips, rewards of the group
+        for i, rollout in zip(decoded, _score(cc, decoder.t, evaluator), strict=True):
+            rollouts[i] = rollout
     for i, rollout in enumerate(rollouts):  # the others by the one-at-a-time path, in order
         if rollout is None:
             rollouts[i] = evaluate_policy(policies[i], decoder, evaluator)
