@@ -13,11 +13,13 @@ every random number is drawn in this process, never in the workers.  The runs ad
 concurrently (``schedule.advance``): a run asks for its next batch (n_initial policies at the
 start, then one) as soon as its last one is back, so the workers always have rollouts queued;
 the imitation rollout is simulated once and stands for rollout 0 of every run (it is
-deterministic).  Each run's checkpoint is written (atomically) as soon as its batch is back, so
-an interrupt loses at most the rollouts in flight, and ``resume=True`` continues
-bit-identically.  Rollouts run in worker processes (``pool.RolloutPool``) or as Ray tasks
-(``backend="ray"``, ``ray_backend``); workers send back slim rollouts, and the one physics
-record the outputs need (the best rollout's) is simulated again here, with the same numbers.
+deterministic).  Each run's checkpoint is written (atomically) after its first batch, then
+every ``schedule.CHECKPOINT_EVERY_S`` at most and at the end, so an interrupt loses at most
+that much work, and ``resume=True`` continues bit-identically.  Rollouts run in worker
+processes (``pool.RolloutPool``) or as Ray tasks (``backend="ray"``, ``ray_backend``), or each
+whole run is one Ray task (``ray_tasks="runs"``, ``ray_runs``: the driver writes the snapshots
+it streams back); workers send back slim rollouts, and the one physics record the outputs need
+(the best rollout's) is simulated again here, with the same numbers.
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
 reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
