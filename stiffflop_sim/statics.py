@@ -26,9 +26,11 @@ __all__ = ["Statics", "joint_targets"]
 STIFFNESS_STEP = 1e-6  # rad or m: central-difference step of the static stiffness
 GRAVITY_BLOCK = 256  # poses per vectorised block of ``gravity_along`` (bounds its memory)
 # from this many poses on, the chain's frames and gravity load come from one numpy pass
-# (``chainfk``, ~0.8 ms + 13 us per pose) instead of MuJoCo's stages pose by pose (~40 us per
-# pose): measured crossover ~25 poses; both give the same numbers to round-off (~1e-15)
-VECTORISED_POSES = 32
+# (``chainfk``) instead of MuJoCo's stages pose by pose: the whole fit measured 3.1 ms either way
+# at 96 poses, 4.0 against 4.3 ms at 128, 7.8 against 9.9 ms at 256 (so a rollout's ~400
+# control instants gain, the projection's 35-50 rows do not); both give the same numbers to
+# round-off (~1e-14)
+VECTORISED_POSES = 128
 
 
 def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
