@@ -16,6 +16,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -176,4 +177,53 @@ def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(
     resumed = _run(out, LONG, resume=True, backend="ray", ray_tasks=tasks)
     fresh = _run(tmp_path / "fresh", LONG, workers=2)
     assert numbers(resumed) == numbers(fresh)
+    assert _checkpoints(out) == _checkpoints(tmp_path / "fresh")
+
+
+def _descendants(command: str) -> list[int]:
+    """PIDs of this process's descendants whose command line starts with ``command`` (Linux
+    /proc: Ray titles a worker by its task, ``ray::NAME``)."""
+    parents = {}
+    for entry in pathlib.Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat, line = (entry / "stat").read_text(), (entry / "cmdline").read_bytes()
+        except OSError:  # ended meanwhile
+            continue
+        parents[int(entry.name)] = (int(stat.rsplit(")", 1)[1].split()[1]), line)
+
+    def descends(pid: int) -> bool:
+        while pid in parents and pid > 1:
+            pid = parents[pid][0]
+            if pid == os.getpid():
+                return True
+        return False
+
+    title = command.encode()
+    return [p for p, (_, cmd) in parents.items() if cmd.startswith(title) and descends(p)]
+
+
+@pytest.mark.skipif(not pathlib.Path("/proc/self/stat").is_file(), reason="needs Linux /proc")
+def test_a_run_task_whose_worker_is_killed_is_run_again_to_the_same_numbers(local_ray, tmp_path):
+    config = dataclasses.replace(LONG, iterations=400)
+    out, killed = tmp_path / "killed", []
+
+    def kill_a_run_task() -> None:  # as soon as both first snapshots are on disk
+        deadline = time.monotonic() + 120
+        while len(list((out / CHECKPOINT_DIR).glob("*_run*.json"))) < 2:
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.02)
+        for pid in _descendants("ray::_whole_run")[:1]:
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    killer = threading.Thread(target=kill_a_run_task, daemon=True)
+    killer.start()
+    report = _run(out, config, backend="ray", ray_tasks="runs")
+    killer.join()
+    assert killed, "no run task was running when both first checkpoints were on disk"
+    fresh = _run(tmp_path / "fresh", config, workers=2)
+    assert numbers(report) == numbers(fresh)
     assert _checkpoints(out) == _checkpoints(tmp_path / "fresh")
