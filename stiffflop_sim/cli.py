@@ -19,26 +19,6 @@ from .errors import SimulationUnstableError, UserInputError
 __all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
-# the commands of learning.experiment: name -> (module with add_arguments and main, help)
-LEARNING_COMMANDS = {
-    "reproduce": (
-        "learning.experiment.cli",
-        "the paper's experiment: imitation + RWR on physics",
-    ),
-    "primitives": (
-        "learning.experiment.primitives",
-        "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
-    ),
-    "new-goals": (
-        "learning.experiment.new_goals",
-        "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
-    ),
-    "variability": (
-        "learning.experiment.variability",
-        "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
-        "under a tip load",
-    ),
-}
 
 
 def _positive(kind):
@@ -205,20 +185,40 @@ def _build_parser() -> argparse.ArgumentParser:
         help="print the model's physical parameters as JSON, each with its unit and source",
     )
 
-    import importlib
-
-    for name, (module, help_text) in LEARNING_COMMANDS.items():
-        importlib.import_module(module).add_arguments(_subparser(sub, name, help_text))
+    for name, (module, help_text) in _learning_commands().items():
+        module.add_arguments(_subparser(sub, name, help_text))
     return parser
+
+
+def _learning_commands() -> dict:
+    """The commands of ``learning.experiment``: name -> (module with add_arguments, main; help)."""
+    from learning.experiment import cli as reproduce
+    from learning.experiment import new_goals, primitives, variability
+
+    return {
+        "reproduce": (reproduce, "the paper's experiment: imitation + RWR on physics"),
+        "primitives": (
+            primitives,
+            "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
+        ),
+        "new-goals": (
+            new_goals,
+            "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
+        ),
+        "variability": (
+            variability,
+            "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
+            "under a tip load",
+        ),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
-    if args.command in LEARNING_COMMANDS:
-        import importlib
-
-        handler = importlib.import_module(LEARNING_COMMANDS[args.command][0]).main
+    learning_commands = _learning_commands()
+    if args.command in learning_commands:
+        handler = learning_commands[args.command][0].main
     else:
         handler = HANDLERS[args.command]
     try:
