@@ -59,10 +59,10 @@ def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis but one (..., 3, M), broadcast."""
-    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
-    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
+    """a x b over the first axis (3, ...), broadcast."""
+    return np.stack(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 class Statics:
@@ -145,35 +145,29 @@ class Statics:
         else:
             xpos, anchor, axis, bias = self._mujoco_frames(qpos)
         sites, first = self._tendons
-        n_chambers, n_sites = sites.shape
-        # poses last: (C, S, 3, M) and (njnt, 3, M), each pose's numbers contiguous per site
-        x = np.transpose(xpos, (1, 2, 0))[self._site_index]
-        anchor, axis = np.transpose(anchor, (1, 2, 0)), np.transpose(axis, (1, 2, 0))
-        seg = x[:, 1:] - x[:, :-1]  # exactly 0 between padding sites
-        norm = np.sqrt(seg[:, :, 0:1] ** 2 + seg[:, :, 1:2] ** 2 + seg[:, :, 2:3] ** 2)
+        # component first, (3, M, C, S): every operation below runs over contiguous rows
+        x = np.moveaxis(xpos, -1, 0)[:, :, self._site_index]
+        seg = x[..., 1:] - x[..., :-1]  # exactly 0 between padding sites
+        norm = np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
         unit = seg / np.where(norm > 0, norm, 1.0)
         force = np.zeros_like(x)
-        force[:, 1:] += unit
-        force[:, :-1] -= unit
+        force[..., 1:] += unit
+        force[..., :-1] -= unit
         # a . ((x - p) x f) = [a, -(a x p)] . [x x f, f] for a hinge, [0, a] . [x x f, f] for a
-        # slide: one 6-vector per joint (njnt, 6, M) and one per site (C, S, 6, M)
-        hinge = self._hinge[:, None, None]
-        joint = np.concatenate([axis * hinge, -_cross(axis, anchor) * hinge], axis=1)
-        joint[:, 3:] += axis * ~hinge
-        site = np.concatenate([_cross(x, force), force], axis=2)
-        # summed over the sites that joint j moves, from site first[c, j] to the tip (S: none)
-        tail = np.cumsum(site[:, ::-1], axis=1)[:, ::-1]  # tail[:, s]: sites s .. S-1
-        chamber = np.arange(n_chambers)[:, None]
-        summed = tail[chamber, np.minimum(first, n_sites - 1)]  # (C, njnt, 6, M)
-        # (M, njnt, C); a plain product and sum (not einsum) keeps each pose's numbers the
-        # same whatever the number of poses: a pose's answer does not depend on its batch
-        per_joint = np.transpose((summed * joint).sum(axis=2), (2, 1, 0))
-        # the weighted fit's columns: times the gear (chamber area) and C^(1/2), zero where a
-        # joint moves none of a tendon's sites
-        scale = (first < n_sites).T * self._gear * self._weight[model.jnt_dofadr, None]
-        moment = np.zeros((n, model.nv, n_chambers))
-        moment[:, model.jnt_dofadr] = per_joint * scale
-        return moment, bias * self._weight
+        # slide: one 6-vector per joint (6, M, njnt) and one per site (6, M, C, S)
+        anchor, axis = np.moveaxis(anchor, -1, 0), np.moveaxis(axis, -1, 0)
+        joint = np.concatenate([axis * self._hinge, -_cross(axis, anchor) * self._hinge])
+        joint[3:] += axis * ~self._hinge
+        site = np.concatenate([_cross(x, force), force])
+        # summed over the sites that joint j moves: from site first[c, j] to the tip
+        tail = np.zeros((*site.shape[:-1], site.shape[-1] + 1))
+        np.cumsum(site, axis=-1, out=tail[..., 1:])
+        tail = tail[..., -1:] - tail  # tail[..., s]: the sum from site s to the last
+        summed = tail[:, :, np.arange(sites.shape[0])[:, None], first]  # (6, M, C, njnt)
+        per_joint = np.einsum("kmcj,kmj->mjc", summed, joint)
+        moment = np.zeros((n, model.nv, sites.shape[0]))
+        moment[:, model.jnt_dofadr] = per_joint * self._gear
+        return moment * self._weight[:, None], bias * self._weight
 
     def _mujoco_frames(self, qpos: np.ndarray) -> tuple:
         """The tendon sites' positions (M, S, 3), joint anchors and axes (M, njnt, 3) and

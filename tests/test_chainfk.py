@@ -59,7 +59,7 @@ def test_the_vectorised_gravity_fit_is_the_pose_by_pose_one(arm, monkeypatch):
     a_one, b_one = stat._gravity_systems(qpos)  # noqa: SLF001  MuJoCo's stages
     by_pose = stat.gravity_along(cc)
     # measured at 256 random shapes: 3.6e-12 (moments, of the largest), 2.7e-15 (bias),
-    # 1.7e-11 (pressures: 5e-6 Pa of 3e4 Pa).  The moments are sums of world-frame cross
+    # 1.7e-11 (pressures: 5e-6 Pa, the largest 3e5 Pa).  The moments are sums of world-frame cross
     # products x_s x f_s (sites ~0.3 m from the origin) that cancel to a result ~1000x smaller,
     # so the two routes' 3e-15 differences in the frames come out ~1000x larger
     assert np.abs(a_vec - a_one).max() <= 1e-11 * np.abs(a_one).max()
