@@ -64,6 +64,14 @@ __all__ = [
 ]
 
 
+# 1/s, the tip loop's integral gain per module count. 2: tuned with the other gains on the
+# shipped arm (tests/tip_error_thresholds.json). 3: 6/s grows a 2 Hz oscillation (holding the
+# imitation's t = 0.2 pose: tip error 4.7 -> 51 mm over 1-4 s); 3/s holds it to 0.15-0.24 mm,
+# 1.5/s to 0.006 mm (docs/modules_and_recordings.md).  One module takes the 2-module value
+# (a shorter chain, faster modes; not measured), longer arms the 3-module one.
+KI_TIP_BY_MODULES = {1: 6.0, 2: 6.0, 3: 1.5}
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerGains:
     """Feedback gains; tuned on the default model (see tests/tip_error_thresholds.json)."""
@@ -83,6 +91,15 @@ class ControllerGains:
     velocity_feedforward: bool = True
     gravity_feedforward: bool = True
     lag_compensation: bool = True  # invert the chambers' pneumatic lag (module docstring)
+
+    @classmethod
+    def for_modules(cls, n_modules: int) -> ControllerGains:
+        """The default gains for an arm of ``n_modules``: ``ki_tip`` from ``KI_TIP_BY_MODULES``.
+
+        The other gains act per module and carry over; the tip loop closes around the whole
+        chain, whose slower bending modes make 6/s oscillate on three modules.
+        """
+        return cls(ki_tip=KI_TIP_BY_MODULES.get(n_modules, KI_TIP_BY_MODULES[3]))
 
     def validate(self) -> None:
         """Raise ``UserInputError`` naming the first gain outside its allowed range."""
@@ -117,12 +134,15 @@ class CCController:
         model: mujoco.MjModel,
         *,
         chamber_map: ChamberMap | None = None,
-        gains: ControllerGains = ControllerGains(),
+        gains: ControllerGains | None = None,
         strict: bool = False,
         max_elongation: float = DEFAULT.module.max_elongation,
         max_beta: float = DEFAULT.module.max_beta,
         feasibility: str = "tip",
     ):
+        layout = ArmLayout(model)
+        if gains is None:
+            gains = ControllerGains.for_modules(layout.n_modules)
         gains.validate()
         if feasibility not in FEASIBILITY_MODES:
             raise UserInputError(
@@ -130,7 +150,7 @@ class CCController:
             )
         self.feasibility = feasibility
         self.model = model
-        self.layout = ArmLayout(model)
+        self.layout = layout
         self.map = chamber_map if chamber_map is not None else load_or_identify(model)
         self.gains = gains
         self.strict = strict

@@ -111,9 +111,7 @@ def run_trajectory(
         raise UserInputError(f"duration={duration} s must be finite and >= 0")
     if max_tip_shift is not None and not max_tip_shift >= 0:  # NaN fails too
         raise UserInputError(f"max_tip_shift={max_tip_shift!r} m; must be >= 0 (inf: any)")
-    ctl = controller or CCController(
-        model, gains=gains or ControllerGains(), strict=strict, feasibility=feasibility
-    )
+    ctl = controller or CCController(model, gains=gains, strict=strict, feasibility=feasibility)
     ctl.reset()
     layout = ctl.layout
     t, cc = np.asarray(t, float), np.asarray(cc, float)

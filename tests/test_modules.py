@@ -122,15 +122,34 @@ def test_a_physics_rollout_runs_on_three_modules_from_rest_at_its_first_target(
     assert rollout.ok, rollout.message
     record = rollout.record
     assert record.cc_measured.shape[1:] == (3, 3) and record.cc_target.shape[1:] == (3, 3)
-    # the static start puts the tip at its first target (measured 0.42 mm; two modules 0.27)
-    assert np.linalg.norm(record.tip[0] - record.tip_target[0]) < 1e-3
+    # the static start puts the tip near its first target: 2.34 mm after the 0.3 s settle with
+    # the 3-module tip gain, ki_tip = 1.5/s (6/s left 0.42 mm but oscillates: next test;
+    # two modules 0.27 mm)
+    assert np.linalg.norm(record.tip[0] - record.tip_target[0]) < 3e-3
+
+
+def test_the_three_module_tip_loop_is_stable_holding_a_pose():
+    """Held 3 s at the imitation's first pose, the tip settles (ki_tip = 6/s: 30 mm off)."""
+    import mujoco
+
+    from stiffflop_sim import simulate
+
+    demo = task.demonstration(K3)
+    first = demo.decoder.cc(demo.policy)[0]
+    model = mujoco.MjModel.from_xml_path(str(resources.scene_xml(3)))
+    record = simulate.run_trajectory(
+        model, np.array([0.0, 3.0]), np.stack([first, first]), initial="static", settle=0.3
+    )
+    error = np.linalg.norm(record.tip - record.tip_target, axis=1)
+    last_second = record.time >= record.time[-1] - 1.0
+    assert error[-1] < 5e-5 and error[last_second].max() < 1e-4  # measured 0.012 mm at the end
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="controller.ControllerGains.ki_tip = 6/s (tuned on two modules) makes the tip loop "
-    "unstable on three: a growing 2 Hz oscillation, tip 13 mm off its target during the "
-    "imitation (two modules: 0.4 mm); ki_tip = 1.5/s holds the t = 0.2 pose to 0.006 mm",
+    reason="the 3-module arm keeps the 2-module per-module gains: during the imitation the tip "
+    "is up to 6.2 mm off its target (RMS 2.4 mm; two modules 0.4 mm); per-module gains for "
+    "three modules are not tuned yet",
 )
 def test_the_default_controller_tracks_the_three_module_imitation_within_1_mm(physics_imitation):
     record = physics_imitation.record
