@@ -242,10 +242,13 @@ class SimParams:
     # displacement) of a 4x finer chain: 0.84 / 0.23 / 0.94 %. Even, because the
     # joint order alternates (see model.py).
     segments_per_module: int = 12
-    # 1 ms with implicitfast (damping implicit): stable up to 4 ms, jammed included; the
-    # tip is 0.10 / 0.16 mm from that of a 0.25 ms run on the imitation / sweep (the
-    # time-step study, docs/timestep.md, with a cheaper candidate awaiting its 30-run check).
-    timestep: float = 0.001  # s
+    # 1.25 ms with implicitfast (damping implicit): 4 steps per 5 ms control period, so
+    # the controller keeps 200 Hz; in closed loop, on the octopus imitation rollout and the
+    # sweep demo, the tip moves 0.032 / 0.055 mm from that of the 1 ms run (the rule:
+    # < 0.1 mm), and the 30-run final reward 0.971 +- 0.044 against 0.970 +- 0.036 at 1 ms
+    # (the rule: < 0.005); stable up to 4 ms, jammed included (the time-step study,
+    # docs/timestep.md). 1.3x the simulated seconds per wall second of 1 ms.
+    timestep: float = 0.00125  # s
     integrator: str = "implicitfast"
     # Standard gravity, hanging arm (the base points down, as through a trocar).
     gravity: float = 9.81  # m/s^2

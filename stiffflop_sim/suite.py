@@ -92,7 +92,7 @@ __all__ = [
 SUITE = containers.TaggedTasks()
 
 DEFAULT_TIME_LIMIT = 5.0  # s per episode
-CONTROL_TIMESTEP = 0.01  # s: 100 Hz agent, 10 physics steps of 1 ms
+CONTROL_TIMESTEP = 0.01  # s: 100 Hz agent, 8 physics steps of 1.25 ms
 TARGET_TOLERANCE = 0.002  # m, full reward within this distance
 TARGET_MARGIN = 0.02  # m, reward falls to 0.1 this far beyond the tolerance
 _MAX_TARGET_DRAWS = 10_000

@@ -7,6 +7,7 @@ import pathlib
 import numpy as np
 
 from learning.experiment.config import ExperimentConfig
+from stiffflop_sim.params import DEFAULT
 
 SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_all.py"
 
@@ -32,10 +33,13 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, 
     assert bench_all.main([*argv, "--rollouts", "1", "--kinematic", "3"]) == 0
     report = json.loads(out.read_text())
     assert report["format"] == bench_all.SCHEMA and report["version"] == bench_all.SCHEMA_VERSION
-    assert report["bare_mj_step"]["steps"] == 50 and report["bare_mj_step"]["steps_per_second"] > 0
+    steps = round(0.05 / DEFAULT.sim.timestep)  # --seconds 0.05 of the model's step
+    assert (
+        report["bare_mj_step"]["steps"] == steps and report["bare_mj_step"]["steps_per_second"] > 0
+    )
     assert 0 < report["controlled"]["ratio_controlled_total_to_bare_c"]
     per_rollout = bench_all.steps_per_rollout(tiny, bench_all.model_module.load_model())
-    assert per_rollout == 2310  # 0.3 s settle + 2 s + 0.01 s tail at 1 ms
+    assert per_rollout == round((0.3 + 2.0 + 0.01) / DEFAULT.sim.timestep)  # settle, motion, tail
     rollouts = report["rollouts"]
     assert rollouts["rollouts"] == 1 and rollouts["steps"] == per_rollout
     assert 0 < rollouts["efficiency"] and rollouts["wall_time_s"] > 0

@@ -7,6 +7,8 @@ import sys
 import numpy as np
 import pytest
 
+from stiffflop_sim.params import DEFAULT
+
 
 def run_cli(*args, cwd=None):
     return subprocess.run(
@@ -30,7 +32,7 @@ def test_simulate_demo_writes_run_and_summary(tmp_path):
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "run.npz").is_file()
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["n_steps"] == 200
+    assert summary["n_steps"] == round(0.2 / DEFAULT.sim.timestep)  # one per physics step
 
 
 def _bad_files(tmp_path):

@@ -26,7 +26,7 @@ def test_record_has_documented_keys_and_shapes(circle_record, scene, tmp_path):
     circle_record.save(tmp_path)
     with np.load(tmp_path / "run.npz") as run:
         n = run["time"].shape[0]
-        assert n == 600
+        assert n == round(0.6 / scene.opt.timestep)  # one row per physics step
         assert run["ctrl"].shape == (n, scene.nu)
         assert run["tip"].shape == run["tip_target"].shape == (n, 3)
         assert run["cc_measured"].shape == (n, 2, 3)

@@ -63,12 +63,13 @@ def test_episode_conforms_to_dm_env_specs():
     assert env.step(random_actions(env, 1)[0]).first()  # a step after LAST resets
 
 
-def test_one_agent_step_is_ten_physics_steps():
+def test_one_agent_step_is_a_whole_number_of_physics_steps():
     env = suite.reach(random=0)
     env.reset()
     env.step(np.zeros(6))
     assert env.physics.data.time == pytest.approx(suite.CONTROL_TIMESTEP)
-    assert env.physics.timestep() * 10 == pytest.approx(suite.CONTROL_TIMESTEP)
+    steps = suite.CONTROL_TIMESTEP / env.physics.timestep()
+    assert steps == pytest.approx(round(steps)) and round(steps) == 8  # 10 ms of 1.25 ms
 
 
 def test_same_seed_gives_an_identical_trajectory_and_other_seeds_other_targets():

@@ -1,7 +1,7 @@
 <mujoco model="stiffflop">
   <compiler angle="radian"/>
 
-  <option timestep="0.001" integrator="implicitfast"/>
+  <option timestep="0.00125" integrator="implicitfast"/>
 
   <default>
     <geom contype="0" conaffinity="0" group="1"/>
