@@ -15,7 +15,7 @@ holds these bounds; ``Projector.make_feasible`` moves infeasible targets to feas
 - ``"module"``: each offending module alone moves to its nearest feasible target in the
   metric |dL|^2 + (L0 |db|)^2, whatever that does to the tip.
 
-``box_lstsq`` is the one exact box-constrained least-squares solver both use.
+``feasibility_box.box_lstsq`` is the one exact box-constrained least-squares solver both use.
 """
 
 from __future__ import annotations
@@ -28,8 +28,9 @@ import numpy as np
 from . import kinematics
 from .calibration import ChamberMap
 from .errors import InfeasibleTargetError
+from .feasibility_box import box_lstsq, box_lstsq_batch
 
-__all__ = ["FEASIBILITY_MODES", "Limits", "Projector", "box_lstsq"]
+__all__ = ["FEASIBILITY_MODES", "Limits", "Projector", "box_lstsq", "box_lstsq_batch"]
 
 FEASIBILITY_MODES = ("tip", "module")
 # The tip projection's residuals: TIP_WEIGHT * tip error (m) and the module metric (m) to the
@@ -46,73 +47,6 @@ MODULE_PROJECTION_PASSES = 3  # re-linearisations of one module's map per gravit
 GRAVITY_PASSES = 4  # the gravity load depends on the shape: project, re-evaluate, repeat
 BAND_TOL = 1e-6  # Pa, round-off allowed when checking a pressure against the band
 BAND_INSET = 1.0  # Pa: projections aim this far inside the band, so the re-check passes
-
-
-def box_lstsq(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """argmin |A x - b|^2 subject to lo <= x <= hi, exactly, for A (m, n) of rank n
-    (``box_lstsq_batch`` of one problem)."""
-    return box_lstsq_batch(a_mat[None], b_vec[None], lo, hi)[0]
-
-
-def box_lstsq_batch(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """argmin |A_b x - b_b|^2 subject to lo <= x <= hi, exactly, for each of the problems
-    A (B, m, n) of rank n, b (B, m); bounds (n,) or (B, n).  Returns x (B, n).
-
-    The strictly convex case of BVLS (Stark & Parker 1995) on the normal equations
-    G x = c, G = A^T A, c = A^T b: a primal active-set method.  The free set F starts as
-    the variables strictly inside the box at the clipped unconstrained solution; each inner
-    step solves G_FF z_F = c_F - G_FB x_B and walks from x towards z until a free variable
-    meets its bound (which then leaves F); once z is inside, a bound variable whose multiplier
-    has the wrong sign (gradient g = G x - c pointing out of the box: g_j < 0 at lo, > 0 at hi)
-    joins F.  Strict convexity makes every step decrease |A x - b|, so no active set repeats
-    and the loop ends at the KKT point, the unique minimiser.  All problems step together,
-    each on its own active set (the bound rows of G_FF z_F = ... become identity rows, so one
-    batched solve serves every free set); a finished problem stays as it is.
-    """
-    gram = np.swapaxes(a_mat, -1, -2) @ a_mat
-    rhs = (np.swapaxes(a_mat, -1, -2) @ b_vec[..., None])[..., 0]
-    n_batch, n = rhs.shape
-    lo, hi = np.broadcast_to(lo, rhs.shape), np.broadcast_to(hi, rhs.shape)
-    x = np.linalg.solve(gram, rhs[..., None])[..., 0]
-    done = np.all((x >= lo) & (x <= hi), axis=-1)
-    x = np.where(done[:, None], x, np.clip(x, lo, hi))
-    free = (x > lo) & (x < hi)
-    # multipliers below this are round-off: |G x - c| is a difference of terms of this size
-    tol = 1e-12 * (
-        np.abs(rhs).max(axis=-1) + np.abs(gram).max(axis=(-1, -2)) * np.abs(x).max(axis=-1)
-    )
-    eye = np.eye(n, dtype=bool)
-    for _ in range(4 * n * n + 4):  # each free set appears at most once; a cap against round-off
-        if done.all():
-            break
-        both = free[:, :, None] & free[:, None, :]
-        system = np.where(both, gram, eye)
-        reduced = rhs - (gram @ np.where(free, 0.0, x)[..., None])[..., 0]
-        z = np.linalg.solve(system, np.where(free, reduced, x)[..., None])[..., 0]
-        below, above = free & (z < lo), free & (z > hi)
-        walk = ~done & (below | above).any(axis=-1)
-        if walk.any():
-            # the largest step from x towards z that keeps every variable in the box
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = np.where(below, (lo - x) / (z - x), np.where(above, (hi - x) / (z - x), 1))
-            first = step.min(axis=-1, keepdims=True)
-            moved = x + first * (z - x)
-            blocked = (below | above) & (step <= first)
-            moved = np.where(blocked & below, lo, np.where(blocked & above, hi, moved))
-            x = np.where(walk[:, None], moved, x)
-            free = np.where(walk[:, None], free & ~blocked, free)
-        inside = ~done & ~walk
-        if inside.any():
-            x = np.where(inside[:, None], z, x)
-            grad = (gram @ x[..., None])[..., 0] - rhs
-            wrong_sign = np.where(free, 0.0, np.where(x <= lo, -grad, grad))
-            j = np.argmax(wrong_sign, axis=-1)
-            worst = wrong_sign[np.arange(n_batch), j]
-            finished = inside & (worst <= tol)
-            done |= finished
-            joins = inside & ~finished
-            free[np.flatnonzero(joins), j[joins]] = True
-    return x
 
 
 @dataclasses.dataclass(frozen=True)
