@@ -75,6 +75,16 @@ class ChamberMap:
     max_bend: np.ndarray  # rad, beta at p_max in one chamber: the largest bend measured
     fit_rms: dict  # residuals of the identification fits, for the record
 
+    def __post_init__(self):
+        # the map's constant factors, once: P(s) is evaluated thousands of times per rollout
+        # (the same expressions as written out in ``pressures``, so the same numbers)
+        angle = np.asarray(self.chamber_angle, dtype=float)
+        area, offset = np.asarray(self.chamber_area), np.asarray(self.chamber_offset)
+        object.__setattr__(self, "_cos", np.cos(angle))
+        object.__setattr__(self, "_sin", np.sin(angle))
+        object.__setattr__(self, "_force_den", 3.0 * area)  # p from F: F / (3 A)
+        object.__setattr__(self, "_moment_den", 3.0 * area * offset)  # p from M: 2 M / (3 A d)
+
     # ---- closed-form map -------------------------------------------------------------
     def pressures(self, bending: np.ndarray) -> np.ndarray:
         """Chamber pressures (..., K, 3) for bending-vector targets (..., K, 3).
@@ -88,23 +98,32 @@ class ChamberMap:
         beta_sq = bx * bx + by * by
         gain = self.bend_stiffness + self.bend_stiffness3 * beta_sq  # m(beta)/beta
         mx, my = -gain * bx, -gain * by  # bend towards alpha: M = -m(beta) u(alpha)
-        area, offset = self.chamber_area, self.chamber_offset
-        cos_t, sin_t = np.cos(self.chamber_angle), np.sin(self.chamber_angle)
-        return force[..., None] / (3.0 * area) + 2.0 * (
-            mx[..., None] * cos_t + my[..., None] * sin_t
-        ) / (3.0 * area * offset)
+        return (
+            force[..., None] / self._force_den
+            + 2.0 * (mx[..., None] * self._cos + my[..., None] * self._sin) / self._moment_den
+        )
 
     def pressure_jacobian(self, bending: np.ndarray) -> np.ndarray:
-        """d p / d [L, bx, by] per module, (..., K, 3 chambers, 3 coordinates)."""
+        """d p / d [L, bx, by] per module, (..., K, 3 chambers, 3 coordinates), in closed form:
+        dF/dL = k_a, and with M = -(k_bend + k_bend3 beta^2) [bx, by],
+        dM_c/db_e = -(k_bend + k_bend3 beta^2) delta_ce - 2 k_bend3 b_c b_e."""
         bending = np.asarray(bending, dtype=float)
-        step = 1e-6
+        bx, by = bending[..., 1], bending[..., 2]
+        gain = self.bend_stiffness + self.bend_stiffness3 * (bx * bx + by * by)
+        cross = -2.0 * self.bend_stiffness3 * bx * by  # dMx/dby = dMy/dbx
+        dmx_dbx = -gain - 2.0 * self.bend_stiffness3 * bx * bx
+        dmy_dby = -gain - 2.0 * self.bend_stiffness3 * by * by
         out = np.empty(bending.shape + (3,))
-        for c in range(3):
-            delta = np.zeros(3)
-            delta[c] = step
-            out[..., c] = (self.pressures(bending + delta) - self.pressures(bending - delta)) / (
-                2 * step
-            )
+        out[..., 0] = np.broadcast_to(
+            (self.axial_stiffness[..., None] / self._force_den), out.shape[:-1]
+        )
+        cos_t, sin_t = self._cos, self._sin
+        out[..., 1] = (
+            2.0 * (dmx_dbx[..., None] * cos_t + cross[..., None] * sin_t) / self._moment_den
+        )
+        out[..., 2] = (
+            2.0 * (cross[..., None] * cos_t + dmy_dby[..., None] * sin_t) / self._moment_den
+        )
         return out
 
     def module(self, i: int) -> ChamberMap:
