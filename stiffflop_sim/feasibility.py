@@ -15,7 +15,8 @@ holds these bounds; ``Projector.make_feasible`` moves infeasible targets to feas
 - ``"module"``: each offending module alone moves to its nearest feasible target in the
   metric |dL|^2 + (L0 |db|)^2, whatever that does to the tip.
 
-``feasibility_box.box_lstsq`` is the one exact box-constrained least-squares solver both use.
+``feasibility_box.box_lstsq`` is the one exact box-constrained least-squares solver both use;
+``feasibility_solve`` holds the two projections.
 """
 
 from __future__ import annotations
@@ -29,24 +30,16 @@ from . import kinematics
 from .calibration import ChamberMap
 from .errors import InfeasibleTargetError
 from .feasibility_box import box_lstsq, box_lstsq_batch
+from .feasibility_solve import keep_tip, project_modules
 
 __all__ = ["FEASIBILITY_MODES", "Limits", "Projector", "box_lstsq", "box_lstsq_batch"]
 
 FEASIBILITY_MODES = ("tip", "module")
-# The tip projection's residuals: TIP_WEIGHT * tip error (m) and the module metric (m) to the
-# clipped target, so 1 mm of tip error weighs as 100 mm of module change: the metric only picks
-# among the shapes with (nearly) the same tip.
-TIP_WEIGHT = 100.0
-TIP_PROJECTION_ITERATIONS = 10  # Gauss-Newton steps; the map is mildly non-linear
-TIP_PROJECTION_TOL = 1e-5  # m, Gauss-Newton stops when no module moves more (module metric)
 # the previous sample's answer starts the next solve only within this module-metric distance of
 # its target: a trajectory sampled finely moves a few mm per sample; after a jump, a far warm
 # start lands in worse local optima than the clipped target does
 WARM_RADIUS = 0.01  # m
-MODULE_PROJECTION_PASSES = 3  # re-linearisations of one module's map per gravity evaluation
-GRAVITY_PASSES = 4  # the gravity load depends on the shape: project, re-evaluate, repeat
 BAND_TOL = 1e-6  # Pa, round-off allowed when checking a pressure against the band
-BAND_INSET = 1.0  # Pa: projections aim this far inside the band, so the re-check passes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,6 +151,7 @@ class Projector:
         self.gravity = gravity
         rest = cmap.rest_length
         self._metric = np.column_stack([np.ones_like(rest), rest, rest])  # |dL|, L0 |db|
+        self._start_pressures = None  # (clipped, holding pressures) while make_feasible runs
 
     def pressures(self, cc: np.ndarray) -> np.ndarray:
         """Chamber pressures (..., K, 3) that hold shapes ``cc`` (..., K, 3) statically."""
@@ -184,7 +178,9 @@ class Projector:
         if self.strict:
             limits.check(cc)
         clipped = limits.clip(cc)
-        holding = self.pressures(clipped)
+        # as ``pressures``, with the gravity part kept: the projections start from it
+        p_grav = self._gravity(clipped)
+        holding = self.map.pressures(kinematics.bending_vector(clipped)) + p_grav
         bad = limits.outside_band(holding)  # (T, K)
         rows = np.flatnonzero(bad.any(axis=-1))
         if rows.size and self.strict:
@@ -197,18 +193,25 @@ class Projector:
                 f"{limits.hi[i].max() / 1e3:.1f}] kPa"
             )
         if rows.size:
-            clipped[rows] = self._project_rows(cc[rows], clipped[rows], rows)
+            clipped[rows] = self._project_rows(
+                cc[rows], clipped[rows], rows, holding[rows], p_grav[rows]
+            )
         # compare bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
         difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
         return clipped, int(np.any(np.abs(difference) > 1e-12, axis=-1).sum())
 
-    def _project_rows(self, target, clipped, rows) -> np.ndarray:
+    def _project_rows(self, target, clipped, rows, holding, p_grav) -> np.ndarray:
         """The projections (R, K, 3) of the infeasible samples ``rows`` (R,) (targets and
-        clipped targets (R, K, 3)): ``make_feasible``'s recipe."""
+        clipped targets (R, K, 3), the clipped targets' holding and gravity pressures
+        (R, K, 3)): ``make_feasible``'s recipe."""
         out = np.full_like(clipped, np.nan)
         converged = np.zeros(rows.size, dtype=bool)
         if self.mode == "tip":
-            out, converged = self._keep_tip(target, clipped, clipped)
+            self._start_pressures = (clipped, holding)  # for the solve from ``clipped``
+            try:
+                out, converged = self._keep_tip(target, clipped, clipped)
+            finally:
+                self._start_pressures = None
             # warm start: from the previous sample's converged answer, if it is near
             retry = [
                 r
@@ -224,7 +227,7 @@ class Projector:
                 take = warm_ok | np.isnan(out[idx]).any(axis=(-1, -2))
                 out[idx[take]], converged[idx[take]] = warm[take], warm_ok[take]
         for r in np.flatnonzero(~converged):  # per module, or whichever keeps the tip nearer
-            per_module = self._project_modules(clipped[r])
+            per_module = self._project_modules(clipped[r], p_grav[r])
             goal_tip = kinematics.tip_pose(target[r])[0]
             if np.isnan(out[r]).any() or np.linalg.norm(
                 kinematics.tip_pose(per_module)[0] - goal_tip
@@ -238,114 +241,22 @@ class Projector:
         return float(np.max(np.abs(diff * self._metric)))
 
     def _keep_tip(self, target: np.ndarray, clipped: np.ndarray, start: np.ndarray) -> tuple:
-        """Mode ``"tip"``: feasible targets (B, K, 3) whose tips are locally nearest those of
-        ``target`` (B, K, 3), for B samples at once.
+        """Mode ``"tip"`` (``feasibility_solve.keep_tip``): feasible targets (B, K, 3) whose
+        tips are locally nearest those of ``target`` (B, K, 3), Gauss-Newton from ``start``,
+        and which converged (B,).  From the array that ``make_feasible`` checked, it starts
+        from the band check's pressures."""
+        known = self._start_pressures
+        p_start = known[1] if known is not None and known[0] is start else None
+        return keep_tip(self, target, clipped, start, p_start)
 
-        Gauss-Newton from ``start``: each step linearises p(s) and the tip y(s) and solves a box
-        least squares in the pressures x, with s = s_now + G^-1 (x - p_now) (G = dp/ds per
-        module); residuals TIP_WEIGHT (y - y_target) and the module metric (s - s_clipped).  A
-        sample stops once converged (no module moved more than TIP_PROJECTION_TOL and its
-        pressures are in the band).  Returns (targets, converged (B,)): where the last iterate
-        is feasible, it and True, else the lowest-cost iterate that was feasible as it stood
-        (NaN if none) and False.
-        """
-        n_batch, k = start.shape[:2]
-        limits = self.limits
-        metric = self._metric.ravel()
-        goal_tip = kinematics.tip_pose(target)[0]  # (B, 3)
-        s_target = kinematics.bending_vector(clipped).reshape(n_batch, -1)
-        current = kinematics.bending_vector(start)  # (B, K, 3)
-        box = ((limits.lo + BAND_INSET).ravel(), (limits.hi - BAND_INSET).ravel())
-        best = np.full((n_batch, k, 3), np.nan)
-        best_cost = np.full(n_batch, np.inf)
-        moved = np.full(n_batch, np.inf)
-        going = np.ones(n_batch, dtype=bool)
-        upper = (1.0 + limits.max_elongation) * limits.rest_length
-        for _ in range(TIP_PROJECTION_ITERATIONS):
-            idx = np.flatnonzero(going)
-            now = current[idx]
-            cc_now = kinematics.cc_from_bending_vector(now)
-            p0 = self.pressures(cc_now)
-            tip_now = kinematics.tip_pose(cc_now)[0]
-            inside = ~limits.outside_band(p0).any(axis=-1)
-            within = np.all(
-                (cc_now[..., 0] >= limits.rest_length)
-                & (cc_now[..., 0] <= upper)
-                & (cc_now[..., 2] <= limits.bend_cap),
-                axis=-1,
-            )
-            cost = TIP_WEIGHT**2 * np.sum((tip_now - goal_tip[idx]) ** 2, axis=-1) + np.sum(
-                (metric * (now.reshape(idx.size, -1) - s_target[idx])) ** 2, axis=-1
-            )
-            better = inside & within & (cost < best_cost[idx])
-            best[idx[better]], best_cost[idx[better]] = cc_now[better], cost[better]
-            stop = (moved[idx] < TIP_PROJECTION_TOL) & inside
-            going[idx[stop]] = False  # converged, and no pressure left outside the band
-            keep = ~stop
-            idx, now, cc_now, p0, tip_now = (
-                idx[keep],
-                now[keep],
-                cc_now[keep],
-                p0[keep],
-                tip_now[keep],
-            )
-            if idx.size == 0:
-                break
-            p0 = p0.reshape(idx.size, -1)
-            blocks = np.linalg.inv(self.map.pressure_jacobian(now))  # (B, K, 3, 3): ds/dp
-            inv = np.zeros((idx.size, 3 * k, 3 * k))
-            for i in range(k):
-                inv[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
-            jac = kinematics.tip_jacobian(cc_now) @ inv  # d tip / dp
-            a_mat = np.concatenate([TIP_WEIGHT * jac, metric[:, None] * inv], axis=1)
-            b_vec = np.concatenate(
-                [
-                    TIP_WEIGHT * (goal_tip[idx] - tip_now + (jac @ p0[..., None])[..., 0]),
-                    metric
-                    * (s_target[idx] - now.reshape(idx.size, -1) + (inv @ p0[..., None])[..., 0]),
-                ],
-                axis=-1,
-            )
-            x = box_lstsq_batch(a_mat, b_vec, *box)
-            step = (inv @ (x - p0)[..., None])[..., 0].reshape(idx.size, k, 3)
-            current[idx] = now + step
-            moved[idx] = np.max(np.abs(step.reshape(idx.size, -1) * metric), axis=-1)
-        result = limits.clip(kinematics.cc_from_bending_vector(current))
-        feasible = ~limits.outside_band(self.pressures(result)).any(axis=-1)
-        # the last step overshot: the best feasible iterate, if any
-        return np.where(feasible[:, None, None], result, best), feasible
+    def _project_modules(self, cc_n: np.ndarray, p_grav: np.ndarray | None = None) -> np.ndarray:
+        """Mode ``"module"`` (``feasibility_solve.project_modules``): each offending module of
+        ``cc_n`` (K, 3) to its nearest feasible target, the others unchanged; ``p_grav``
+        (K, 3): the gravity pressures at ``cc_n``, where known."""
+        return project_modules(self, cc_n, p_grav)
 
-    def _project_modules(self, cc_n: np.ndarray) -> np.ndarray:
-        """Mode ``"module"``: each offending module of ``cc_n`` (K, 3) to its nearest feasible
-        target in the metric |dL|^2 + (L0 |db|)^2, the others unchanged."""
-        clipped = cc_n.copy()
-        for _ in range(GRAVITY_PASSES):
-            p_grav = (
-                np.zeros_like(self.limits.lo)
-                if self.gravity is None
-                else self.gravity(clipped[None])[0]
-            )
-            bending = kinematics.bending_vector(clipped)
-            bad = self.limits.outside_band(self.map.pressures(bending) + p_grav)
-            if not bad.any():
-                break
-            for i in np.flatnonzero(bad):
-                bending[i] = self._project_module(int(i), bending[i], p_grav[i])
-            clipped = self.limits.clip(kinematics.cc_from_bending_vector(bending))
-        return clipped
-
-    def _project_module(self, i: int, bending: np.ndarray, p_extra: np.ndarray) -> np.ndarray:
-        """Bending vector (3,) of module i nearest ``bending`` whose pressures, with the fixed
-        load ``p_extra`` (3,) Pa, lie BAND_INSET inside the band: box least squares in x = p,
-        s = s_now + G^-1 (x - p_now), re-linearised MODULE_PROJECTION_PASSES times."""
-        one = self.map.module(i)
-        scale = self._metric[i]
-        lo, hi = self.limits.lo[i] + BAND_INSET, self.limits.hi[i] - BAND_INSET
-        current = bending.copy()
-        for _ in range(MODULE_PROJECTION_PASSES):
-            p0 = one.pressures(current[None])[0] + p_extra
-            inv = np.linalg.inv(one.pressure_jacobian(current[None])[0])
-            a_mat = scale[:, None] * inv
-            b_vec = scale * (bending - current) + a_mat @ p0
-            current = current + inv @ (box_lstsq(a_mat, b_vec, lo, hi) - p0)
-        return current
+    def _gravity(self, cc: np.ndarray) -> np.ndarray:
+        """Gravity pressures (..., K, 3) at ``cc`` (..., K, 3); zero without a feed-forward."""
+        if self.gravity is None:
+            return np.zeros(cc.shape)
+        return self.gravity(cc.reshape(-1, *cc.shape[-2:])).reshape(cc.shape)

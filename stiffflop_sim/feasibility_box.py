@@ -19,9 +19,20 @@ def box_lstsq(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarr
     return box_lstsq_batch(a_mat[None], b_vec[None], lo, hi)[0]
 
 
-def box_lstsq_batch(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def box_lstsq_batch(
+    a_mat: np.ndarray,
+    b_vec: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    x_start: np.ndarray | None = None,
+):
     """argmin |A_b x - b_b|^2 subject to lo <= x <= hi, exactly, for each of the problems
     A (B, m, n) of rank n, b (B, m); bounds (n,) or (B, n).  Returns x (B, n).
+
+    ``x_start`` (B, n), inside the box: where to start instead of the clipped unconstrained
+    solution, e.g. the answer to a nearby problem (the previous Gauss-Newton step's): its
+    active set is often this one's, and then one inner step ends the solve.  The answer is the
+    same minimiser, computed from the same final free set, so the same numbers.
 
     The strictly convex case of BVLS (Stark & Parker 1995) on the normal equations
     G x = c, G = A^T A, c = A^T b: a primal active-set method.  The free set F starts as
@@ -38,9 +49,13 @@ def box_lstsq_batch(a_mat: np.ndarray, b_vec: np.ndarray, lo: np.ndarray, hi: np
     rhs = (np.swapaxes(a_mat, -1, -2) @ b_vec[..., None])[..., 0]
     n_batch, n = rhs.shape
     lo, hi = np.broadcast_to(lo, rhs.shape), np.broadcast_to(hi, rhs.shape)
-    x = np.linalg.solve(gram, rhs[..., None])[..., 0]
-    done = np.all((x >= lo) & (x <= hi), axis=-1)
-    x = np.where(done[:, None], x, np.clip(x, lo, hi))
+    if x_start is None:
+        x = np.linalg.solve(gram, rhs[..., None])[..., 0]
+        done = np.all((x >= lo) & (x <= hi), axis=-1)
+        x = np.where(done[:, None], x, np.clip(x, lo, hi))
+    else:
+        x = np.array(np.broadcast_to(x_start, rhs.shape), dtype=float)
+        done = np.zeros(n_batch, dtype=bool)
     free = (x > lo) & (x < hi)
     # multipliers below this are round-off: |G x - c| is a difference of terms of this size
     tol = 1e-12 * (

@@ -9,13 +9,9 @@ from stiffflop_sim.controller import CCController
 
 
 @pytest.fixture(scope="module")
-def scene():
-    return model.load_model()
-
-
-@pytest.fixture(scope="module")
-def controller(scene):
-    return CCController(scene)
+def controller():
+    """The committed scene's controller, tip projection, gravity feed-forward on."""
+    return CCController(model.load_model())
 
 
 def _bending_samples(cmap, n, seed=0):
