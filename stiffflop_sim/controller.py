@@ -181,8 +181,10 @@ class CCController:
         self.pneumatic_lag = bool((tau_p > 0).any()) and gains.lag_compensation
         self._lag_flat, self._lag_gain = self._lag.ravel(), (1.0 - self._lag).ravel()
         self._readout = None  # robot.Readout of the MjData that update last saw
+        self._run_data = None  # run_data's
         self._trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
         self._trim_flat = np.tile(self._trim, self.layout.n_modules)
+        self._neg_trim_flat = -self._trim_flat
         self._p_max = np.broadcast_to(self.map.max_pressure, (self.layout.n_modules, 3)).ravel()
         self.reset()
 
@@ -258,65 +260,98 @@ class CCController:
 
     # ---- run time --------------------------------------------------------------------
     def reset(self) -> None:
-        """Zero the feedback state (integrators, tip trim, rate filter) and the counters."""
-        k = self.layout.n_modules
-        self.z_int = np.zeros((k, 3))
-        self.z_tip = np.zeros((k, 3))
-        self.rate_f = np.zeros((k, 3))
-        # the flat views update works on
-        self._z_int_flat, self._z_tip_flat = self.z_int.reshape(-1), self.z_tip.reshape(-1)
-        self._rate_f_flat = self.rate_f.reshape(-1)
+        """Zero the feedback state (integrators, tip trim, rate filter) and the counters, and
+        forget the reference that ``update`` last bound (``_bind``)."""
+        k3 = 3 * self.layout.n_modules
+        # one buffer [z_tip | z_int | e | rate_f] (e: the update's module-state error), so that
+        # z_tip + z_int + kp e - kd rate_f is one product with ``_mix``
+        self._state = np.zeros(4 * k3)
+        self._z_tip_flat, self._z_int_flat = self._state[:k3], self._state[k3 : 2 * k3]
+        self._err, self._rate_f_flat = self._state[2 * k3 : 3 * k3], self._state[3 * k3 :]
+        self.z_tip, self.z_int, self.rate_f = (
+            v.reshape(-1, 3) for v in (self._z_tip_flat, self._z_int_flat, self._rate_f_flat)
+        )
+        eye = np.eye(k3)
+        self._mix = np.hstack([eye, eye, self.gains.kp * eye, -self.gains.kd * eye])
+        self._zeros = np.zeros(k3)
+        self._plan = None
         self.saturated_updates = 0
         self.jamming.reset()
+
+    def run_data(self) -> mujoco.MjData:
+        """The MjData that runs of this controller step (``simulate.run_trajectory``): made
+        once (~0.7 ms, a few % of a rollout's overhead) and reset by each run, which
+        ``mj_resetData`` leaves as a new one (tested); a run keeps nothing of it."""
+        if self._run_data is None:
+            self._run_data = mujoco.MjData(self.model)
+        return self._run_data
+
+    def _bind(self, ref: Reference) -> tuple:
+        """What ``update`` needs of ``ref`` beyond its rows, computed once for all its instants:
+        the drive p_ff + kd G ds_ref/dt (M, 3K) (the feed-forward and the part of the feedback
+        that the reference alone sets), the tip trim's gain ki_tip dt J^+ (M, 3K, 3), and
+        whether the schedule jams any module at any instant.  ``update`` reads a reference
+        as it was when first seen after a ``reset``."""
+        g = self.gains
+        drive = ref.p_ff_flat + g.kd * (ref.gain_block @ ref.rate_flat[:, :, None])[:, :, 0]
+        trim_gain = (g.ki_tip * self.control_period) * ref.tip_pinv_flat
+        self._plan = (ref, ref.times.size - 1, drive, trim_gain, bool(ref.stiffness.any()))
+        return self._plan
 
     def update(self, data: mujoco.MjData, ref: Reference, n: int) -> np.ndarray:
         """The valve commands (K, 3) Pa at control instant ``n`` (clamped to the last one),
         written into ``data.ctrl`` with the jamming inputs; returns the commands.
 
         It runs at every control instant, so it works on flat (3K,) views of the (K, 3) states,
-        the reference's block-diagonal matrices and ``data``'s arrays fetched once per run
-        (``robot.Readout``): a few matrix-vector products."""
-        n = min(n, ref.times.size - 1)
+        the reference's block-diagonal matrices, the per-reference arrays of ``_bind`` and
+        ``data``'s arrays fetched once per run (``robot.Readout``): a few matrix-vector
+        products; a run whose schedule never jams skips the jamming altogether."""
+        plan = self._plan
+        if plan is None or plan[0] is not ref:
+            plan = self._bind(ref)
+        _, last, drive, trim_gain, jams = plan
+        n = min(n, last)
         g = self.gains
         dt = self.control_period
         read = self._readout
         if read is None or read.data is not data:
             read = self._readout = self.layout.readout(data)
         jam = self.jamming
-        ratio, p_jam = jam.update(data, ref.stiffness[n], ref.p_elastic[n])
-        z_tip, z_int, rate_f = self._z_tip_flat, self._z_int_flat, self._rate_f_flat
+        jamming, engaged = jams or jam.engaged, False
+        if jamming:
+            ratio, p_jam = jam.update(data, ref.stiffness[n], ref.p_elastic[n])
+            engaged = jam.engaged  # a jammed module is k(v) times stiffer, and holds still
+        z_tip, z_int, rate_f, err = self._z_tip_flat, self._z_int_flat, self._rate_f_flat, self._err
         tip_err = ref.tip[n] - read.tip()
-        err = ref.bending_flat[n] + z_tip - read.bending()
+        np.subtract(ref.bending_flat[n] + z_tip, read.bending(), out=err)
         # first-order low-pass on the measured rate: keeps the D term off the chain's
         # fast internal modes, which a 200 Hz zero-order hold would otherwise excite
         rate_f += self._blend * (read.rates() - rate_f)
-        feedback = g.kp * err + g.kd * (ref.rate_flat[n] - rate_f)
-        engaged = jam.engaged  # a jammed module is k(v) times stiffer, and holds still
-        if engaged:
-            feedback = np.repeat(ratio, 3) * feedback
-        command = z_tip + z_int + feedback
-        base = ref.p_ff_flat[n]
-        if engaged:  # the locked modules' extra load
-            base = base + p_jam.reshape(-1)
-        pressures = base + ref.gain_block[n] @ command
-        clipped = np.minimum(np.maximum(pressures, 0.0), self._p_max)  # np.clip, cheaper
+        gain = ref.gain_block[n]
+        if engaged:  # k(v) times the feedback, and the locked modules' extra load
+            feedback = np.repeat(ratio, 3) * (g.kp * err + g.kd * (ref.rate_flat[n] - rate_f))
+            pressures = ref.p_ff_flat[n] + p_jam.reshape(-1) + gain @ (z_tip + z_int + feedback)
+        else:  # the same: p_ff + G (z_tip + z_int + kp e + kd (ds_ref/dt - rate_f))
+            pressures = drive[n] + gain @ (self._mix @ self._state)
+        clipped = np.minimum(np.maximum(pressures, self._zeros), self._p_max)  # np.clip, cheaper
         # a locked module's integrators hold still (all free: the products by 1 left out)
         free = np.repeat(~jam.locked, 3) if engaged else 1.0
-        if (clipped != pressures).any():
+        if clipped.tolist() != pressures.tolist():  # (clipped != pressures).any(), cheaper
             # back-calculation anti-windup: what the clip removed, mapped back to state
             # units, bleeds out of the integrator with time constant g.antiwindup_time
             excess = ref.gain_inv_block[n] @ (clipped - pressures)
             z_int += free * (dt * (g.ki * err + excess / g.antiwindup_time))
             self.saturated_updates += 1
         else:
-            z_int += free * ((dt * g.ki) * err)
+            z_int += free * ((dt * g.ki) * err) if engaged else (dt * g.ki) * err  # exact
             if not engaged:  # the tip loop trims small residuals; its authority is bounded
-                z_tip += (g.ki_tip * dt) * (ref.tip_pinv_flat[n] @ tip_err)
-                np.maximum(z_tip, -self._trim_flat, out=z_tip)  # np.clip, cheaper
+                z_tip += trim_gain[n] @ tip_err
+                np.maximum(z_tip, self._neg_trim_flat, out=z_tip)  # np.clip, cheaper
                 np.minimum(z_tip, self._trim_flat, out=z_tip)
         valve = self._through_lag(read, clipped)
         read.ctrl[self.layout.chamber_ctrl] = valve
-        jam.write(read.ctrl)
+        if jamming:
+            jam.write(read.ctrl)
         return valve.reshape(-1, 3)
 
     def _through_lag(self, read, pressures: np.ndarray) -> np.ndarray:
@@ -324,6 +359,5 @@ class CCController:
         (module docstring); the pressures themselves for an ideal actuator."""
         if not self.pneumatic_lag:
             return pressures
-        now = read.chamber_pressures().reshape(-1)
-        valve = (pressures - self._lag_flat * now) / self._lag_gain
-        return np.minimum(np.maximum(valve, 0.0), self._p_max)  # np.clip, cheaper
+        valve = (pressures - self._lag_flat * read.chamber_pressures_flat()) / self._lag_gain
+        return np.minimum(np.maximum(valve, self._zeros), self._p_max)  # np.clip, cheaper

@@ -197,8 +197,11 @@ def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None, 
     flags = bad_state_flags(data) if flags is None else flags
     if flags[0].number or flags[1].number or flags[2].number:
         return True
-    # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged
+    # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged;
+    # |qpos|^2 <= 9 < pi^2 bounds every entry (one product, not two reductions)
     qpos = data.qpos if qpos is None else qpos
+    if qpos @ qpos <= 9.0:
+        return False
     return not (qpos.max() <= np.pi and qpos.min() >= -np.pi)
 
 

@@ -133,7 +133,7 @@ def run_trajectory(
         raise UserInputError("this model has no jamming actuators for a stiffness schedule")
     if max_tip_shift is not None:
         _check_tip_shift(ctl, cc, max_tip_shift)
-    data = mujoco.MjData(model)
+    data = ctl.run_data() if ctl.model is model else mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
     if key >= 0:
         mujoco.mj_resetDataKeyframe(model, data, key)
@@ -141,22 +141,11 @@ def run_trajectory(
         mujoco.mj_resetData(model, data)
     mujoco.mj_forward(model, data)
     ctl.make_feasible(cc)  # once for the run: the first target's projection is part of it
+    hold = _hold_reference(ctl, data, cc, settle, initial, stiffness)
     if initial == "static":
-        _rest_at_first_target(ctl, data, t, cc)
+        _rest_at_first_target(ctl, data, hold)
     spc = ctl.steps_per_control
     if settle > 0:
-        # ramp in over at most half the settle time, then hold
-        ramp = min(ctl.gains.ramp_time, 0.5 * settle)
-        hold = ctl.prepare(
-            np.zeros(1),
-            cc[:1],
-            settle,
-            start=layout.bending_states(data) if initial == "home" else None,
-            ramp_time=ramp,
-            stiffness=None if stiffness is None else np.asarray(stiffness, float)[:1],
-        )
-        if initial == "home":  # jam once settled at the first target, not straight at home
-            hold.stiffness[:] = 0.0
         if tip_force is not None:
             data.ctrl[layout.tip_force_ctrl] = tip_force[0]
         for n in range(int(round(settle / ctl.control_period))):
@@ -271,14 +260,37 @@ def _check_tip_shift(ctl: CCController, cc: np.ndarray, limit: float) -> None:
     )
 
 
-def _rest_at_first_target(ctl: CCController, data: mujoco.MjData, t, cc) -> None:
-    """Put ``data`` at rest in the static equilibrium of the first target under its
-    feed-forward pressures (valve command and chamber pressure alike).  Contact is not part
-    of the solve: a first target inside the tissue starts the arm inside it."""
-    first = ctl.prepare(t[:1], cc[:1], 0.0)
-    pressures = first.p_ff[0]
+def _hold_reference(ctl: CCController, data, cc, settle: float, initial: str, stiffness):
+    """The reference that holds the first target: for the settle (from home: ramped in over at
+    most half the settle time, and unjammed; the jamming engages once settled there) and for
+    the static start (``_rest_at_first_target``); None when neither is asked for.  Held
+    without a ramp it is the same at every instant, so it is sampled at one
+    (``CCController.update`` holds the last instant): its numbers are those of the whole
+    settle, bit for bit, at a fraction of the cost."""
+    if settle == 0 and initial != "static":
+        return None
+    ramped = initial == "home"
+    hold = ctl.prepare(
+        np.zeros(1),
+        cc[:1],
+        settle if ramped else 0.0,
+        start=ctl.layout.bending_states(data) if ramped else None,
+        ramp_time=min(ctl.gains.ramp_time, 0.5 * settle),
+        stiffness=None if stiffness is None else np.asarray(stiffness, float)[:1],
+    )
+    if ramped:  # jam once settled at the first target, not straight at home
+        hold.stiffness[:] = 0.0
+    return hold
+
+
+def _rest_at_first_target(ctl: CCController, data: mujoco.MjData, hold) -> None:
+    """Put ``data`` at rest in the static equilibrium of the first target (``hold``, the
+    reference that holds it) under its feed-forward pressures (valve command and chamber
+    pressure alike).  Contact is not part of the solve: a first target inside the tissue
+    starts the arm inside it."""
+    pressures = hold.p_ff[0]
     try:
-        data.qpos[:] = ctl.statics.equilibrium(first.cc[0], pressures)
+        data.qpos[:] = ctl.statics.equilibrium(hold.cc[0], pressures)
     except RuntimeError as error:  # a first target the arm cannot rest at, open loop
         raise InfeasibleTargetError(
             f"{error}: the arm cannot rest there under its feed-forward pressures; start from "
