@@ -4,8 +4,10 @@ reference implementations (written out here), and the projection's behaviour."""
 import numpy as np
 import pytest
 
-from stiffflop_sim import model
+from stiffflop_sim import feasibility_solve as solve
+from stiffflop_sim import kinematics, model
 from stiffflop_sim.controller import CCController
+from stiffflop_sim.feasibility import Projector, box_lstsq, box_lstsq_batch
 
 
 @pytest.fixture(scope="module")
@@ -69,3 +71,173 @@ def test_the_jacobian_of_one_module_is_that_module_of_the_full_map(controller):
     for i in range(cmap.rest_length.size):
         one = cmap.module(i).pressure_jacobian(bending[:, i : i + 1])[:, 0]
         np.testing.assert_array_equal(one, full[:, i])
+
+
+# ---- the projections against plain references ----------------------------------------------
+
+
+def _reference_keep_tip(projector, target, clipped):
+    """The tip projection of one sample (K, 3), written plainly: every iterate's pressures
+    evaluated afresh, each box problem solved cold, the answer re-checked."""
+    limits, cmap, metric = projector.limits, projector.map, projector._metric.ravel()
+    k = clipped.shape[0]
+    goal = kinematics.tip_pose(target)[0]
+    s_goal = kinematics.bending_vector(clipped).ravel()
+    lo, hi = (limits.lo + solve.BAND_INSET).ravel(), (limits.hi - solve.BAND_INSET).ravel()
+    upper = (1.0 + limits.max_elongation) * limits.rest_length
+    s_now, moved, best, best_cost = s_goal.copy(), np.inf, None, np.inf
+    for _ in range(solve.TIP_PROJECTION_ITERATIONS):
+        cc_now = kinematics.cc_from_bending_vector(s_now.reshape(k, 3))
+        p_now = projector.pressures(cc_now[None])[0].ravel()
+        tip = kinematics.tip_pose(cc_now)[0]
+        inside = not limits.outside_band(p_now.reshape(k, 3)).any()
+        within = limits.within(cc_now) and np.all(cc_now[:, 0] <= upper)
+        cost = solve.TIP_WEIGHT**2 * np.sum((tip - goal) ** 2) + np.sum(
+            (metric * (s_now - s_goal)) ** 2
+        )
+        if inside and within and cost < best_cost:
+            best, best_cost = cc_now, cost
+        if moved < solve.TIP_PROJECTION_TOL and inside:
+            break
+        inv = np.zeros((3 * k, 3 * k))
+        for i, block in enumerate(cmap.pressure_jacobian(s_now.reshape(k, 3))):
+            inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = np.linalg.inv(block)
+        jac = kinematics.tip_jacobian(cc_now) @ inv
+        a_mat = np.vstack([solve.TIP_WEIGHT * jac, metric[:, None] * inv])
+        b_vec = np.concatenate(
+            [solve.TIP_WEIGHT * (goal - tip + jac @ p_now), metric * (s_goal - s_now + inv @ p_now)]
+        )
+        step = inv @ (box_lstsq(a_mat, b_vec, lo, hi) - p_now)
+        s_now, moved = s_now + step, np.max(np.abs(step * metric))
+    result = limits.clip(kinematics.cc_from_bending_vector(s_now.reshape(k, 3)))
+    if not limits.outside_band(projector.pressures(result[None])[0]).any():
+        return result, True
+    return best, False
+
+
+def _reference_project_modules(projector, cc_n):
+    """The per-module projection of one sample, module by module, gravity evaluated afresh."""
+    limits, clipped = projector.limits, cc_n.copy()
+    for _ in range(solve.GRAVITY_PASSES):
+        p_grav = projector.gravity(clipped[None])[0]
+        bending = kinematics.bending_vector(clipped)
+        bad = limits.outside_band(projector.map.pressures(bending) + p_grav)
+        if not bad.any():
+            break
+        for i in np.flatnonzero(bad):
+            one, scale = projector.map.module(int(i)), projector._metric[i]
+            lo, hi = limits.lo[i] + solve.BAND_INSET, limits.hi[i] - solve.BAND_INSET
+            current = bending[i].copy()
+            for _ in range(solve.MODULE_PROJECTION_PASSES):
+                p0 = one.pressures(current[None])[0] + p_grav[i]
+                inv = np.linalg.inv(one.pressure_jacobian(current[None])[0])
+                a_mat = scale[:, None] * inv
+                b_vec = scale * (bending[i] - current) + a_mat @ p0
+                current = current + inv @ (box_lstsq(a_mat, b_vec, lo, hi) - p0)
+            bending[i] = current
+        clipped = limits.clip(kinematics.cc_from_bending_vector(bending))
+    return clipped
+
+
+@pytest.fixture(scope="module")
+def infeasible(controller):
+    """Seeded targets (T, K, 3) in the kinematic workspace that need pressures outside the
+    band, consecutive and far apart (no warm start between them)."""
+    rng = np.random.default_rng(7)
+    rest, limits = controller.map.rest_length, controller.limits
+    out = []
+    while len(out) < 12:
+        cc = np.stack(
+            [rest * (1 + 0.2 * rng.random(2)), rng.uniform(-np.pi, np.pi, 2), rng.random(2)], -1
+        )
+        if limits.outside_band(controller.projector.pressures(limits.clip(cc)[None])).any():
+            out.append(cc)
+    return np.array(out)
+
+
+def test_the_tip_projection_is_the_plain_one_sample_by_sample(controller, infeasible):
+    projector = controller.projector
+    fast, _ = projector.make_feasible(infeasible)
+    clipped = controller.limits.clip(infeasible)
+    n_converged = 0
+    for n in range(len(infeasible)):
+        reference, converged = _reference_keep_tip(projector, infeasible[n], clipped[n])
+        n_converged += converged
+        if converged:  # a sample that did not converge falls back: compared below
+            # the same iterates up to round-off: the first one is the band check's shape as
+            # given, not its bending-vector round trip
+            np.testing.assert_allclose(
+                kinematics.bending_vector(fast[n]),
+                kinematics.bending_vector(reference),
+                rtol=0,
+                atol=1e-9,
+            )
+    assert n_converged >= 10  # the comparison covers most samples (measured: 12 of 12)
+
+
+def test_the_module_projection_is_the_plain_one_module_by_module(scene_module, infeasible):
+    fast, _ = scene_module.make_feasible(infeasible)
+    clipped = scene_module.limits.clip(infeasible)
+    for n in range(len(infeasible)):
+        reference = _reference_project_modules(scene_module.projector, clipped[n])
+        np.testing.assert_allclose(
+            kinematics.bending_vector(fast[n]),
+            kinematics.bending_vector(reference),
+            rtol=0,
+            atol=1e-12,
+        )
+
+
+@pytest.fixture(scope="module")
+def scene_module(controller):
+    return CCController(controller.model, chamber_map=controller.map, feasibility="module")
+
+
+def test_a_box_solve_from_any_start_in_the_box_is_the_cold_solve():
+    rng = np.random.default_rng(5)
+    a_mat = rng.standard_normal((60, 9, 6)) + 2.0 * np.eye(9, 6)
+    b_vec = 3.0 * rng.standard_normal((60, 9))
+    lo, hi = -rng.random(6), rng.random(6)
+    cold = box_lstsq_batch(a_mat, b_vec, lo, hi)
+    assert 10 < np.sum(np.any((cold == lo) | (cold == hi), axis=-1))  # bounds active
+    # from random points of the box, from its corners, and from the answer itself
+    starts = [lo + (hi - lo) * rng.random((60, 6)), np.where(rng.random((60, 6)) < 0.5, lo, hi)]
+    for start in [*starts, cold]:
+        warm = box_lstsq_batch(a_mat, b_vec, lo, hi, start)
+        np.testing.assert_allclose(warm, cold, rtol=0, atol=1e-12)
+
+
+def test_feasible_targets_are_kept_and_cost_one_gravity_evaluation(controller):
+    projector = controller.projector
+    calls = []
+
+    def counted(cc):
+        calls.append(cc.shape[0])
+        return controller.statics.gravity_along(cc)
+
+    cc = np.tile([[0.07, 0.3, 0.3], [0.07, -1.0, 0.2]], (5, 1, 1))
+    clipped = controller.limits.clip(cc)
+    assert not controller.limits.outside_band(projector.pressures(clipped)).any()
+    counting = Projector(controller.map, controller.limits, gravity=counted)
+    feasible, moved = counting.make_feasible(cc)
+    assert moved == 0 and calls == [5]
+    np.testing.assert_array_equal(feasible, clipped)
+
+
+def test_the_tip_projection_evaluates_gravity_once_per_iterate(controller, infeasible):
+    rows = []
+
+    def counted(cc):
+        rows.append(cc.shape[0])
+        return controller.statics.gravity_along(cc)
+
+    counting = Projector(controller.map, controller.limits, gravity=counted)
+    feasible, _ = counting.make_feasible(infeasible)
+    np.testing.assert_array_equal(feasible, controller.projector.make_feasible(infeasible)[0])
+    # the band check (all samples), then one evaluation per Gauss-Newton iterate after the
+    # first (whose pressures are the band check's), on the samples still going, and no
+    # re-check of answers whose pressures were checked (measured: 12, 12, 12, 11, 9, 5, 2;
+    # before: 12, then 12, 12, 12, 11, 9, 5, 2 and the re-check of all 12)
+    assert rows[0] == len(infeasible) and len(rows) <= solve.TIP_PROJECTION_ITERATIONS
+    assert np.all(np.diff(rows[1:]) <= 0)  # only fewer samples each time
+    assert rows[-1] < len(infeasible)
