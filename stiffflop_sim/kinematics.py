@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kinematics_chain as chain
 from .errors import UserInputError
 from .params import DEFAULT
 
@@ -66,8 +67,6 @@ MAX_BETA = DEFAULT.module.max_beta  # rad
 # relative slack on the L bounds and the beta upper bound: the XML keeps 6 significant digits, so
 # the calibrated rest length is 0.05000003 m for the 0.05 m of params.py (L0 itself is allowed)
 LIMIT_TOLERANCE = 1e-6
-
-_SERIES_BELOW = 0.1  # |beta| below which the derivative helpers use Taylor series
 
 
 # ----------------------------------------------------------------------------- validation
@@ -99,36 +98,6 @@ def _sinc(b):
     return np.sinc(b / np.pi)
 
 
-def _one_minus_cos_over_b(b):
-    """``(1 - cos b) / b = 2 sin^2(b/2) / b``, exactly 0 at ``b = 0``."""
-    return np.sin(0.5 * b) * _sinc(0.5 * b)
-
-
-def _one_minus_cos_over_b2(b):
-    """``f(b) = (1 - cos b) / b^2``, exactly 1/2 at ``b = 0``."""
-    return 0.5 * _sinc(0.5 * b) ** 2
-
-
-def _sinc_prime_over_b(b):
-    """``g'(b) / b`` with ``g = sin(b)/b``: ``(cos b - sin(b)/b) / b^2``."""
-    b2 = b * b
-    small = np.abs(b) < _SERIES_BELOW
-    safe = np.where(small, 1.0, b2)
-    direct = (np.cos(b) - _sinc(b)) / safe
-    series = -1.0 / 3.0 + b2 * (1.0 / 30.0 + b2 * (-1.0 / 840.0 + b2 / 45360.0))
-    return np.where(small, series, direct)
-
-
-def _f_prime_over_b(b):
-    """``f'(b) / b`` with ``f = (1 - cos b)/b^2``: ``(sin(b)/b - 2 f) / b^2``."""
-    b2 = b * b
-    small = np.abs(b) < _SERIES_BELOW
-    safe = np.where(small, 1.0, b2)
-    direct = (_sinc(b) - 2.0 * _one_minus_cos_over_b2(b)) / safe
-    series = -1.0 / 12.0 + b2 * (1.0 / 180.0 + b2 * (-1.0 / 6720.0 + b2 / 453600.0))
-    return np.where(small, series, direct)
-
-
 def _wrap_angle(angle):
     """Angle wrapped to (-pi, pi]."""
     wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
@@ -136,14 +105,20 @@ def _wrap_angle(angle):
 
 
 # ----------------------------------------------------------------------------- single module
+# Every pose below is evaluated in bending-vector form by ``kinematics_chain`` (its docstring
+# gives the formulas): Q = L [f bx, f by, g] and R = I + g W + f W^2, which are the paper's
+# Q and R_(i-1)i written without rho and without alpha.
 
 
 def _tip(length, alpha, beta):
-    radial = length * _one_minus_cos_over_b(beta)  # rho (1 - cos beta)
-    out = np.empty(np.broadcast_shapes(np.shape(length), np.shape(alpha), np.shape(beta)) + (3,))
-    out[..., 0] = radial * np.cos(alpha)
-    out[..., 1] = radial * np.sin(alpha)
-    out[..., 2] = length * _sinc(beta)  # rho sin beta
+    """Q (..., 3) of broadcastable (L, alpha, beta) arrays."""
+    bx, by = beta * np.cos(alpha), beta * np.sin(alpha)
+    f, g = chain.module_terms(np.abs(beta))
+    lf = length * f
+    out = np.empty(np.broadcast_shapes(np.shape(length), np.shape(bx)) + (3,))
+    out[..., 0] = lf * bx  # rho (1 - cos beta) cos alpha
+    out[..., 1] = lf * by  # rho (1 - cos beta) sin alpha
+    out[..., 2] = length * g  # rho sin beta
     return out
 
 
@@ -154,7 +129,8 @@ def module_tip(cc) -> np.ndarray:
     ``rho = L / beta``; ``Q = [0, 0, L]`` for ``beta = 0``.
     """
     cc = _as_array(cc, "cc", (3,))
-    return _tip(cc[..., 0], cc[..., 1], cc[..., 2])
+    tips, _ = chain.poses_from_cc(cc[..., None, :])
+    return np.ascontiguousarray(tips[:, 0].T).reshape(cc.shape)
 
 
 def module_point(cc, gamma) -> np.ndarray:
@@ -174,22 +150,6 @@ def module_point(cc, gamma) -> np.ndarray:
     return _tip(gamma * cc[..., 0], cc[..., 1], gamma * cc[..., 2])
 
 
-def _rotation(alpha, beta):
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    cb, sb = np.cos(beta), np.sin(beta)
-    versine = 2.0 * np.sin(0.5 * beta) ** 2  # 1 - cos beta, exact for small beta
-    out = np.empty(np.broadcast_shapes(np.shape(alpha), np.shape(beta)) + (3, 3))
-    out[..., 0, 0] = 1.0 - versine * ca * ca
-    out[..., 0, 1] = out[..., 1, 0] = -versine * ca * sa
-    out[..., 0, 2] = sb * ca
-    out[..., 1, 1] = 1.0 - versine * sa * sa
-    out[..., 1, 2] = sb * sa
-    out[..., 2, 0] = -sb * ca
-    out[..., 2, 1] = -sb * sa
-    out[..., 2, 2] = cb
-    return out
-
-
 def module_rotation(cc) -> np.ndarray:
     """Tip orientation ``R_(i-1)i`` (..., 3, 3) of modules ``cc`` (..., 3) in their base frame.
 
@@ -199,7 +159,8 @@ def module_rotation(cc) -> np.ndarray:
     exact at ``beta = 0`` (identity). It maps e3 to the tip tangent.
     """
     cc = _as_array(cc, "cc", (3,))
-    return _rotation(cc[..., 1], cc[..., 2])
+    _, rotations = chain.poses_from_cc(cc[..., None, :])
+    return np.ascontiguousarray(rotations[:, :, 0].transpose(2, 0, 1)).reshape(cc.shape + (3,))
 
 
 def module_from_tip(Q) -> np.ndarray:
@@ -249,9 +210,7 @@ def cc_from_rotation(R_rel, length) -> np.ndarray:
 
 def bending_vector(cc) -> np.ndarray:
     """Bending vector ``[L, beta cos alpha, beta sin alpha]`` (..., 3) of ``cc`` (..., 3)."""
-    cc = _as_array(cc, "cc", (3,))
-    beta = cc[..., 2]
-    return np.stack([cc[..., 0], beta * np.cos(cc[..., 1]), beta * np.sin(cc[..., 1])], axis=-1)
+    return chain.bending_of(_as_array(cc, "cc", (3,)))
 
 
 def cc_from_bending_vector(v) -> np.ndarray:
@@ -270,31 +229,11 @@ def cc_from_bending_vector(v) -> np.ndarray:
 
 def _chain(cc):
     """Frame origins (..., K+1, 3) and rotations (..., K+1, 3, 3) of a validated chain."""
-    tips = _tip(cc[..., 0], cc[..., 1], cc[..., 2])  # Q_i, (..., K, 3)
-    rotations = _rotation(cc[..., 1], cc[..., 2])  # R_(i-1)i, (..., K, 3, 3)
-    lead = cc.shape[:-2]
-    position = np.zeros(lead + (3,))
-    rotation = np.broadcast_to(np.eye(3), lead + (3, 3))  # R_00 = I
-    positions, frames = [position], [rotation]
-    for i in range(cc.shape[-2]):
-        position = position + (rotation @ tips[..., i, :, None])[..., 0]  # y += R_0(i-1) Q_i
-        rotation = rotation @ rotations[..., i, :, :]  # R_0i = R_0(i-1) R_(i-1)i
-        positions.append(position)
-        frames.append(rotation)
-    return np.stack(positions, axis=-2), np.stack(frames, axis=-3)
-
-
-def _chain_end(cc):
-    """Tip position (..., 3) and rotation (..., 3, 3) of a validated chain: ``_chain``'s last
-    entries (the products start from module 1 rather than from the identity, the same
-    numbers), without stacking the intermediate frames."""
-    tips = _tip(cc[..., 0], cc[..., 1], cc[..., 2])  # Q_i, (..., K, 3)
-    rotations = _rotation(cc[..., 1], cc[..., 2])  # R_(i-1)i, (..., K, 3, 3)
-    position, rotation = tips[..., 0, :], rotations[..., 0, :, :]  # y = Q_1, R_01
-    for i in range(1, cc.shape[-2]):
-        position = position + (rotation @ tips[..., i, :, None])[..., 0]  # y += R_0(i-1) Q_i
-        rotation = rotation @ rotations[..., i, :, :]  # R_0i = R_0(i-1) R_(i-1)i
-    return position, rotation
+    positions, frames = chain.chain_frames(*chain.poses_from_cc(cc))
+    lead, k = cc.shape[:-2], cc.shape[-2]
+    positions = np.ascontiguousarray(positions.transpose(2, 1, 0)).reshape(lead + (k + 1, 3))
+    frames = np.ascontiguousarray(frames.transpose(3, 2, 0, 1)).reshape(lead + (k + 1, 3, 3))
+    return positions, frames
 
 
 def module_frames(cc) -> tuple[np.ndarray, np.ndarray]:
@@ -313,7 +252,13 @@ def tip_pose(cc) -> tuple[np.ndarray, np.ndarray]:
     ``y = sum_i R_0(i-1) Q_i``, ``R_0K = prod_i R_(i-1)i``, ``R_00 = I``, for chains
     ``cc`` (..., K, 3) of K >= 1 modules, in the robot base frame.
     """
-    return _chain_end(_as_array(cc, "cc", (None, 3)))
+    cc = _as_array(cc, "cc", (None, 3))
+    position, rotation = chain.chain_end(*chain.poses_from_cc(cc))
+    lead = cc.shape[:-2]
+    return (
+        np.ascontiguousarray(position.T).reshape(lead + (3,)),
+        np.ascontiguousarray(rotation.transpose(2, 0, 1)).reshape(lead + (3, 3)),
+    )
 
 
 def backbone(cc, points_per_module: int) -> np.ndarray:
@@ -348,54 +293,10 @@ def tip_jacobian(cc) -> np.ndarray:
     with ``w_j = R_0j^T (y - p_j)`` the rest of the chain seen from the tip of module j.
     """
     cc = _as_array(cc, "cc", (None, 3))
-    positions, rotations = _chain(cc)
-    length, alpha, beta = cc[..., 0], cc[..., 1], cc[..., 2]
-    bx, by = beta * np.cos(alpha), beta * np.sin(alpha)
-    f, g = _one_minus_cos_over_b2(beta), _sinc(beta)  # (1 - cos b)/b^2, sin(b)/b
-    fp, gp = _f_prime_over_b(beta), _sinc_prime_over_b(beta)  # f'(b)/b, g'(b)/b
-    zero = np.zeros_like(beta)
-
-    # Q = L [f bx, f by, g]; columns d/dL, d/dbx, d/dby (df/dbx = fp bx, dg/dbx = gp bx)
-    d_tip = np.stack(
-        [
-            np.stack([f * bx, f * by, g], axis=-1),
-            length[..., None] * np.stack([f + fp * bx * bx, fp * bx * by, gp * bx], axis=-1),
-            length[..., None] * np.stack([fp * bx * by, f + fp * by * by, gp * by], axis=-1),
-        ],
-        axis=-1,
-    )  # (..., K, 3, 3): [component, coordinate]
-
-    # R = I + g W + f W^2, W = [(-by, bx, 0)]x; d/dbc = gp bc W + g E_c + fp bc W^2 + f dW^2
-    W = np.stack(
-        [
-            np.stack([zero, zero, bx], axis=-1),
-            np.stack([zero, zero, by], axis=-1),
-            np.stack([-bx, -by, zero], axis=-1),
-        ],
-        axis=-2,
-    )
-    W2 = W @ W
-    E_x = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])  # dW/dbx
-    E_y = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # dW/dby
-    d_rotation = []
-    for b_c, E_c in ((bx, E_x), (by, E_y)):
-        d_rotation.append(
-            (gp * b_c)[..., None, None] * W
-            + g[..., None, None] * E_c
-            + (fp * b_c)[..., None, None] * W2
-            + f[..., None, None] * (E_c @ W + W @ E_c)
-        )
-
-    R_base = rotations[..., :-1, :, :]  # R_0(j-1)
-    R_tip = rotations[..., 1:, :, :]  # R_0j
-    rest = positions[..., -1:, :] - positions[..., 1:, :]  # y - p_j
-    w = np.einsum("...kji,...kj->...ki", R_tip, rest)  # w_j = R_0j^T (y - p_j)
-    local = d_tip.copy()
-    for c, d_R in enumerate(d_rotation, start=1):
-        local[..., c] += (d_R @ w[..., :, None])[..., 0]
-    jac = R_base @ local  # (..., K, 3, 3): module, row, coordinate
-    jac = np.moveaxis(jac, -3, -2)  # (..., 3, K, 3)
-    return jac.reshape(cc.shape[:-2] + (3, 3 * cc.shape[-2]))
+    length, bx, by, beta = chain.from_cc(cc)
+    _, jac = chain.tip_and_jacobian(np.stack([length, bx, by]), beta)  # (3, 3, K, N)
+    k = cc.shape[-2]
+    return np.ascontiguousarray(jac.transpose(3, 0, 2, 1)).reshape(cc.shape[:-2] + (3, 3 * k))
 
 
 # ----------------------------------------------------------------------------- limits
