@@ -25,9 +25,9 @@ import dataclasses
 from collections.abc import Callable
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import PPoly
 
-from . import kinematics
+from . import kinematics_chain
 from .calibration import ChamberMap
 from .errors import UserInputError
 
@@ -57,7 +57,7 @@ class Reference:
     projection_tip_shift: float  # m, the largest tip shift that moving them caused
     knot_tip_shift: np.ndarray  # (T,) m, per knot: how far moving it moved the commanded tip
     knot_moved: np.ndarray  # (T, K) bool, per knot and module: was the target moved
-    interpolant: PchipInterpolator  # bending vectors of the trajectory vs time
+    interpolant: PPoly  # bending vectors of the trajectory vs time (PCHIP)
     ramp_offset: np.ndarray | None = None  # (K, 3) start state minus first target
     ramp_time: float = 0.0  # s
     # the run-time loop's flat forms: gain and gain_inv as block-diagonal (M, 3K, 3K) matrices,
@@ -102,6 +102,66 @@ def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
     for i in range(k):
         out[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
     return out
+
+
+def pchip_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The PCHIP interpolant's polynomial coefficients (4, T-1, ...) of knots y (T, ...) at
+    x (T,), T >= 2: ``scipy.interpolate.PchipInterpolator(x, y, axis=0).c``, by the same
+    operations (the same numbers to the bit, tested) without its input checks, which cost
+    more than the fit on a rollout's 51 knots."""
+    xv = x.reshape((-1,) + (1,) * (y.ndim - 1))
+    hk = xv[1:] - xv[:-1]
+    mk = (y[1:] - y[:-1]) / hk  # the secant slopes, also CubicHermiteSpline's
+    dk = np.empty_like(y)
+    if y.shape[0] == 2:  # two knots: the line through them
+        dk[0] = dk[1] = mk[0]
+    else:
+        smk = np.sign(mk)
+        condition = (smk[1:] != smk[:-1]) | (mk[1:] == 0) | (mk[:-1] == 0)
+        w1 = 2 * hk[1:] + hk[:-1]
+        w2 = hk[1:] + 2 * hk[:-1]
+        with np.errstate(divide="ignore", invalid="ignore"):  # where condition excludes
+            whmean = (w1 / mk[:-1] + w2 / mk[1:]) / (w1 + w2)
+            dk[1:-1] = np.where(condition, 0.0, 1.0 / whmean)
+        # both ends by the one-sided three-point estimate (Moler, pchiptx.m)
+        h0, h1, m0, m1 = hk[[0, -1]], hk[[1, -2]], mk[[0, -1]], mk[[1, -2]]
+        d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+        mask = np.sign(d) != np.sign(m0)
+        mask2 = (np.sign(m0) != np.sign(m1)) & (np.abs(d) > 3.0 * np.abs(m0))
+        dk[[0, -1]] = np.where(mask, 0.0, np.where(mask2, 3.0 * m0, d))
+    t = (dk[:-1] + dk[1:] - 2 * mk) / hk
+    return np.stack([t / hk, (mk - dk[:-1]) / hk - t, dk[:-1], y[:-1]])
+
+
+def pchip_values(c: np.ndarray, x: np.ndarray, t: np.ndarray, *, rate: bool = False):
+    """The piecewise cubic with coefficients c (4, T-1, ...) on breakpoints x (T,) at t (N,)
+    within [x[0], x[-1]]: values (N, ...), and with ``rate`` also first derivatives, as
+    ``PPoly(c, x)(t)`` and ``PPoly(c, x).derivative()(t)`` evaluate them (the same sums in
+    the same order: c3 + c2 s + c1 s^2 + c0 s^3, s = t - x_i)."""
+    i = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
+    s = (t - x[i]).reshape((-1,) + (1,) * (c.ndim - 2))
+    c = c[:, i]
+    s2 = s * s
+    values = ((c[3] + c[2] * s) + c[1] * s2) + c[0] * (s2 * s)
+    if not rate:
+        return values
+    return values, (c[2] + (c[1] * 2.0) * s) + (c[0] * 3.0) * s2
+
+
+def inverse3(a: np.ndarray) -> np.ndarray:
+    """Inverses (3, 3, ...) of the 3x3 matrices a (3, 3, ...): adj(a) / det(a), the cofactors
+    a[i+1, j+1] a[i+2, j+2] - a[i+1, j+2] a[i+2, j+1] from a periodically extended copy (a few
+    numpy calls for the whole batch instead of one LAPACK call per matrix).
+    ``LinAlgError`` if a matrix is singular or not finite."""
+    ext = np.empty((5, 5) + a.shape[2:])  # ext[i, j] = a[i % 3, j % 3]
+    ext[:3, :3] = a
+    ext[3:, :3] = a[:2]
+    ext[:, 3:] = ext[:, :2]
+    cofactor = ext[1:4, 1:4] * ext[2:5, 2:5] - ext[1:4, 2:5] * ext[2:5, 1:4]
+    det = np.einsum("j...,j...->...", a[0], cofactor[0])
+    if not np.all(np.abs(det) > 0.0):
+        raise np.linalg.LinAlgError("singular or non-finite 3x3 matrix")
+    return cofactor.swapaxes(0, 1) / det
 
 
 def ramp_weight(t: np.ndarray, ramp_time: float) -> tuple[np.ndarray, np.ndarray]:
@@ -179,69 +239,103 @@ def prepare(
     jamming schedule (None: unjammed throughout).
     """
     feasible, n_clipped = make_feasible(cc)
-    shift = np.linalg.norm(kinematics.tip_pose(feasible)[0] - kinematics.tip_pose(cc)[0], axis=-1)
-    # bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
-    moved = np.any(
-        np.abs(kinematics.bending_vector(feasible) - kinematics.bending_vector(cc)) > 1e-12, -1
-    )
-    bending = kinematics.bending_vector(feasible)
-    jam = np.zeros(feasible.shape[:2]) if stiffness is None else np.asarray(stiffness, float)
-    if times.size == 1:
-        times = np.array([times[0], times[0] + SINGLE_KNOT_SPAN])
-        bending = np.concatenate([bending, bending])
-        jam = np.concatenate([jam, jam])
-    span = times[-1] - times[0]
-    interp = PchipInterpolator(times - times[0], bending, axis=0, extrapolate=False)
+    bending = kinematics_chain.bending_of(feasible)
+    moved, shift = _knot_changes(feasible, cc, bending)
+    jam = None if stiffness is None else np.asarray(stiffness, float)
     n_ctrl = max(1, int(np.ceil(duration / control_period - 1e-9)) + 1)
     t_ctrl = np.arange(n_ctrl) * control_period
-    t_eval = np.clip(t_ctrl, 0.0, span)
-    s_ref = interp(t_eval)
-    rate = interp.derivative()(t_eval)
-    rate[t_ctrl > span] = 0.0  # held at the last knot
+    if times.size == 1:  # a constant reference: PCHIP through two equal knots, to the bit
+        knots = np.array([times[0], times[0] + SINGLE_KNOT_SPAN]) - times[0]
+        coefficients = np.zeros((4, 1) + bending.shape[1:])
+        coefficients[3, 0] = bending[0]
+        t_eval = np.clip(t_ctrl, 0.0, knots[-1])
+        s_ref = np.repeat(bending + 0.0, n_ctrl, axis=0)  # + 0.0: PPoly's sum turns -0 to 0
+        rate = np.zeros_like(s_ref)
+        jam = None if jam is None else np.concatenate([jam, jam])
+    else:
+        knots = times - times[0]
+        coefficients = pchip_coefficients(knots, bending)
+        t_eval = np.clip(t_ctrl, 0.0, knots[-1])
+        s_ref, rate = pchip_values(coefficients, knots, t_eval, rate=True)
+        rate[t_ctrl > knots[-1]] = 0.0  # held at the last knot
     offset = None
     if start is not None and ramp_time > 0:
         offset = np.asarray(start, dtype=float) - bending[0]
         weight, weight_rate = ramp_weight(t_ctrl, ramp_time)
         s_ref = s_ref + weight[:, None, None] * offset
         rate = rate + weight_rate[:, None, None] * offset
-    cc_ref = kinematics.cc_from_bending_vector(s_ref)
+    # the chain in components (3, K, M); cc_ref = cc_from_bending_vector(s_ref)
+    components = kinematics_chain.components(s_ref)
+    length, bx, by = components
+    cc_comp = np.zeros_like(components)
+    cc_comp[0] = length
+    beta = np.hypot(bx, by, out=cc_comp[2])
+    np.arctan2(by, bx, out=cc_comp[1], where=beta > 0.0)  # alpha = 0 where beta = 0
+    cc_ref = np.ascontiguousarray(cc_comp.transpose(2, 1, 0))
+    tip, jac = kinematics_chain.tip_and_jacobian(components, beta)
     p_elastic = cmap.pressures(s_ref + tau * rate)
     p_ff = p_elastic if gravity_along is None else p_elastic + gravity_along(cc_ref)
-    jam_ref = np.clip(PchipInterpolator(times - times[0], jam, axis=0)(t_eval), 0.0, 1.0)
+    if jam is None:
+        jam_ref = np.zeros(cc_ref.shape[:2])
+    else:
+        jam_c = pchip_coefficients(knots, jam)
+        jam_ref = np.clip(pchip_values(jam_c, knots, t_eval), 0.0, 1.0)
     gain = cmap.pressure_jacobian(s_ref)
+    gain_inv = inverse3(np.ascontiguousarray(gain.transpose(2, 3, 1, 0)))  # (3, 3, K, M)
+    tip_pinv = _tip_pinv(gain_inv, jac, tip_damping)
     return Reference(
         times=t_ctrl,
         cc=cc_ref,
         bending=s_ref,
         rate=rate,
-        tip=kinematics.tip_pose(cc_ref)[0],
+        tip=np.ascontiguousarray(tip.T),
         p_ff=p_ff,
         gain=gain,
-        gain_inv=np.linalg.inv(gain),
-        tip_pinv=_tip_pinv(gain, kinematics.tip_jacobian(cc_ref), tip_damping),
+        gain_inv=np.ascontiguousarray(gain_inv.transpose(3, 2, 0, 1)),
+        tip_pinv=np.ascontiguousarray(tip_pinv.transpose(3, 2, 0, 1)),
         p_elastic=p_elastic,
         stiffness=jam_ref,
         n_clipped=n_clipped,
         projection_tip_shift=float(shift.max()),
         knot_tip_shift=shift,
         knot_moved=moved,
-        interpolant=interp,
+        interpolant=PPoly.construct_fast(coefficients, knots, extrapolate=False, axis=0),
         ramp_offset=offset,
         ramp_time=ramp_time,
     )
 
 
-def _tip_pinv(gain: np.ndarray, jac: np.ndarray, damping: float) -> np.ndarray:
-    """Pressure-weighted damped pseudo-inverse (M, K, 3, 3) of the tip Jacobian (M, 3, 3K).
+def _knot_changes(feasible: np.ndarray, cc: np.ndarray, bending: np.ndarray):
+    """Per knot and module (T, K): was the target moved (its bending vector, as alpha is
+    arbitrary at beta = 0 and wraps at +-pi); per knot (T,) m: how far that moved the CC tip.
+    Only the knots that ``make_feasible`` changed at all are evaluated."""
+    moved = np.zeros(cc.shape[:2], dtype=bool)
+    shift = np.zeros(cc.shape[0])
+    changed = np.flatnonzero(np.any(feasible != cc, axis=(1, 2)))
+    if changed.size:
+        given = cc[changed]
+        moved[changed] = np.any(
+            np.abs(bending[changed] - kinematics_chain.bending_of(given)) > 1e-12, -1
+        )
+        both = np.concatenate([feasible[changed], given])
+        tips = kinematics_chain.chain_end(*kinematics_chain.poses_from_cc(both))[0]
+        shift[changed] = np.linalg.norm(tips[:, : changed.size] - tips[:, changed.size :], axis=0)
+    return moved, shift
+
+
+def _tip_pinv(gain_inv: np.ndarray, jac: np.ndarray, damping: float) -> np.ndarray:
+    """Pressure-weighted damped pseudo-inverse (3, 3, K, M) [coordinate, tip row, module,
+    instant] of the tip Jacobian ``jac`` (3, 3, K, M) [tip row, coordinate, ...], with the
+    inverse gains ``gain_inv`` (3, 3, K, M) [coordinate, chamber, ...].
 
     The tip correction that changes the chamber pressures least: W = blockdiag(G_i^T G_i),
-    J^+ = W^-1 J^T (J W^-1 J^T + lam^2 I)^-1, lam = damping * trace(J W^-1 J^T) / 3.
+    J^+ = W^-1 J^T (J W^-1 J^T + lam^2 I)^-1, lam = damping * trace(J W^-1 J^T) / 3.  With
+    H_i = J_i G_i^-1, W_i^-1 J_i^T = G_i^-1 H_i^T and J W^-1 J^T = sum_i H_i H_i^T: no G^T G
+    (which would square G's condition number) and no inverse but G's.
     """
-    n_ctrl, k = gain.shape[0], gain.shape[1]
-    w_inv = np.linalg.inv(np.swapaxes(gain, -1, -2) @ gain)  # (M, K, 3, 3)
-    jac_k = jac.reshape(n_ctrl, 3, k, 3)
-    wj = np.einsum("mkab,mckb->mkac", w_inv, jac_k)  # W^-1 J^T per module, (M, K, 3, 3)
-    jwj = np.einsum("mckb,mkbd->mcd", jac_k, wj)  # J W^-1 J^T, (M, 3, 3)
-    lam2 = (damping * np.trace(jwj, axis1=-2, axis2=-1) / 3.0) ** 2
-    inv = np.linalg.inv(jwj + lam2[:, None, None] * np.eye(3))
-    return np.einsum("mkac,mcd->mkad", wj, inv)
+    h = np.einsum("rckm,cpkm->rpkm", jac, gain_inv)  # H_i = J_i G_i^-1
+    jwj = np.einsum("rpkm,spkm->rsm", h, h)  # J W^-1 J^T, (3, 3, M)
+    lam2 = (damping * np.einsum("rrm->m", jwj) / 3.0) ** 2
+    jwj.reshape(9, -1)[::4] += lam2  # the diagonal
+    x = np.einsum("rpkm,rdm->pdkm", h, inverse3(jwj))  # H_i^T (J W^-1 J^T + lam^2 I)^-1
+    return np.einsum("cpkm,pdkm->cdkm", gain_inv, x)
