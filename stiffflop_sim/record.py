@@ -225,23 +225,27 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
         "xmat": np.empty((n_steps, sites.size, 9)) if capture else None,
     }
     qpos_rec, contact, xpos, xmat = (arrays[k] for k in ("qpos", "contact", "xpos", "xmat"))
+    # MjData hands out a new view on every attribute access: fetched once for the loop
+    qpos, site_xpos, site_xmat, ctrl = data.qpos, data.site_xpos, data.site_xmat, data.ctrl
+    sensordata, timestep, mj_step = data.sensordata, model.opt.timestep, mujoco.mj_step
     step = 0
     while step < n_steps:
         chunk = min(spc, n_steps - step)
         ctl.update(data, ref, step // spc)
         if load is not None:
-            data.ctrl[layout.tip_force_ctrl] = load[min(step // spc, load.shape[0] - 1)]
-        arrays["time"][step : step + chunk] = data.time + model.opt.timestep * np.arange(chunk)
-        arrays["ctrl"][step : step + chunk] = data.ctrl
+            ctrl[layout.tip_force_ctrl] = load[min(step // spc, load.shape[0] - 1)]
+        arrays["time"][step : step + chunk] = data.time + timestep * np.arange(chunk)
+        arrays["ctrl"][step : step + chunk] = ctrl
         for _ in range(chunk):
-            qpos_rec[step] = data.qpos
-            mujoco.mj_step(model, data)
+            qpos_rec[step] = qpos
+            mj_step(model, data)
             if capture:
-                xpos[step], xmat[step] = data.site_xpos[sites], data.site_xmat[sites]
+                xpos[step] = site_xpos[sites]
+                xmat[step] = site_xmat[sites]
             if sensor is not None:  # computed in this step, at the state before it
-                contact[step] = data.sensordata[sensor]
+                contact[step] = sensordata[sensor]
             step += 1
-        if unstable(data, layout, flags):
+        if unstable(data, layout, flags, qpos):
             return arrays, step, step - 1
         if bar is not None:
             bar.update(chunk)
@@ -260,23 +264,23 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
     xpos, xmat = np.empty((n_ctrl, sites.size, 3)), np.empty((n_ctrl, sites.size, 9))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     flags, qpos = bad_state_flags(data), data.qpos
-    site_xpos, site_xmat = data.site_xpos, data.site_xmat  # views, fetched once
-    step, failed_at = 0, None
+    site_xpos, site_xmat, ctrl = data.site_xpos, data.site_xmat, data.ctrl  # views, once
+    mj_step, step, failed_at = mujoco.mj_step, 0, None
     for n in range(n_ctrl):
         chunk = min(spc, n_steps - step)
         ctl.update(data, ref, n)
         if load is not None:
-            data.ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
+            ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
         times[n] = data.time
         if rk4:
             mujoco.mj_kinematics(model, data)
             xpos[n], xmat[n] = site_xpos[sites], site_xmat[sites]
-            mujoco.mj_step(model, data, nstep=chunk)
+            mj_step(model, data, chunk)
         else:
-            mujoco.mj_step(model, data)
+            mj_step(model, data)
             xpos[n], xmat[n] = site_xpos[sites], site_xmat[sites]
             if chunk > 1:
-                mujoco.mj_step(model, data, nstep=chunk - 1)
+                mj_step(model, data, chunk - 1)  # nstep, positional: cheaper to pass
         step += chunk
         if unstable(data, layout, flags, qpos):
             failed_at = step - 1

@@ -150,7 +150,7 @@ def run_trajectory(
             data.ctrl[layout.tip_force_ctrl] = tip_force[0]
         for n in range(int(round(settle / ctl.control_period))):
             ctl.update(data, hold, n)
-            mujoco.mj_step(model, data, nstep=spc)
+            mujoco.mj_step(model, data, spc)
         if unstable(data, layout):
             raise SimulationUnstableError("simulation went unstable while settling", None, 0)
         data.time = 0.0
