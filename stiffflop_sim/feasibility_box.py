@@ -63,33 +63,45 @@ def box_lstsq_batch(
     )
     eye = np.eye(n, dtype=bool)
     for _ in range(4 * n * n + 4):  # each free set appears at most once; a cap against round-off
-        if done.all():
+        going = np.flatnonzero(~done)  # only the unfinished problems: the rest stay as they are
+        if going.size == 0:
             break
-        both = free[:, :, None] & free[:, None, :]
-        system = np.where(both, gram, eye)
-        reduced = rhs - (gram @ np.where(free, 0.0, x)[..., None])[..., 0]
-        z = np.linalg.solve(system, np.where(free, reduced, x)[..., None])[..., 0]
-        below, above = free & (z < lo), free & (z > hi)
-        walk = ~done & (below | above).any(axis=-1)
-        if walk.any():
-            # the largest step from x towards z that keeps every variable in the box
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = np.where(below, (lo - x) / (z - x), np.where(above, (hi - x) / (z - x), 1))
-            first = step.min(axis=-1, keepdims=True)
-            moved = x + first * (z - x)
-            blocked = (below | above) & (step <= first)
-            moved = np.where(blocked & below, lo, np.where(blocked & above, hi, moved))
-            x = np.where(walk[:, None], moved, x)
-            free = np.where(walk[:, None], free & ~blocked, free)
-        inside = ~done & ~walk
-        if inside.any():
-            x = np.where(inside[:, None], z, x)
-            grad = (gram @ x[..., None])[..., 0] - rhs
-            wrong_sign = np.where(free, 0.0, np.where(x <= lo, -grad, grad))
-            j = np.argmax(wrong_sign, axis=-1)
-            worst = wrong_sign[np.arange(n_batch), j]
-            finished = inside & (worst <= tol)
-            done |= finished
-            joins = inside & ~finished
-            free[np.flatnonzero(joins), j[joins]] = True
+        x_g, free_g, finished = _inner_step(
+            gram[going], rhs[going], x[going], free[going], lo[going], hi[going], tol[going], eye
+        )
+        x[going], free[going], done[going] = x_g, free_g, finished
     return x
+
+
+def _inner_step(gram, rhs, x, free, lo, hi, tol, eye) -> tuple:
+    """One inner step of ``box_lstsq_batch`` for unfinished problems: the new (x, free set,
+    finished)."""
+    both = free[:, :, None] & free[:, None, :]
+    system = np.where(both, gram, eye)
+    reduced = rhs - (gram @ np.where(free, 0.0, x)[..., None])[..., 0]
+    z = np.linalg.solve(system, np.where(free, reduced, x)[..., None])[..., 0]
+    below, above = free & (z < lo), free & (z > hi)
+    walk = (below | above).any(axis=-1)
+    finished = np.zeros(walk.shape, dtype=bool)
+    if walk.any():
+        # the largest step from x towards z that keeps every variable in the box
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(below, (lo - x) / (z - x), np.where(above, (hi - x) / (z - x), 1))
+        first = step.min(axis=-1, keepdims=True)
+        moved = x + first * (z - x)
+        blocked = (below | above) & (step <= first)
+        moved = np.where(blocked & below, lo, np.where(blocked & above, hi, moved))
+        x = np.where(walk[:, None], moved, x)
+        free = np.where(walk[:, None], free & ~blocked, free)
+    inside = ~walk
+    if inside.any():
+        x = np.where(inside[:, None], z, x)
+        grad = (gram @ x[..., None])[..., 0] - rhs
+        wrong_sign = np.where(free, 0.0, np.where(x <= lo, -grad, grad))
+        j = np.argmax(wrong_sign, axis=-1)
+        worst = wrong_sign[np.arange(j.size), j]
+        finished = inside & (worst <= tol)
+        joins = inside & ~finished
+        free = free.copy()
+        free[np.flatnonzero(joins), j[joins]] = True
+    return x, free, finished
