@@ -1,0 +1,187 @@
+"""The run-time loop's shortcuts give the numbers of the plain computation they replace: the
+fused command of ``CCController.update``, the one-instant hold of the settle and static start,
+the MjData a controller reuses from run to run, the skipped jamming of an unjammed run, and
+the one-product divergence check."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from stiffflop_sim import model, record, simulate
+from stiffflop_sim.calibration import load_or_identify
+from stiffflop_sim.controller import CCController
+from stiffflop_sim.jamming import JamLock
+
+BENT = np.array([[0.055, 0.3, 0.5], [0.055, -1.0, 0.4]])
+
+
+@pytest.fixture(scope="module")
+def scene():
+    m = model.load_model()
+    return m, CCController(m)
+
+
+def _sweep(seconds: float):
+    t, cc = simulate.demo_trajectory("sweep")
+    return t * (seconds / t[-1]), cc
+
+
+def test_the_fused_command_is_the_feedback_law_to_round_off(scene):
+    """p = p_ff + G (z_tip + z_int + kp e + kd (ds_ref/dt - rate_f)), clipped to [0, p_max],
+    from the state before the update and the measurements it takes."""
+    m, ctl = scene
+    t, cc = _sweep(0.5)
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, 0)
+    mujoco.mj_forward(m, data)
+    ctl.reset()
+    ref = ctl.prepare(t, cc, 0.5, start=ctl.layout.bending_states(data))
+    rng = np.random.default_rng(2)
+    g, layout = ctl.gains, ctl.layout
+    checked = 0
+    for n in range(0, ref.times.size, 7):
+        data.qpos[:] = rng.uniform(-0.02, 0.02, m.nq)
+        data.qvel[:] = rng.standard_normal(m.nv)
+        mujoco.mj_forward(m, data)
+        z_tip, z_int = 1e-4 * rng.standard_normal((2, 3 * layout.n_modules))
+        ctl._z_tip_flat[:], ctl._z_int_flat[:] = z_tip, z_int
+        rate_f = ctl._rate_f_flat.copy()
+        measured = layout.bending_states(data).ravel()
+        rate_new = rate_f + ctl._blend * (layout.bending_rates(data).ravel() - rate_f)
+        err = ref.bending_flat[n] + z_tip - measured
+        law = ref.p_ff_flat[n] + ref.gain_block[n] @ (
+            z_tip + z_int + g.kp * err + g.kd * (ref.rate_flat[n] - rate_new)
+        )
+        expected = np.clip(law, 0.0, ctl._p_max)
+        valve = ctl.update(data, ref, n).ravel()
+        scale = np.abs(law).max()
+        np.testing.assert_allclose(valve, expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_array_equal(data.ctrl[layout.chamber_ctrl], valve)
+        np.testing.assert_allclose(ctl._rate_f_flat, rate_new, rtol=0, atol=1e-12)
+        checked += 1
+    assert checked > 10
+
+
+def test_a_reference_is_read_again_after_a_reset(scene):
+    m, ctl = scene
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, 0)
+    mujoco.mj_forward(m, data)
+    ref = ctl.prepare(np.zeros(1), BENT[None], 0.1)
+    ctl.reset()
+    before = ctl.update(data, ref, 0).copy()
+    ref.p_ff[:] += 100.0  # Pa, every chamber: p_ff_flat is a view of it
+    ctl.reset()
+    after = ctl.update(data, ref, 0)
+    inside = (before > 100.0) & (before < ctl._p_max.reshape(-1, 3) - 100.0)
+    assert inside.any()
+    np.testing.assert_allclose(after[inside] - before[inside], 100.0, atol=1e-6)
+
+
+def test_a_hold_without_a_ramp_is_the_same_at_every_instant(scene):
+    """So the settle at the first target (and the static start) sample it at one instant."""
+    m, ctl = scene
+    full = ctl.prepare(np.zeros(1), BENT[None], 0.3, stiffness=np.array([[0.5, 0.0]]))
+    one = ctl.prepare(np.zeros(1), BENT[None], 0.0, stiffness=np.array([[0.5, 0.0]]))
+    assert full.times.size == 61 and one.times.size == 1
+    for name in ("bending_flat", "rate_flat", "p_ff_flat", "tip", "gain_block", "stiffness"):
+        rows = getattr(full, name)
+        for row in rows:
+            np.testing.assert_array_equal(row, getattr(one, name)[0], err_msg=name)
+        assert name != "rate_flat" or not rows.any()
+
+
+def test_a_static_settle_runs_the_whole_hold_to_the_bit(scene):
+    """The settle on the one-instant hold against the same settle on the hold sampled at
+    every control instant, written out: the same state after it."""
+    m, ctl = scene
+    t, cc = np.array([0.0, 0.2]), np.stack([BENT, BENT])
+    run = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.2, initial="static")
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, 0)
+    mujoco.mj_forward(m, data)
+    ctl.reset()
+    hold = ctl.prepare(np.zeros(1), cc[:1], 0.2)
+    simulate._rest_at_first_target(ctl, data, hold)
+    for n in range(int(round(0.2 / ctl.control_period))):
+        ctl.update(data, hold, n)
+        mujoco.mj_step(m, data, nstep=ctl.steps_per_control)
+    np.testing.assert_array_equal(run.qpos0, data.qpos)
+    np.testing.assert_array_equal(run.act0, data.act)
+
+
+def test_a_reused_mjdata_runs_as_a_new_one_even_after_an_unstable_run():
+    """The controller's MjData, reset by each run, gives a fresh controller's numbers to the
+    bit, also after a run that went unstable (MuJoCo's warnings restart with it)."""
+    m = model.load_model()
+    cmap = load_or_identify(m)
+    ctl = CCController(m, chamber_map=cmap)
+    t, cc = _sweep(0.3)
+    first = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)
+    assert ctl.run_data() is ctl.run_data()
+    step = m.opt.timestep
+    m.opt.timestep, m.opt.integrator = 0.05, mujoco.mjtIntegrator.mjINT_EULER
+    with pytest.raises(simulate.SimulationUnstableError):
+        simulate.run_trajectory(m, *simulate.demo_trajectory("static"), duration=2.0, controller=ctl)
+    m.opt.timestep, m.opt.integrator = step, mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    again = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)
+    fresh = simulate.run_trajectory(
+        m, t, cc, controller=CCController(m, chamber_map=cmap), settle=0.05
+    )
+    for run in (again, fresh):
+        assert run.summary["stable"]
+        np.testing.assert_array_equal(run.ctrl, first.ctrl)
+        np.testing.assert_array_equal(run.qpos, first.qpos)
+        np.testing.assert_array_equal(run.tip, first.tip)
+
+
+def test_an_unjammed_run_skips_the_jamming_and_a_jammed_one_does_not(scene, monkeypatch):
+    m, ctl = scene
+    calls = []
+    update = JamLock.update
+
+    def counted(self, *args):
+        calls.append(1)
+        return update(self, *args)
+
+    t, cc = np.array([0.0, 0.1, 0.105, 0.3]), np.stack([BENT] * 4)
+    plain = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.1, initial="static")
+    monkeypatch.setattr(JamLock, "update", counted)
+    zero = simulate.run_trajectory(
+        m, t, cc, controller=ctl, settle=0.1, initial="static", stiffness=np.zeros((4, 2))
+    )
+    assert not calls
+    np.testing.assert_array_equal(zero.ctrl, plain.ctrl)
+    v = np.array([[0, 0], [0, 0], [1, 0], [1, 0]], dtype=float)
+    jammed = simulate.run_trajectory(
+        m, t, cc, controller=ctl, settle=0.1, initial="static", stiffness=v
+    )
+    assert len(calls) == 60  # every update of the movement, none of the unjammed settle
+    layout = ctl.layout
+    assert jammed.ctrl[-1, layout.jam_gain[0]].min() > 0  # module 1 locked at the end
+    assert not jammed.ctrl[:, layout.jam_gain[1]].any()  # module 2 never
+
+
+@pytest.mark.parametrize(
+    "entries",
+    [
+        {},
+        {5: 3.0},
+        {5: np.pi},
+        {5: np.nextafter(np.pi, 4.0)},
+        {7: -np.nextafter(np.pi, 4.0)},
+        {0: 0.9, 1: 0.9, 2: 0.9, 3: 0.9, 4: 0.9, 5: 0.9, 6: 0.9, 7: 0.9, 8: 0.9, 9: 0.9, 10: 0.9},
+        {3: np.nan},
+        {3: np.inf},
+        {3: -np.inf},
+    ],
+)
+def test_the_divergence_check_is_the_bound_on_every_joint(scene, entries):
+    m, ctl = scene
+    data = mujoco.MjData(m)
+    qpos = np.full(m.nq, 0.01)
+    for index, value in entries.items():
+        qpos[index] = value
+    data.qpos[:] = qpos
+    expected = not (qpos.max() <= np.pi and qpos.min() >= -np.pi)
+    assert record.unstable(data, ctl.layout) is expected
