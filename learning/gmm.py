@@ -25,7 +25,7 @@ covariance be estimated from its own points (D + 1 points span D dimensions).
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import get_lapack_funcs
 
 _LOG_2PI = np.log(2.0 * np.pi)
 
@@ -73,13 +73,24 @@ def _cholesky(covariances: np.ndarray, reg: float | None = None) -> np.ndarray:
 def log_gaussian_densities(X: np.ndarray, means: np.ndarray, chol: np.ndarray) -> np.ndarray:
     """log N(x_j | mu_k, S_k) for all points and components, shape (N, K).
 
-    ``chol`` holds the lower Cholesky factors L_k with S_k = L_k L_k^T.
+    ``chol`` holds the lower Cholesky factors L_k with S_k = L_k L_k^T.  z = L_k^-1 (x - mu_k)
+    comes from LAPACK's ``trtrs`` called as ``scipy.linalg.solve_triangular(L_k, x - mu_k,
+    lower=True)`` calls it, without that function's per-call validation (about 60 us, which
+    made it half of an E-step): the same routine on the same arrays, so the same numbers to
+    the bit (``tests/test_driver_costs.py``).
     """
     n_points, dim = X.shape
     out = np.empty((n_points, means.shape[0]))
+    (trtrs,) = get_lapack_funcs(("trtrs",), (chol, X))
     for k in range(means.shape[0]):
-        z = solve_triangular(chol[k], (X - means[k]).T, lower=True)  # z = L^-1 (x - mu)
-        log_det = 2.0 * np.sum(np.log(np.diag(chol[k])))  # log|S| = 2 sum log diag L
+        factor, rhs = chol[k], (X - means[k]).T
+        if factor.flags.f_contiguous:  # solve_triangular's two cases, as it calls trtrs
+            z, info = trtrs(factor, rhs, lower=True, overwrite_b=True)
+        else:  # C order: the transposed (upper) factor, transposed system
+            z, info = trtrs(factor.T, rhs, lower=False, trans=1, overwrite_b=True)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"trtrs failed on component {k} (info {info})")
+        log_det = 2.0 * np.sum(np.log(np.diag(factor)))  # log|S| = 2 sum log diag L
         out[:, k] = -0.5 * (dim * _LOG_2PI + log_det + np.sum(z * z, axis=0))
     return out
 
@@ -351,11 +362,11 @@ class GMM:
         n_k = resp.sum(axis=0) + 10.0 * np.finfo(float).eps  # sum_j h_jk (guard empty)
         self.priors = n_k / n_k.sum()  # pi_k = sum_j h_jk / N
         self.means = resp.T @ X / n_k[:, None]  # mu_k = sum_j h_jk xi_j / sum_j h_jk
-        dim = X.shape[1]
+        reg = self.reg * np.eye(X.shape[1])
         for k in range(self.means.shape[0]):
             diff = X - self.means[k]
             cov = (resp[:, k, None] * diff).T @ diff / n_k[k]  # sum h (xi-mu)(xi-mu)^T / sum h
-            self.covariances[k] = 0.5 * (cov + cov.T) + self.reg * np.eye(dim)
+            self.covariances[k] = 0.5 * (cov + cov.T) + reg
 
     def _log_weighted_densities(self, X: np.ndarray) -> np.ndarray:
         chol = _cholesky(self.covariances, self.reg)
