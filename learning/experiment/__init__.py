@@ -11,9 +11,29 @@ subpackage runs its imitation and self-refinement against ``stiffflop_sim`` roll
 - ``history``: every rollout of a run, and its JSON checkpoint;
 - ``runner.reproduce``: the experiment (``stiffflop reproduce``);
 - ``report``, ``figures``, ``video``: its outputs; ``cli``: its options.
+
+Its names are imported on first use (PEP 562), not with the package: a rollout worker
+unpickles ``pool._work`` and so imports this package, and it needs neither the runner nor
+the figures' matplotlib (0.3 s of every worker's start).
 """
 
-from .config import ExperimentConfig, VideoSettings
-from .runner import ExperimentInterrupted, reproduce
+import importlib
 
 __all__ = ["ExperimentConfig", "ExperimentInterrupted", "VideoSettings", "reproduce"]
+
+_WHERE = {
+    "ExperimentConfig": "config",
+    "VideoSettings": "config",
+    "ExperimentInterrupted": "runner",
+    "reproduce": "runner",
+}
+
+
+def __getattr__(name: str):
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
