@@ -71,6 +71,10 @@ def _work(theta: np.ndarray) -> Rollout:
     return evaluate_policy(theta, _WORKER["decoder"], _WORKER["evaluator"])
 
 
+def _ready() -> None:
+    """A task that only makes the executor start a worker (``RolloutPool.start``)."""
+
+
 class RolloutPool:
     """Evaluate policies with ``workers`` processes (1: in this process, when asked for).
 
@@ -119,6 +123,20 @@ class RolloutPool:
                 initargs=(self.decoder, self.evaluator),
             )
         return self._executor
+
+    def start(self) -> None:
+        """Start the workers now rather than at the first ``submit``: they import, load the
+        model and set up while this process does something else (``runner.reproduce``: its
+        own rollouts).  The executor starts a worker per task submitted while none is idle,
+        so one empty task per worker starts them all.  A no-op with one worker."""
+        if self.workers == 1 or self._executor is not None:
+            return
+        executor = self._start()
+        try:
+            for _ in range(self.workers):
+                executor.submit(_ready)
+        except BrokenProcessPool:  # ``next_done`` replaces it
+            pass
 
     def worker_pids(self) -> list[int]:
         """PIDs of the running workers (empty before the first rollout or with one worker)."""
