@@ -19,7 +19,14 @@ that much work, and ``resume=True`` continues bit-identically.  Rollouts run in 
 processes (``pool.RolloutPool``) or as Ray tasks (``backend="ray"``, ``ray_backend``), or each
 whole run is one Ray task (``ray_tasks="runs"``, ``ray_runs``: the driver writes the snapshots
 it streams back); workers send back slim rollouts, and the one physics record the outputs need
-(the best rollout's) is simulated again here, with the same numbers.
+(the best rollout's, for the video) is simulated again here, with the same numbers.
+
+This process's own costs compete with the workers for the cores, so they are kept small and
+off the critical path: its rollouts (the imitation, the retargeted demonstration) are slim as
+well, the workers are started before them (``RolloutPool.start``: their imports and model
+loading overlap), and the report's two fixed figures (the 24-Gaussian reproduction error and
+the goals' distance to the workspace, ~5 s of CPU) are computed in a thread while the search
+runs (``task.ReportInputs``) instead of after it, when the workers are idle.
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
 reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
@@ -212,8 +219,7 @@ def reproduce(
 
     wall = time.perf_counter()
     demo = task.demonstration(config)
-    evaluator = make_evaluator(config, demo.goal)
-    physics = isinstance(evaluator, PhysicsEvaluator)
+    evaluator = make_evaluator(config, demo.goal).with_records(False)  # see the docstring
     session = contextlib.nullcontext()
     if backend == "ray":  # before the signal handlers: ray.init installs its own for SIGTERM
         from .ray_backend import RaySession
@@ -229,8 +235,11 @@ def reproduce(
         pool = schedule.make_pool(backend, session, demo, evaluator, workers, ray_tasks)
         with session, _signals_raise(signals), pool:
             config.write(out_dir)
+            if hasattr(pool, "start"):
+                pool.start()  # the workers import and set up while this process simulates
+            inputs = task.ReportInputs(config)  # computed while the search runs
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
-            retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t).without_record()
+            retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t)
             results, timing = {}, {}
             for name in config.methods:
                 started = time.perf_counter()
@@ -247,6 +256,7 @@ def reproduce(
                     "rollouts_per_second": n_new / seconds if seconds > 0 else None,
                 }
             restarts = pool.restarts
+            inputs.join()  # inside the pool's one-thread BLAS (``task.ReportInputs``)
     except KeyboardInterrupt as interrupt:  # ours (``_Signal``), or Ray's stand-in for it
         if not signals:
             raise  # not a signal these handlers saw
@@ -261,8 +271,8 @@ def reproduce(
     best_policy = history.policies[history.best_index]
     with threadpool_limits(1):  # decoded as in the rollouts (``RolloutPool``)
         best_cc = demo.decoder.cc(best_policy)
-    refined = history.best
-    if refined is None or (physics and refined.record is None):  # resumed: not in memory
+    refined = history.best  # a slim rollout: the video simulates its record again below
+    if refined is None:  # resumed: not in memory
         with threadpool_limits(1):
             refined = evaluate_policy(best_policy, demo.decoder, evaluator)
     summary = reporting.build_report(
@@ -286,9 +296,12 @@ def reproduce(
     if video:
         from .video import write_video
 
-        record = refined.record
-        if record is None:  # kinematic rollouts: the one physics run of the refined policy
-            record = PhysicsEvaluator(demo.goal, config).run(best_cc, demo.t)
+        # the one physics record of the experiment: the refined policy's rollout again (the
+        # search's own numbers, bit for bit), or its physics run after kinematic rollouts
+        physics = evaluator if isinstance(evaluator, PhysicsEvaluator) else None
+        physics = physics or PhysicsEvaluator(demo.goal, config)
+        with threadpool_limits(1):
+            record = physics.run(best_cc, demo.t, record=True)
         markers = demo.goal.reshape(3, 3)
         write_video(
             out_dir / "reach.mp4", record, markers, config, video_settings, progress=progress
