@@ -119,11 +119,12 @@ def test_a_reused_mjdata_runs_as_a_new_one_even_after_an_unstable_run():
     t, cc = _sweep(0.3)
     first = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)
     assert ctl.run_data() is ctl.run_data()
-    step = m.opt.timestep
+    step, integrator = m.opt.timestep, m.opt.integrator
     m.opt.timestep, m.opt.integrator = 0.05, mujoco.mjtIntegrator.mjINT_EULER
+    t_static, cc_static = simulate.demo_trajectory("static")
     with pytest.raises(simulate.SimulationUnstableError):
-        simulate.run_trajectory(m, *simulate.demo_trajectory("static"), duration=2.0, controller=ctl)
-    m.opt.timestep, m.opt.integrator = step, mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        simulate.run_trajectory(m, t_static, cc_static, duration=2.0, controller=ctl)
+    m.opt.timestep, m.opt.integrator = step, integrator
     again = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)
     fresh = simulate.run_trajectory(
         m, t, cc, controller=CCController(m, chamber_map=cmap), settle=0.05
