@@ -44,7 +44,10 @@ import numpy as np
 
 from . import kinematics_chain as chain
 from .errors import UserInputError
-from .params import DEFAULT
+from .kinematics_limits import LIMIT_TOLERANCE as LIMIT_TOLERANCE
+from .kinematics_limits import MAX_BETA as MAX_BETA
+from .kinematics_limits import MAX_ELONGATION as MAX_ELONGATION
+from .kinematics_limits import as_checked_array, check_cc, clip_cc
 
 __all__ = [
     "backbone",
@@ -61,47 +64,12 @@ __all__ = [
     "tip_pose",
 ]
 
-# the default workspace limits, from the one source of robot numbers (params.ModuleParams)
-MAX_ELONGATION = DEFAULT.module.max_elongation
-MAX_BETA = DEFAULT.module.max_beta  # rad
-# relative slack on the L bounds and the beta upper bound: the XML keeps 6 significant digits, so
-# the calibrated rest length is 0.05000003 m for the 0.05 m of params.py (L0 itself is allowed)
-LIMIT_TOLERANCE = 1e-6
-
-
-# ----------------------------------------------------------------------------- validation
-
-
-def _as_array(value, name: str, trailing: tuple[int | None, ...]) -> np.ndarray:
-    """``value`` as a finite float array whose last dims match ``trailing`` (None: any)."""
-    array = np.asarray(value, dtype=float)
-    expected = "(..., " + ", ".join("K" if n is None else str(n) for n in trailing) + ")"
-    tail = array.shape[array.ndim - len(trailing) :] if array.ndim >= len(trailing) else ()
-    if len(tail) != len(trailing) or any(
-        n is not None and n != t for n, t in zip(trailing, tail, strict=True)
-    ):
-        raise UserInputError(f"{name} must have shape {expected}, got {array.shape}")
-    if None in trailing and 0 in tail:
-        raise UserInputError(f"{name} must hold at least one module (K >= 1), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
-        where = f"{name}{list(index)}" if index else name
-        raise UserInputError(f"{name} must be finite, got {where} = {array[index]}")
-    return array
-
-
 # ----------------------------------------------------------------------------- scalar helpers
 
 
 def _sinc(b):
     """``sin(b) / b``, exactly 1 at ``b = 0``."""
     return np.sinc(b / np.pi)
-
-
-def _wrap_angle(angle):
-    """Angle wrapped to (-pi, pi]."""
-    wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
-    return np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
 
 
 # ----------------------------------------------------------------------------- single module
@@ -128,7 +96,7 @@ def module_tip(cc) -> np.ndarray:
     ``Q = [rho (1 - cos beta) cos alpha, rho (1 - cos beta) sin alpha, rho sin beta]``,
     ``rho = L / beta``; ``Q = [0, 0, L]`` for ``beta = 0``.
     """
-    cc = _as_array(cc, "cc", (3,))
+    cc = as_checked_array(cc, "cc", (3,))
     tips, _ = chain.poses_from_cc(cc[..., None, :])
     return np.ascontiguousarray(tips[:, 0].T).reshape(cc.shape)
 
@@ -139,7 +107,7 @@ def module_point(cc, gamma) -> np.ndarray:
     ``gamma`` (G,) in [0, 1] is the fractional arc position (0 base, 1 tip). With
     ``rho`` fixed, ``F(gamma)`` is ``Q`` of the sub-arc ``[gamma L, alpha, gamma beta]``.
     """
-    cc = _as_array(cc, "cc", (3,))
+    cc = as_checked_array(cc, "cc", (3,))
     gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
     if gamma.ndim != 1:
         raise UserInputError(f"gamma must have shape (G,), got {gamma.shape}")
@@ -158,7 +126,7 @@ def module_rotation(cc) -> np.ndarray:
     [-2Q1Q3, -2Q2Q3, Q3^2-Q1^2-Q2^2]]``, which is undefined at ``Q = 0``; this form is
     exact at ``beta = 0`` (identity). It maps e3 to the tip tangent.
     """
-    cc = _as_array(cc, "cc", (3,))
+    cc = as_checked_array(cc, "cc", (3,))
     _, rotations = chain.poses_from_cc(cc[..., None, :])
     return np.ascontiguousarray(rotations[:, :, 0].transpose(2, 0, 1)).reshape(cc.shape + (3,))
 
@@ -172,7 +140,7 @@ def module_from_tip(Q) -> np.ndarray:
     the angle beta/2 with e3) and ``L = |Q| / sinc(beta/2)`` (``|Q| = 2 rho sin(beta/2)``).
     These hold for beta in [0, 2 pi) and return ``[|Q|, 0, 0]`` for a straight module.
     """
-    Q = _as_array(Q, "Q", (3,))
+    Q = as_checked_array(Q, "Q", (3,))
     radial = np.hypot(Q[..., 0], Q[..., 1])  # r = sqrt(Q1^2 + Q2^2)
     if np.any((radial == 0.0) & (Q[..., 2] < 0.0)):
         index = tuple(int(i) for i in np.argwhere((radial == 0.0) & (Q[..., 2] < 0.0))[0])
@@ -195,8 +163,8 @@ def cc_from_rotation(R_rel, length) -> np.ndarray:
     matrix but exact for small beta, where arccos loses half the digits. ``alpha = 0``
     where the module is straight.
     """
-    R_rel = _as_array(R_rel, "R_rel", (3, 3))
-    length = _as_array(length, "length", ())
+    R_rel = as_checked_array(R_rel, "R_rel", (3, 3))
+    length = as_checked_array(length, "length", ())
     r13, r23, r33 = R_rel[..., 0, 2], R_rel[..., 1, 2], R_rel[..., 2, 2]
     sin_beta = np.hypot(r13, r23)
     alpha = np.where(sin_beta > 0.0, np.arctan2(r23, r13), 0.0)  # alpha = atan(R23 / R13)
@@ -210,7 +178,7 @@ def cc_from_rotation(R_rel, length) -> np.ndarray:
 
 def bending_vector(cc) -> np.ndarray:
     """Bending vector ``[L, beta cos alpha, beta sin alpha]`` (..., 3) of ``cc`` (..., 3)."""
-    return chain.bending_of(_as_array(cc, "cc", (3,)))
+    return chain.bending_of(as_checked_array(cc, "cc", (3,)))
 
 
 def cc_from_bending_vector(v) -> np.ndarray:
@@ -218,7 +186,7 @@ def cc_from_bending_vector(v) -> np.ndarray:
 
     ``beta = hypot(bx, by)``, ``alpha = atan2(by, bx)`` (0 where ``beta = 0``).
     """
-    v = _as_array(v, "v", (3,))
+    v = as_checked_array(v, "v", (3,))
     beta = np.hypot(v[..., 1], v[..., 2])
     alpha = np.where(beta > 0.0, np.arctan2(v[..., 2], v[..., 1]), 0.0)
     return np.stack([v[..., 0], alpha, beta], axis=-1)
@@ -242,7 +210,7 @@ def module_frames(cc) -> tuple[np.ndarray, np.ndarray]:
     Returns positions (..., K+1, 3) and rotations (..., K+1, 3, 3) in the robot base
     frame; entry 0 is the base (origin, identity), entry i the tip of module i.
     """
-    cc = _as_array(cc, "cc", (None, 3))
+    cc = as_checked_array(cc, "cc", (None, 3))
     return _chain(cc)
 
 
@@ -252,7 +220,7 @@ def tip_pose(cc) -> tuple[np.ndarray, np.ndarray]:
     ``y = sum_i R_0(i-1) Q_i``, ``R_0K = prod_i R_(i-1)i``, ``R_00 = I``, for chains
     ``cc`` (..., K, 3) of K >= 1 modules, in the robot base frame.
     """
-    cc = _as_array(cc, "cc", (None, 3))
+    cc = as_checked_array(cc, "cc", (None, 3))
     position, rotation = chain.chain_end(*chain.poses_from_cc(cc))
     lead = cc.shape[:-2]
     return (
@@ -268,7 +236,7 @@ def backbone(cc, points_per_module: int) -> np.ndarray:
     ``gamma = 1/P, 2/P, ..., 1`` (eq. 6) mapped by its base frame, so shared module
     endpoints appear once.
     """
-    cc = _as_array(cc, "cc", (None, 3))
+    cc = as_checked_array(cc, "cc", (None, 3))
     if isinstance(points_per_module, bool) or not isinstance(points_per_module, int | np.integer):
         raise UserInputError(f"points_per_module must be an int, got {points_per_module!r}")
     if points_per_module < 1:
@@ -292,111 +260,8 @@ def tip_jacobian(cc) -> np.ndarray:
     ``beta = 0``. For module j, ``dy/dv_j = R_0(j-1) (dQ_j/dv_j + dR_(j-1)j/dv_j w_j)``
     with ``w_j = R_0j^T (y - p_j)`` the rest of the chain seen from the tip of module j.
     """
-    cc = _as_array(cc, "cc", (None, 3))
+    cc = as_checked_array(cc, "cc", (None, 3))
     length, bx, by, beta = chain.from_cc(cc)
     _, jac = chain.tip_and_jacobian(np.stack([length, bx, by]), beta)  # (3, 3, K, N)
     k = cc.shape[-2]
     return np.ascontiguousarray(jac.transpose(3, 0, 2, 1)).reshape(cc.shape[:-2] + (3, 3 * k))
-
-
-# ----------------------------------------------------------------------------- limits
-
-
-def _limits(cc, rest_length, max_elongation, max_beta):
-    rest_length = np.asarray(rest_length, dtype=float)
-    if not np.all(np.isfinite(rest_length)) or np.any(rest_length <= 0.0):
-        raise UserInputError(f"rest_length must be finite and > 0 m, got {rest_length}")
-    if not np.isfinite(max_elongation) or max_elongation < 0.0:
-        raise UserInputError(f"max_elongation must be finite and >= 0, got {max_elongation}")
-    if not np.isfinite(max_beta) or max_beta <= 0.0:
-        raise UserInputError(f"max_beta must be finite and > 0 rad, got {max_beta}")
-    try:
-        lower = np.broadcast_to(rest_length, cc.shape[:-1])  # L0
-    except ValueError:
-        raise UserInputError(
-            f"rest_length of shape {rest_length.shape} does not broadcast to the modules "
-            f"{cc.shape[:-1]} of cc"
-        ) from None
-    upper = (1.0 + max_elongation) * lower  # L0 + 0.8 L0
-    return lower, upper
-
-
-def _format_beta_limit(max_beta: float) -> str:
-    if np.isclose(max_beta, MAX_BETA, rtol=0.0, atol=1e-12):
-        return f"{max_beta:.3f} rad (2*pi/3)"
-    return f"{max_beta:.3f} rad"
-
-
-def check_cc(
-    cc,
-    *,
-    rest_length,
-    max_elongation: float = MAX_ELONGATION,
-    max_beta: float = MAX_BETA,
-    name: str = "cc",
-) -> np.ndarray:
-    """Validate chains ``cc`` (..., K, 3) against the module workspace; return them as floats.
-
-    Requires ``L`` in ``[L0, (1 + max_elongation) L0]`` (``L0 = rest_length``, scalar or
-    broadcastable to (..., K)) and ``beta`` in ``[0, max_beta]``; alpha is free. The
-    L bounds and the beta upper bound accept a relative slack of ``LIMIT_TOLERANCE``.
-    Raises ValueError naming the first offending entry, e.g.
-    ``cc[12, 1, 2] (beta) = 2.5 rad exceeds the module limit 2.094 rad (2*pi/3)``.
-    """
-    cc = _as_array(cc, name, (None, 3))
-    lower, upper = _limits(cc, rest_length, max_elongation, max_beta)
-    length, beta = cc[..., 0], cc[..., 2]
-    slack = LIMIT_TOLERANCE * upper
-    bad_length = (length < lower - slack) | (length > upper + slack)
-    bad_beta = (beta < 0.0) | (beta > max_beta * (1.0 + LIMIT_TOLERANCE))
-    n_bad = int(np.count_nonzero(bad_length) + np.count_nonzero(bad_beta))
-    if n_bad == 0:
-        return cc
-    more = f" ({n_bad - 1} more entries out of range)" if n_bad > 1 else ""
-    first = np.argwhere(bad_length | bad_beta)[0]
-    module = tuple(int(i) for i in first)
-    if bad_length[module]:
-        index = ", ".join(str(i) for i in module + (0,))
-        raise UserInputError(
-            f"{name}[{index}] (L) = {length[module]:.6g} m is outside the allowed length "
-            f"range [{lower[module]:.6g}, {upper[module]:.6g}] m (rest length to "
-            f"(1 + {max_elongation:g}) * rest length){more}"
-        )
-    index = ", ".join(str(i) for i in module + (2,))
-    if beta[module] < 0.0:
-        raise UserInputError(
-            f"{name}[{index}] (beta) = {beta[module]:.6g} rad is negative; beta must lie in "
-            f"[0, {_format_beta_limit(max_beta)}]{more}"
-        )
-    raise UserInputError(
-        f"{name}[{index}] (beta) = {beta[module]:.6g} rad exceeds the module limit "
-        f"{_format_beta_limit(max_beta)}{more}"
-    )
-
-
-def clip_cc(
-    cc,
-    *,
-    rest_length,
-    max_elongation: float = MAX_ELONGATION,
-    max_beta: float = MAX_BETA,
-) -> tuple[np.ndarray, int]:
-    """Clip chains ``cc`` (..., K, 3) into the module workspace.
-
-    ``L`` is clipped to ``[L0, (1 + max_elongation) L0]`` and ``beta`` to
-    ``[0, max_beta]``; a negative beta is first reflected (``beta -> -beta``,
-    ``alpha -> alpha + pi``, the same arc). alpha is wrapped to (-pi, pi]. Returns the
-    clipped array and the number of modules (rows) whose L or beta were out of range;
-    wrapping alpha alone does not count.
-    """
-    cc = _as_array(cc, "cc", (None, 3))
-    lower, upper = _limits(cc, rest_length, max_elongation, max_beta)
-    length, alpha, beta = cc[..., 0], cc[..., 1], cc[..., 2]
-    negative = beta < 0.0
-    alpha = np.where(negative, alpha + np.pi, alpha)  # [L, a, -b] is the arc [L, a + pi, b]
-    beta = np.abs(beta)
-    clipped_length = np.clip(length, lower, upper)
-    clipped_beta = np.minimum(beta, max_beta)
-    changed = negative | (clipped_length != length) | (clipped_beta != beta)
-    clipped = np.stack([clipped_length, _wrap_angle(alpha), clipped_beta], axis=-1)
-    return clipped, int(np.count_nonzero(changed))
