@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kinematics
+from . import kinematics_chain as chain
 from .feasibility_box import box_lstsq_batch
 
 __all__ = ["keep_tip", "project_modules"]
@@ -66,7 +67,7 @@ def keep_tip(projector, target, clipped, start, start_pressures=None) -> tuple:
         else:
             cc_now = kinematics.cc_from_bending_vector(now)
             p0 = projector.pressures(cc_now)
-        tip_now = kinematics.tip_pose(cc_now)[0]
+        tip_now, jac_tip = _tip_and_jacobian(now)
         inside = ~limits.outside_band(p0).any(axis=-1)
         within = np.all(
             (cc_now[..., 0] >= limits.rest_length)
@@ -87,13 +88,13 @@ def keep_tip(projector, target, clipped, start, start_pressures=None) -> tuple:
         if keep.size == 0:
             break
         idx, now, flat_now = idx[keep], now[keep], flat_now[keep]
-        cc_now, tip_now = cc_now[keep], tip_now[keep]
+        cc_now, tip_now, jac_tip = cc_now[keep], tip_now[keep], jac_tip[keep]
         p0 = p0[keep].reshape(keep.size, -1)
         blocks = np.linalg.inv(cmap.pressure_jacobian(now))  # (B, K, 3, 3): ds/dp
         inv = np.zeros((keep.size, 3 * k, 3 * k))
         for i in range(k):
             inv[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
-        jac = kinematics.tip_jacobian(cc_now) @ inv  # d tip / dp
+        jac = jac_tip @ inv  # d tip / dp
         a_mat = np.concatenate([TIP_WEIGHT * jac, metric[:, None] * inv], axis=1)
         b_vec = np.concatenate(
             [
@@ -118,6 +119,16 @@ def keep_tip(projector, target, clipped, start, start_pressures=None) -> tuple:
         feasible[rest] = ~limits.outside_band(projector.pressures(result[rest])).any(axis=-1)
     # the last step overshot: the best feasible iterate, if any
     return np.where(feasible[:, None, None], result, best), feasible
+
+
+def _tip_and_jacobian(bending: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tips (B, 3) and tip Jacobians (B, 3, 3K) of the chains of bending vectors ``bending``
+    (B, K, 3): ``kinematics.tip_pose`` and ``tip_jacobian`` in one pass, from the bending
+    vectors the iteration has (no round trip through [L, alpha, beta])."""
+    n, k = bending.shape[:2]
+    parts = chain.components(bending)
+    tip, jac = chain.tip_and_jacobian(parts, np.hypot(parts[1], parts[2]))
+    return tip.T, jac.transpose(3, 0, 2, 1).reshape(n, 3, 3 * k)
 
 
 def project_modules(projector, cc_n: np.ndarray, p_grav: np.ndarray | None = None) -> np.ndarray:
