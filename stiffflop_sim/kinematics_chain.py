@@ -67,8 +67,11 @@ def module_terms(beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``f = (1 - cos b)/b^2 = 2 (sin(b/2)/b)^2`` and ``g = sin(b)/b`` of bending angles
     ``beta >= 0`` (no cancellation for small b); f = 1/2 and g = 1 at b = 0."""
     big = beta > TINY_BETA
-    ratio = np.divide(np.sin(0.5 * beta), beta, out=np.full(beta.shape, 0.5), where=big)
-    g = np.divide(np.sin(beta), beta, out=np.ones(beta.shape), where=big)
+    if big.all():
+        ratio, g = np.sin(0.5 * beta) / beta, np.sin(beta) / beta
+    else:
+        ratio = np.divide(np.sin(0.5 * beta), beta, out=np.full(beta.shape, 0.5), where=big)
+        g = np.divide(np.sin(beta), beta, out=np.ones(beta.shape), where=big)
     return 2.0 * ratio * ratio, g
 
 
@@ -86,6 +89,8 @@ def derivative_terms(beta, f, g, cos_beta) -> np.ndarray:
     series below ``SERIES_BELOW``."""
     b2 = beta * beta
     small = beta < SERIES_BELOW
+    if not small.any():
+        return np.stack([g - 2.0 * f, cos_beta - g]) / b2
     c = _SERIES
     series = c[:, 0] + b2 * (c[:, 1] + b2 * (c[:, 2] + b2 * c[:, 3]))
     direct = np.stack([g - 2.0 * f, cos_beta - g]) / np.where(small, 1.0, b2)

@@ -134,13 +134,14 @@ def pchip_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def pchip_values(c: np.ndarray, x: np.ndarray, t: np.ndarray, *, rate: bool = False):
-    """The piecewise cubic with coefficients c (4, T-1, ...) on breakpoints x (T,) at t (N,)
-    within [x[0], x[-1]]: values (N, ...), and with ``rate`` also first derivatives, as
-    ``PPoly(c, x)(t)`` and ``PPoly(c, x).derivative()(t)`` evaluate them (the same sums in
-    the same order: c3 + c2 s + c1 s^2 + c0 s^3, s = t - x_i)."""
+    """The piecewise cubic with coefficients c (4, ..., T-1) (``PPoly``'s c with the interval
+    axis moved last) on breakpoints x (T,) at t (N,) within [x[0], x[-1]]: values (..., N), and
+    with ``rate`` also first derivatives, as ``PPoly(c, x)(t)`` and ``.derivative()(t)``
+    evaluate them (the same sums in the same order: c3 + c2 s + c1 s^2 + c0 s^3, s = t - x_i).
+    The samples run along the last axis, where numpy's loops are long."""
     i = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
-    s = (t - x[i]).reshape((-1,) + (1,) * (c.ndim - 2))
-    c = c[:, i]
+    s = t - x[i]
+    c = c[..., i]
     s2 = s * s
     values = ((c[3] + c[2] * s) + c[1] * s2) + c[0] * (s2 * s)
     if not rate:
@@ -256,16 +257,21 @@ def prepare(
         knots = times - times[0]
         coefficients = pchip_coefficients(knots, bending)
         t_eval = np.clip(t_ctrl, 0.0, knots[-1])
-        s_ref, rate = pchip_values(coefficients, knots, t_eval, rate=True)
-        rate[t_ctrl > knots[-1]] = 0.0  # held at the last knot
+        # sampled in components (3, K, M), the layout the kinematics below works in
+        by_component = np.ascontiguousarray(coefficients.transpose(0, 3, 2, 1))
+        components, rate_c = pchip_values(by_component, knots, t_eval, rate=True)
+        rate_c[..., t_ctrl > knots[-1]] = 0.0  # held at the last knot
+        s_ref = np.ascontiguousarray(components.transpose(2, 1, 0))
+        rate = np.ascontiguousarray(rate_c.transpose(2, 1, 0))
     offset = None
     if start is not None and ramp_time > 0:
         offset = np.asarray(start, dtype=float) - bending[0]
         weight, weight_rate = ramp_weight(t_ctrl, ramp_time)
         s_ref = s_ref + weight[:, None, None] * offset
         rate = rate + weight_rate[:, None, None] * offset
+    if times.size == 1 or offset is not None:
+        components = kinematics_chain.components(s_ref)
     # the chain in components (3, K, M); cc_ref = cc_from_bending_vector(s_ref)
-    components = kinematics_chain.components(s_ref)
     length, bx, by = components
     cc_comp = np.zeros_like(components)
     cc_comp[0] = length
@@ -278,8 +284,8 @@ def prepare(
     if jam is None:
         jam_ref = np.zeros(cc_ref.shape[:2])
     else:
-        jam_c = pchip_coefficients(knots, jam)
-        jam_ref = np.clip(pchip_values(jam_c, knots, t_eval), 0.0, 1.0)
+        jam_c = np.moveaxis(pchip_coefficients(knots, jam), 1, -1)
+        jam_ref = np.clip(pchip_values(jam_c, knots, t_eval).T, 0.0, 1.0)
     gain = cmap.pressure_jacobian(s_ref)
     gain_inv = inverse3(np.ascontiguousarray(gain.transpose(2, 3, 1, 0)))  # (3, 3, K, M)
     tip_pinv = _tip_pinv(gain_inv, jac, tip_damping)

@@ -50,10 +50,11 @@ def test_pchip_is_scipys_to_the_bit(n_knots):
     c = reference.pchip_coefficients(x, y)
     np.testing.assert_array_equal(c, plain.c)
     t = np.concatenate([np.linspace(0.0, x[-1], 333), x])  # the knots themselves included
-    values, rate = reference.pchip_values(c, x, t, rate=True)
-    np.testing.assert_array_equal(values, plain(t))
-    np.testing.assert_array_equal(rate, plain.derivative()(t))
-    np.testing.assert_array_equal(reference.pchip_values(c, x, t), values)
+    by_interval_last = np.moveaxis(c, 1, -1)
+    values, rate = reference.pchip_values(by_interval_last, x, t, rate=True)
+    np.testing.assert_array_equal(np.moveaxis(values, -1, 0), plain(t))
+    np.testing.assert_array_equal(np.moveaxis(rate, -1, 0), plain.derivative()(t))
+    np.testing.assert_array_equal(reference.pchip_values(by_interval_last, x, t), values)
 
 
 # ---------------------------------------------------------------------------- 3x3 algebra
@@ -213,6 +214,7 @@ def trajectories(rng):
     cc = random_cc(rng, (51, 2), max_beta=2.3)  # some knots beyond the limits: projected
     cc[10:14] = cc[10]  # a hold
     yield "reach", t, cc, 2.01, {}
+    yield "reach from home", t, cc, 2.01, {"start": cc[0] * 0.5, "ramp_time": 0.15}
     yield "hold", np.zeros(1), cc[:1], 0.3, {}
     yield "ramp", np.zeros(1), cc[:1], 0.3, {"start": cc[0] * 0.5, "ramp_time": 0.15}
     jam = np.clip(rng.uniform(-0.2, 1.2, (6, 2)), 0, 1)
@@ -247,7 +249,9 @@ def test_prepare_matches_the_plain_implementation(controller):
         np.testing.assert_allclose(ref.knot_tip_shift, plain["knot_tip_shift"], rtol=0, atol=1e-16)
         assert ref.n_clipped == plain["n_clipped"]
         assert ref.projection_tip_shift == pytest.approx(plain["knot_tip_shift"].max(), abs=1e-16)
-        if name == "reach":  # the limits moved some knots: the changed-knot path is exercised
+        if name.startswith(
+            "reach"
+        ):  # the limits moved some knots: the changed-knot path is exercised
             assert ref.knot_moved.any() and ref.projection_tip_shift > 0
         when = np.linspace(-0.1, duration + 0.1, 401)
         np.testing.assert_array_equal(
