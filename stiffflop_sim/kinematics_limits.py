@@ -35,15 +35,15 @@ LIMIT_TOLERANCE = 1e-6
 def as_checked_array(value, name: str, trailing: tuple[int | None, ...]) -> np.ndarray:
     """``value`` as a finite float array whose last dims match ``trailing`` (None: any)."""
     array = np.asarray(value, dtype=float)
-    expected = "(..., " + ", ".join("K" if n is None else str(n) for n in trailing) + ")"
     tail = array.shape[array.ndim - len(trailing) :] if array.ndim >= len(trailing) else ()
     if len(tail) != len(trailing) or any(
         n is not None and n != t for n, t in zip(trailing, tail, strict=True)
     ):
+        expected = "(..., " + ", ".join("K" if n is None else str(n) for n in trailing) + ")"
         raise UserInputError(f"{name} must have shape {expected}, got {array.shape}")
     if None in trailing and 0 in tail:
         raise UserInputError(f"{name} must hold at least one module (K >= 1), got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
         where = f"{name}{list(index)}" if index else name
         raise UserInputError(f"{name} must be finite, got {where} = {array[index]}")
