@@ -261,19 +261,17 @@ def _check_tip_shift(ctl: CCController, cc: np.ndarray, limit: float) -> None:
 
 
 def _hold_reference(ctl: CCController, data, cc, settle: float, initial: str, stiffness):
-    """The reference that holds the first target: for the settle (from home: ramped in over at
-    most half the settle time, and unjammed; the jamming engages once settled there) and for
-    the static start (``_rest_at_first_target``); None when neither is asked for.  Held
-    without a ramp it is the same at every instant, so it is sampled at one
-    (``CCController.update`` holds the last instant): its numbers are those of the whole
-    settle, bit for bit, at a fraction of the cost."""
+    """The reference that holds the first target for the settle (from home: ramped in over at
+    most half the settle time, and unjammed; the jamming engages once settled there), whose
+    first instant the static start reads too (``_rest_at_first_target``; one prepared
+    reference instead of two); None when neither is asked for."""
     if settle == 0 and initial != "static":
         return None
     ramped = initial == "home"
     hold = ctl.prepare(
         np.zeros(1),
         cc[:1],
-        settle if ramped else 0.0,
+        settle,
         start=ctl.layout.bending_states(data) if ramped else None,
         ramp_time=min(ctl.gains.ramp_time, 0.5 * settle),
         stiffness=None if stiffness is None else np.asarray(stiffness, float)[:1],
@@ -284,9 +282,9 @@ def _hold_reference(ctl: CCController, data, cc, settle: float, initial: str, st
 
 
 def _rest_at_first_target(ctl: CCController, data: mujoco.MjData, hold) -> None:
-    """Put ``data`` at rest in the static equilibrium of the first target (``hold``, the
-    reference that holds it) under its feed-forward pressures (valve command and chamber
-    pressure alike).  Contact is not part of the solve: a first target inside the tissue
+    """Put ``data`` at rest in the static equilibrium of the first target (the first instant
+    of ``hold``, the reference that holds it) under its feed-forward pressures (valve command
+    and chamber pressure alike).  Contact is not part of the solve: a first target inside the tissue
     starts the arm inside it."""
     pressures = hold.p_ff[0]
     try:

@@ -1,5 +1,5 @@
 """The run-time loop's shortcuts give the numbers of the plain computation they replace: the
-fused command of ``CCController.update``, the one-instant hold of the settle and static start,
+fused command of ``CCController.update``, the one hold of the settle and the static start,
 the MjData a controller reuses from run to run, the skipped jamming of an unjammed run, and
 the one-product divergence check."""
 
@@ -78,31 +78,32 @@ def test_a_reference_is_read_again_after_a_reset(scene):
     np.testing.assert_allclose(after[inside] - before[inside], 100.0, atol=1e-6)
 
 
-def test_a_hold_without_a_ramp_is_the_same_at_every_instant(scene):
-    """So the settle at the first target (and the static start) sample it at one instant."""
+def test_the_static_start_reads_the_settles_hold_as_a_reference_of_its_own(scene):
+    """The rest at the first target comes from the settle's hold, the same numbers as a
+    one-instant reference of that target."""
     m, ctl = scene
     full = ctl.prepare(np.zeros(1), BENT[None], 0.3, stiffness=np.array([[0.5, 0.0]]))
-    one = ctl.prepare(np.zeros(1), BENT[None], 0.0, stiffness=np.array([[0.5, 0.0]]))
+    one = ctl.prepare(np.array([2.0]), BENT[None], 0.0)
     assert full.times.size == 61 and one.times.size == 1
-    for name in ("bending_flat", "rate_flat", "p_ff_flat", "tip", "gain_block", "stiffness"):
-        rows = getattr(full, name)
-        for row in rows:
-            np.testing.assert_array_equal(row, getattr(one, name)[0], err_msg=name)
-        assert name != "rate_flat" or not rows.any()
+    np.testing.assert_array_equal(full.p_ff[0], one.p_ff[0])
+    np.testing.assert_array_equal(full.cc[0], one.cc[0])
 
 
-def test_a_static_settle_runs_the_whole_hold_to_the_bit(scene):
-    """The settle on the one-instant hold against the same settle on the hold sampled at
-    every control instant, written out: the same state after it."""
+@pytest.mark.parametrize("initial", ["static", "home"])
+def test_a_settled_run_is_the_two_references_run_to_the_bit(scene, initial):
+    """The run against its settle written out as before: the static start from a
+    one-instant reference, the settle on a hold of its own."""
     m, ctl = scene
     t, cc = np.array([0.0, 0.2]), np.stack([BENT, BENT])
-    run = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.2, initial="static")
+    run = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.2, initial=initial)
     data = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, data, 0)
     mujoco.mj_forward(m, data)
     ctl.reset()
-    hold = ctl.prepare(np.zeros(1), cc[:1], 0.2)
-    simulate._rest_at_first_target(ctl, data, hold)
+    if initial == "static":
+        simulate._rest_at_first_target(ctl, data, ctl.prepare(t[:1], cc[:1], 0.0))
+    start = ctl.layout.bending_states(data) if initial == "home" else None
+    hold = ctl.prepare(np.zeros(1), cc[:1], 0.2, start=start, ramp_time=0.1)
     for n in range(int(round(0.2 / ctl.control_period))):
         ctl.update(data, hold, n)
         mujoco.mj_step(m, data, nstep=ctl.steps_per_control)
