@@ -305,7 +305,8 @@ class CCController:
         It runs at every control instant, so it works on flat (3K,) views of the (K, 3) states,
         the reference's block-diagonal matrices, the per-reference arrays of ``_bind`` and
         ``data``'s arrays fetched once per run (``robot.Readout``): a few matrix-vector
-        products; a run whose schedule never jams skips the jamming altogether."""
+        products (``ndarray.dot``: ``@``'s numbers at less call overhead, ``Readout``); a run
+        whose schedule never jams skips the jamming altogether."""
         plan = self._plan
         if plan is None or plan[0] is not ref:
             plan = self._bind(ref)
@@ -330,22 +331,22 @@ class CCController:
         gain = ref.gain_block[n]
         if engaged:  # k(v) times the feedback, and the locked modules' extra load
             feedback = np.repeat(ratio, 3) * (g.kp * err + g.kd * (ref.rate_flat[n] - rate_f))
-            pressures = ref.p_ff_flat[n] + p_jam.reshape(-1) + gain @ (z_tip + z_int + feedback)
+            pressures = ref.p_ff_flat[n] + p_jam.reshape(-1) + gain.dot(z_tip + z_int + feedback)
         else:  # the same: p_ff + G (z_tip + z_int + kp e + kd (ds_ref/dt - rate_f))
-            pressures = drive[n] + gain @ (self._mix @ self._state)
+            pressures = drive[n] + gain.dot(self._mix.dot(self._state))
         clipped = np.minimum(np.maximum(pressures, self._zeros), self._p_max)  # np.clip, cheaper
         # a locked module's integrators hold still (all free: the products by 1 left out)
         free = np.repeat(~jam.locked, 3) if engaged else 1.0
         if clipped.tolist() != pressures.tolist():  # (clipped != pressures).any(), cheaper
             # back-calculation anti-windup: what the clip removed, mapped back to state
             # units, bleeds out of the integrator with time constant g.antiwindup_time
-            excess = ref.gain_inv_block[n] @ (clipped - pressures)
+            excess = ref.gain_inv_block[n].dot(clipped - pressures)
             z_int += free * (dt * (g.ki * err + excess / g.antiwindup_time))
             self.saturated_updates += 1
         else:
             z_int += free * ((dt * g.ki) * err) if engaged else (dt * g.ki) * err  # exact
             if not engaged:  # the tip loop trims small residuals; its authority is bounded
-                z_tip += trim_gain[n] @ tip_err
+                z_tip += trim_gain[n].dot(tip_err)
                 np.maximum(z_tip, self._neg_trim_flat, out=z_tip)  # np.clip, cheaper
                 np.minimum(z_tip, self._trim_flat, out=z_tip)
         valve = self._through_lag(read, clipped)

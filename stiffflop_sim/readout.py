@@ -24,7 +24,9 @@ class Readout:
     vectors [L, bx, by] per module: ``ArmLayout``'s read-outs to round-off.  MjData hands out a
     new numpy view of an array on every attribute access, so the views are fetched once, here,
     for the run; the module lengths and rates are one matrix-vector product each, and the few
-    angles per module are plain float arithmetic (cheaper than numpy calls on 2-vectors)."""
+    angles per module are plain float arithmetic (cheaper than numpy calls on 2-vectors).
+    Products are ``ndarray.dot``: the same numbers as ``@`` for a matrix and a vector (BLAS
+    gemv either way), at less than half its call overhead (numpy 2.4: 0.5 against 1.2 us)."""
 
     def __init__(self, layout: ArmLayout, data: mujoco.MjData):
         model = layout.model
@@ -71,15 +73,15 @@ class Readout:
             beta = math.atan2(lateral, cz)
             scale = 1.0 if lateral < 1e-12 else beta / lateral  # beta / sin(beta) -> 1
             angles[3 * i + 1], angles[3 * i + 2] = cx * scale, cy * scale
-        return self._lengths @ self.qpos + np.array(angles)
+        return self._lengths.dot(self.qpos) + np.array(angles)
 
     def rates(self) -> np.ndarray:
         """``ArmLayout.bending_rates``, flat (3K,)."""
-        return self._rates @ self.qvel
+        return self._rates.dot(self.qvel)
 
     def tip(self) -> np.ndarray:
         """``ArmLayout.tip_position``: the robot tip in the base frame, (3,) m."""
-        return self._base_rot_t @ (self._tip_site - self._base_origin)
+        return self._base_rot_t.dot(self._tip_site - self._base_origin)
 
     def chamber_pressures(self) -> np.ndarray:
         """``ArmLayout.chamber_pressures``, (K, 3) Pa."""

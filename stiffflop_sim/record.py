@@ -200,7 +200,7 @@ def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None, 
     # a joint bent past pi (or a slide of more than pi metres, NaN included) has diverged;
     # |qpos|^2 <= 9 < pi^2 bounds every entry (one product, not two reductions)
     qpos = data.qpos if qpos is None else qpos
-    if qpos @ qpos <= 9.0:
+    if qpos.dot(qpos) <= 9.0:  # (qpos @ qpos: the same, slower for 1-D arrays)
         return False
     return not (qpos.max() <= np.pi and qpos.min() >= -np.pi)
 
