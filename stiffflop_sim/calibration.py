@@ -84,6 +84,16 @@ class ChamberMap:
         object.__setattr__(self, "_sin", np.sin(angle))
         object.__setattr__(self, "_force_den", 3.0 * area)  # p from F: F / (3 A)
         object.__setattr__(self, "_moment_den", 3.0 * area * offset)  # p from M: 2 M / (3 A d)
+        # p = C [F, Mx, My] per module, C[c] = [1, 2 cos, 2 sin]_c / [3 A, 3 A d, 3 A d]_c
+        statics = np.stack(
+            [
+                1.0 / self._force_den,
+                2.0 * self._cos / self._moment_den,
+                2.0 * self._sin / self._moment_den,
+            ],
+            axis=-1,
+        )  # (K, 3 chambers, 3 loads)
+        object.__setattr__(self, "_loads_from_pressures", np.linalg.inv(statics))  # C^-1
 
     # ---- closed-form map -------------------------------------------------------------
     def pressures(self, bending: np.ndarray) -> np.ndarray:
@@ -108,11 +118,7 @@ class ChamberMap:
         dF/dL = k_a, and with M = -(k_bend + k_bend3 beta^2) [bx, by],
         dM_c/db_e = -(k_bend + k_bend3 beta^2) delta_ce - 2 k_bend3 b_c b_e."""
         bending = np.asarray(bending, dtype=float)
-        bx, by = bending[..., 1], bending[..., 2]
-        gain = self.bend_stiffness + self.bend_stiffness3 * (bx * bx + by * by)
-        cross = -2.0 * self.bend_stiffness3 * bx * by  # dMx/dby = dMy/dbx
-        dmx_dbx = -gain - 2.0 * self.bend_stiffness3 * bx * bx
-        dmy_dby = -gain - 2.0 * self.bend_stiffness3 * by * by
+        dmx_dbx, cross, dmy_dby = self._moment_gradient(bending)
         out = np.empty(bending.shape + (3,))
         out[..., 0] = np.broadcast_to(
             (self.axial_stiffness[..., None] / self._force_den), out.shape[:-1]
@@ -124,6 +130,35 @@ class ChamberMap:
         out[..., 2] = (
             2.0 * (cross[..., None] * cos_t + dmy_dby[..., None] * sin_t) / self._moment_den
         )
+        return out
+
+    def _moment_gradient(self, bending: np.ndarray) -> tuple:
+        """dM/db (each (..., K)): dMx/dbx, dMx/dby = dMy/dbx, dMy/dby, of
+        M = -(k_bend + k_bend3 beta^2) [bx, by]."""
+        bx, by = bending[..., 1], bending[..., 2]
+        gain = self.bend_stiffness + self.bend_stiffness3 * (bx * bx + by * by)
+        cross = -2.0 * self.bend_stiffness3 * bx * by
+        return (
+            -gain - 2.0 * self.bend_stiffness3 * bx * bx,
+            cross,
+            -gain - 2.0 * self.bend_stiffness3 * by * by,
+        )
+
+    def bending_jacobian(self, bending: np.ndarray) -> np.ndarray:
+        """d [L, bx, by] / d p per module, (..., K, 3 coordinates, 3 chambers): the inverse of
+        ``pressure_jacobian``, in closed form.  G = C D with C the chambers' constant statics
+        (p = C [F, Mx, My]) and D = blockdiag(k_a, dM/db), so G^-1 = D^-1 C^-1 with C^-1 once
+        per map and the 2x2 dM/db inverted by its adjugate."""
+        bending = np.asarray(bending, dtype=float)
+        dmx_dbx, cross, dmy_dby = self._moment_gradient(bending)
+        det = dmx_dbx * dmy_dby - cross * cross
+        loads = self._loads_from_pressures  # (K, 3 loads, 3 chambers)
+        out = np.empty(bending.shape + (3,))
+        out[..., 0, :] = loads[:, 0] / self.axial_stiffness[:, None]  # dL = dF / k_a
+        # [dbx, dby] = (dM/db)^-1 [dMx, dMy], the 2x2 inverse by its adjugate
+        x_row, y_row = loads[:, 1], loads[:, 2]
+        out[..., 1, :] = (dmy_dby / det)[..., None] * x_row - (cross / det)[..., None] * y_row
+        out[..., 2, :] = (dmx_dbx / det)[..., None] * y_row - (cross / det)[..., None] * x_row
         return out
 
     def module(self, i: int) -> ChamberMap:

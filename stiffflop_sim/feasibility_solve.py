@@ -90,7 +90,7 @@ def keep_tip(projector, target, clipped, start, start_pressures=None) -> tuple:
         idx, now, flat_now = idx[keep], now[keep], flat_now[keep]
         cc_now, tip_now, jac_tip = cc_now[keep], tip_now[keep], jac_tip[keep]
         p0 = p0[keep].reshape(keep.size, -1)
-        blocks = np.linalg.inv(cmap.pressure_jacobian(now))  # (B, K, 3, 3): ds/dp
+        blocks = cmap.bending_jacobian(now)  # (B, K, 3, 3): ds/dp = G^-1
         inv = np.zeros((keep.size, 3 * k, 3 * k))
         for i in range(k):
             inv[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
@@ -166,7 +166,7 @@ def _project_each(projector, rows, bending, p_extra) -> np.ndarray:
     for _ in range(MODULE_PROJECTION_PASSES):
         now = current[rows]
         p0 = cmap.pressures(current)[rows] + p_extra[rows]
-        inv = np.linalg.inv(cmap.pressure_jacobian(current)[rows])
+        inv = cmap.bending_jacobian(current)[rows]  # ds/dp = G^-1
         a_mat = scale[:, :, None] * inv
         b_vec = scale * (goal - now) + (a_mat @ p0[..., None])[..., 0]
         x = box_lstsq_batch(a_mat, b_vec, lo, hi)

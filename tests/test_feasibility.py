@@ -64,13 +64,24 @@ def test_the_closed_form_jacobian_is_the_central_difference_of_the_map(controlle
     assert np.abs(jac[..., 1:]).max() > 1e4  # the bending columns are not trivially zero
 
 
-def test_the_jacobian_of_one_module_is_that_module_of_the_full_map(controller):
+def test_the_closed_form_inverse_jacobian_is_the_numerical_inverse(controller):
+    cmap = controller.map
+    bending = _bending_samples(cmap, 500, seed=4)
+    inverse = cmap.bending_jacobian(bending)
+    reference = np.linalg.inv(cmap.pressure_jacobian(bending))
+    scale = np.abs(reference).max(axis=(-1, -2), keepdims=True)
+    # a different order of the same operations: round-off (measured 5e-16 of the largest entry)
+    np.testing.assert_allclose(inverse / scale, reference / scale, rtol=0, atol=1e-13)
+
+
+def test_the_jacobians_of_one_module_are_that_module_of_the_full_map(controller):
     cmap = controller.map
     bending = _bending_samples(cmap, 7, seed=2)
-    full = cmap.pressure_jacobian(bending)
-    for i in range(cmap.rest_length.size):
-        one = cmap.module(i).pressure_jacobian(bending[:, i : i + 1])[:, 0]
-        np.testing.assert_array_equal(one, full[:, i])
+    for name in ("pressure_jacobian", "bending_jacobian"):
+        full = getattr(cmap, name)(bending)
+        for i in range(cmap.rest_length.size):
+            one = getattr(cmap.module(i), name)(bending[:, i : i + 1])[:, 0]
+            np.testing.assert_array_equal(one, full[:, i])
 
 
 # ---- the projections against plain references ----------------------------------------------
