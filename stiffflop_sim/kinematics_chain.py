@@ -25,7 +25,16 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["chain_end", "chain_frames", "components", "module_terms", "tip_and_jacobian"]
+__all__ = [
+    "bending_of",
+    "chain_end",
+    "chain_frames",
+    "components",
+    "module_poses",
+    "module_terms",
+    "poses_from_cc",
+    "tip_and_jacobian",
+]
 
 # below this |beta| the derivative helpers use their Taylor series (the direct forms lose
 # digits to cancellation as beta^2; at 0.1 both agree to ~1e-14)
@@ -60,7 +69,7 @@ def poses_from_cc(cc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Module tips Q (3, K, N) and rotations R (3, 3, K, N) of chains cc (..., K, 3)."""
     length, bx, by, beta = from_cc(cc)
     f, g = module_terms(beta)
-    return module_tip_rotation(length, bx, by, f, g, np.cos(beta))
+    return module_poses(length, bx, by, f, g, np.cos(beta))[1:]
 
 
 def module_terms(beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -89,33 +98,35 @@ def derivative_terms(beta, f, g, cos_beta) -> np.ndarray:
     series below ``SERIES_BELOW``."""
     b2 = beta * beta
     small = beta < SERIES_BELOW
+    direct = np.empty((2,) + beta.shape)
+    np.subtract(g, 2.0 * f, out=direct[0])
+    np.subtract(cos_beta, g, out=direct[1])
     if not small.any():
-        return np.stack([g - 2.0 * f, cos_beta - g]) / b2
+        direct /= b2
+        return direct
     c = _SERIES
     series = c[:, 0] + b2 * (c[:, 1] + b2 * (c[:, 2] + b2 * c[:, 3]))
-    direct = np.stack([g - 2.0 * f, cos_beta - g]) / np.where(small, 1.0, b2)
-    return np.where(small, series, direct)
+    return np.where(small, series, direct / np.where(small, 1.0, b2))
 
 
-def module_tip_rotation(length, bx, by, f, g, cos_beta) -> tuple[np.ndarray, np.ndarray]:
-    """Module tips ``Q`` (3, ...) and rotations ``R`` (3, 3, ...) (module docstring)."""
-    lf = length * f
-    tip = np.empty((3,) + np.shape(bx))
-    np.multiply(lf, bx, out=tip[0])
-    np.multiply(lf, by, out=tip[1])
-    np.multiply(length, g, out=tip[2])
-    fbx, fby = f * bx, f * by
+def module_poses(length, bx, by, f, g, cos_beta):
+    """Modules' ``u = Q / L = [f bx, f by, g]`` and tips ``Q = L u`` (3, ...), and rotations
+    ``R`` (3, 3, ...) (module docstring)."""
+    u = np.empty((3,) + np.shape(bx))
+    np.multiply(f, bx, out=u[0])
+    np.multiply(f, by, out=u[1])
+    u[2] = g
     rot = np.empty((3, 3) + np.shape(bx))
-    np.subtract(1.0, fbx * bx, out=rot[0, 0])
-    np.multiply(fbx, -by, out=rot[0, 1])
+    np.subtract(1.0, u[0] * bx, out=rot[0, 0])
+    np.multiply(u[0], -by, out=rot[0, 1])
     rot[1, 0] = rot[0, 1]
-    np.subtract(1.0, fby * by, out=rot[1, 1])
+    np.subtract(1.0, u[1] * by, out=rot[1, 1])
     np.multiply(g, bx, out=rot[0, 2])
     np.multiply(g, by, out=rot[1, 2])
     np.negative(rot[0, 2], out=rot[2, 0])
     np.negative(rot[1, 2], out=rot[2, 1])
     rot[2, 2] = cos_beta
-    return tip, rot
+    return u, length * u, rot
 
 
 def chain_end(tips: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +174,7 @@ def tip_and_jacobian(bending: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray,
     f, g = module_terms(beta)
     cos_beta = np.cos(beta)
     fp, gp = derivative_terms(beta, f, g, cos_beta)
-    tips, rotations = module_tip_rotation(length, bx, by, f, g, cos_beta)
+    u, tips, rotations = module_poses(length, bx, by, f, g, cos_beta)
     rest = np.zeros_like(tips)  # w_j, (3, K, N)
     if k > 1:
         rest[:, k - 2] = tips[:, k - 1]
@@ -173,10 +184,6 @@ def tip_and_jacobian(bending: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray,
     w2 = rest[2]
     lever = length - (bx * rest[0] + by * rest[1])  # l = L - d
     e = gp * w2 + fp * lever
-    u = np.empty_like(tips)  # d/dL
-    np.multiply(f, bx, out=u[0])
-    np.multiply(f, by, out=u[1])
-    u[2] = g
     big_d = np.empty_like(tips)
     np.multiply(bending[1:], e, out=big_d[:2])
     big_d[2] = gp * lever - (fp * (beta * beta) + 2.0 * f) * w2

@@ -130,7 +130,11 @@ def pchip_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         mask2 = (np.sign(m0) != np.sign(m1)) & (np.abs(d) > 3.0 * np.abs(m0))
         dk[[0, -1]] = np.where(mask, 0.0, np.where(mask2, 3.0 * m0, d))
     t = (dk[:-1] + dk[1:] - 2 * mk) / hk
-    return np.stack([t / hk, (mk - dk[:-1]) / hk - t, dk[:-1], y[:-1]])
+    c = np.empty((4,) + mk.shape)
+    np.divide(t, hk, out=c[0])
+    np.subtract((mk - dk[:-1]) / hk, t, out=c[1])
+    c[2], c[3] = dk[:-1], y[:-1]
+    return c
 
 
 def pchip_values(c: np.ndarray, x: np.ndarray, t: np.ndarray, *, rate: bool = False):
