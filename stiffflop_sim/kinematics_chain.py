@@ -175,7 +175,7 @@ def tip_and_jacobian(bending: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray,
     cos_beta = np.cos(beta)
     fp, gp = derivative_terms(beta, f, g, cos_beta)
     u, tips, rotations = module_poses(length, bx, by, f, g, cos_beta)
-    rest = np.zeros_like(tips)  # w_j, (3, K, N)
+    rest = np.zeros(tips.shape)  # w_j, (3, K, N)
     if k > 1:
         rest[:, k - 2] = tips[:, k - 1]
     for j in range(k - 3, -1, -1):

@@ -143,7 +143,7 @@ def pchip_values(c: np.ndarray, x: np.ndarray, t: np.ndarray, *, rate: bool = Fa
     with ``rate`` also first derivatives, as ``PPoly(c, x)(t)`` and ``.derivative()(t)``
     evaluate them (the same sums in the same order: c3 + c2 s + c1 s^2 + c0 s^3, s = t - x_i).
     The samples run along the last axis, where numpy's loops are long."""
-    i = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
+    i = np.minimum(np.searchsorted(x, t, side="right") - 1, x.size - 2)  # t >= x[0]
     s = t - x[i]
     c = c[..., i]
     s2 = s * s
@@ -164,7 +164,7 @@ def inverse3(a: np.ndarray) -> np.ndarray:
     ext[:, 3:] = ext[:, :2]
     cofactor = ext[1:4, 1:4] * ext[2:5, 2:5] - ext[1:4, 2:5] * ext[2:5, 1:4]
     det = np.einsum("j...,j...->...", a[0], cofactor[0])
-    if not np.all(np.abs(det) > 0.0):
+    if not (np.abs(det) > 0.0).all():
         raise np.linalg.LinAlgError("singular or non-finite 3x3 matrix")
     return cofactor.swapaxes(0, 1) / det
 
@@ -253,14 +253,14 @@ def prepare(
         knots = np.array([times[0], times[0] + SINGLE_KNOT_SPAN]) - times[0]
         coefficients = np.zeros((4, 1) + bending.shape[1:])
         coefficients[3, 0] = bending[0]
-        t_eval = np.clip(t_ctrl, 0.0, knots[-1])
-        s_ref = np.repeat(bending + 0.0, n_ctrl, axis=0)  # + 0.0: PPoly's sum turns -0 to 0
-        rate = np.zeros_like(s_ref)
+        t_eval = np.minimum(t_ctrl, knots[-1])  # t_ctrl >= 0
+        s_ref = (bending + 0.0).repeat(n_ctrl, axis=0)  # + 0.0: PPoly's sum turns -0 to 0
+        rate = np.zeros(s_ref.shape)
         jam = None if jam is None else np.concatenate([jam, jam])
     else:
         knots = times - times[0]
         coefficients = pchip_coefficients(knots, bending)
-        t_eval = np.clip(t_ctrl, 0.0, knots[-1])
+        t_eval = np.minimum(t_ctrl, knots[-1])  # t_ctrl >= 0
         # sampled in components (3, K, M), the layout the kinematics below works in
         by_component = np.ascontiguousarray(coefficients.transpose(0, 3, 2, 1))
         components, rate_c = pchip_values(by_component, knots, t_eval, rate=True)
@@ -277,7 +277,7 @@ def prepare(
         components = kinematics_chain.components(s_ref)
     # the chain in components (3, K, M); cc_ref = cc_from_bending_vector(s_ref)
     length, bx, by = components
-    cc_comp = np.zeros_like(components)
+    cc_comp = np.zeros(components.shape)
     cc_comp[0] = length
     beta = np.hypot(bx, by, out=cc_comp[2])
     np.arctan2(by, bx, out=cc_comp[1], where=beta > 0.0)  # alpha = 0 where beta = 0
@@ -321,15 +321,15 @@ def _knot_changes(feasible: np.ndarray, cc: np.ndarray, bending: np.ndarray):
     Only the knots that ``make_feasible`` changed at all are evaluated."""
     moved = np.zeros(cc.shape[:2], dtype=bool)
     shift = np.zeros(cc.shape[0])
-    changed = np.flatnonzero(np.any(feasible != cc, axis=(1, 2)))
+    changed = (feasible != cc).any(axis=(1, 2)).nonzero()[0]
     if changed.size:
         given = cc[changed]
-        moved[changed] = np.any(
-            np.abs(bending[changed] - kinematics_chain.bending_of(given)) > 1e-12, -1
-        )
+        difference = np.abs(bending[changed] - kinematics_chain.bending_of(given))
+        moved[changed] = (difference > 1e-12).any(axis=-1)
         both = np.concatenate([feasible[changed], given])
         tips = kinematics_chain.chain_end(*kinematics_chain.poses_from_cc(both))[0]
-        shift[changed] = np.linalg.norm(tips[:, : changed.size] - tips[:, changed.size :], axis=0)
+        gap = tips[:, : changed.size] - tips[:, changed.size :]
+        shift[changed] = np.sqrt((gap * gap).sum(axis=0))  # np.linalg.norm's sum, in its order
     return moved, shift
 
 
