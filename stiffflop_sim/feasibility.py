@@ -156,10 +156,7 @@ class Projector:
     def pressures(self, cc: np.ndarray) -> np.ndarray:
         """Chamber pressures (..., K, 3) that hold shapes ``cc`` (..., K, 3) statically."""
         cc = np.asarray(cc, dtype=float)
-        p = self.map.pressures(kinematics.bending_vector(cc))
-        if self.gravity is None:
-            return p
-        return p + self.gravity(cc.reshape(-1, *cc.shape[-2:])).reshape(cc.shape)
+        return self.map.pressures(kinematics.bending_vector(cc)) + self._gravity(cc)
 
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
         """Feasible targets for ``cc`` (T, K, 3), and how many module targets moved.
