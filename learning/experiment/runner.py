@@ -26,7 +26,10 @@ off the critical path: its rollouts (the imitation, the retargeted demonstration
 well, the workers are started before them (``RolloutPool.start``: their imports and model
 loading overlap), and the report's two fixed figures (the 24-Gaussian reproduction error and
 the goals' distance to the workspace, ~5 s of CPU) are computed in a thread while the search
-runs (``task.ReportInputs``) instead of after it, when the workers are idle.
+runs (``task.ReportInputs``) instead of after it, when the workers are idle.  The thread starts
+after this process's own rollouts: a rollout releases the GIL at every ``mj_step`` and waits up
+to the switch interval (5 ms) to get it back from a busy thread, which made the imitation
+rollout 8 s instead of 0.3 s.
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
 reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
@@ -237,9 +240,9 @@ def reproduce(
             config.write(out_dir)
             if hasattr(pool, "start"):
                 pool.start()  # the workers import and set up while this process simulates
-            inputs = task.ReportInputs(config)  # computed while the search runs
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
             retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t)
+            inputs = task.ReportInputs(config)  # after those: its thread would slow them
             results, timing = {}, {}
             for name in config.methods:
                 started = time.perf_counter()
