@@ -217,25 +217,25 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
     flags = bad_state_flags(data)
     capture = model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
     arrays = {
-        "time": np.empty(n_steps),
-        "ctrl": np.empty((n_steps, model.nu)),
         "qpos": np.empty((n_steps, model.nq)),
         "contact": np.zeros((n_steps, 3)),  # world frame while running; base frame in the record
         "xpos": np.empty((n_steps, sites.size, 3)) if capture else None,
         "xmat": np.empty((n_steps, sites.size, 9)) if capture else None,
     }
     qpos_rec, contact, xpos, xmat = (arrays[k] for k in ("qpos", "contact", "xpos", "xmat"))
+    # per control update, its time and ctrl, spread over its steps after the loop
+    n_ctrl = -(-n_steps // spc)
+    starts, ctrl_held = np.empty(n_ctrl), np.empty((n_ctrl, model.nu))
     # MjData hands out a new view on every attribute access: fetched once for the loop
     qpos, site_xpos, site_xmat, ctrl = data.qpos, data.site_xpos, data.site_xmat, data.ctrl
     sensordata, timestep, mj_step = data.sensordata, model.opt.timestep, mujoco.mj_step
-    step = 0
-    while step < n_steps:
+    step, failed_at = 0, None
+    for n in range(n_ctrl):
         chunk = min(spc, n_steps - step)
-        ctl.update(data, ref, step // spc)
+        ctl.update(data, ref, n)
         if load is not None:
-            ctrl[layout.tip_force_ctrl] = load[min(step // spc, load.shape[0] - 1)]
-        arrays["time"][step : step + chunk] = data.time + timestep * np.arange(chunk)
-        arrays["ctrl"][step : step + chunk] = ctrl
+            ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
+        starts[n], ctrl_held[n] = data.time, ctrl
         for _ in range(chunk):
             qpos_rec[step] = qpos
             mj_step(model, data)
@@ -246,10 +246,14 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
                 contact[step] = sensordata[sensor]
             step += 1
         if unstable(data, layout, flags, qpos):
-            return arrays, step, step - 1
+            failed_at = step - 1
+            break
         if bar is not None:
             bar.update(chunk)
-    return arrays, step, None
+    # step k of update n = k // spc: t_n + k % spc timesteps, the ctrl of update n
+    arrays["time"] = (starts[:, None] + timestep * np.arange(spc)).reshape(-1)[:n_steps]
+    arrays["ctrl"] = np.repeat(ctrl_held, spc, axis=0)[:n_steps]
+    return arrays, step, failed_at
 
 
 def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
