@@ -204,11 +204,15 @@ class Projector:
         out = np.full_like(clipped, np.nan)
         converged = np.zeros(rows.size, dtype=bool)
         if self.mode == "tip":
-            self._start_pressures = (clipped, holding)  # for the solve from ``clipped``
+            # a sample that repeats another (a hold) has its answer: each distinct one once
+            first, inverse = _distinct_rows(np.concatenate([target, clipped], axis=-1))
+            start = clipped[first]
+            self._start_pressures = (start, holding[first])  # for the solve from ``start``
             try:
-                out, converged = self._keep_tip(target, clipped, clipped)
+                out, converged = self._keep_tip(target[first], start, start)
             finally:
                 self._start_pressures = None
+            out, converged = out[inverse], converged[inverse]
             # warm start: from the previous sample's converged answer, if it is near
             retry = [
                 r
@@ -257,3 +261,14 @@ class Projector:
         if self.gravity is None:
             return np.zeros(cc.shape)
         return self.gravity(cc.reshape(-1, *cc.shape[-2:])).reshape(cc.shape)
+
+
+def _distinct_rows(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first occurrence (D,) of each distinct row of ``values`` (R, ...), in order, and
+    for each row (R,) the index of its distinct row among them."""
+    flat = values.reshape(values.shape[0], -1)
+    _, first, inverse = np.unique(flat, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    return first[order], position[inverse.reshape(-1)]

@@ -252,3 +252,21 @@ def test_the_tip_projection_evaluates_gravity_once_per_iterate(controller, infea
     assert rows[0] == len(infeasible) and len(rows) <= solve.TIP_PROJECTION_ITERATIONS
     assert np.all(np.diff(rows[1:]) <= 0)  # only fewer samples each time
     assert rows[-1] < len(infeasible)
+
+
+def test_a_held_sample_is_projected_once_and_as_alone(controller, infeasible):
+    rows = []
+
+    def counted(cc):
+        rows.append(cc.shape[0])
+        return controller.statics.gravity_along(cc)
+
+    held = np.repeat(infeasible, 3, axis=0)  # each sample held for three samples
+    counting = Projector(controller.map, controller.limits, gravity=counted)
+    feasible, moved = counting.make_feasible(held)
+    # all 12 converge alone (the reference test), so no warm start tells the holds apart
+    alone, moved_alone = controller.projector.make_feasible(infeasible)
+    np.testing.assert_array_equal(feasible, np.repeat(alone, 3, axis=0))
+    assert moved == 3 * moved_alone
+    # the band check sees all 36; the Gauss-Newton steps only the 12 distinct samples
+    assert rows[0] == held.shape[0] and max(rows[1:]) <= len(infeasible)
