@@ -17,8 +17,8 @@ polynomials in ``(bx, by)``, with no ``alpha`` and nothing singular at ``b = 0``
 Layout: every quantity is component-major with the modules next and the batch last, so that
 each operation is one numpy call over the whole batch: a bending array (..., K, 3) becomes
 components (3, K, N), N = prod(...); a module's 3x3 matrices are (3, 3, K, N).  Products of
-3x3 stacks are single ``einsum`` calls over that layout (an order of magnitude faster than
-``matmul`` on (N, 3, 3) stacks of this size).
+3x3 stacks are single ``einsum`` calls over that layout (measured 3x faster than ``matmul``
+on (N, 3, 3) stacks, N = 806, and 13x faster than ``einsum`` over (N, 3, 3)).
 """
 
 from __future__ import annotations
