@@ -21,15 +21,9 @@ whole run is one Ray task (``ray_tasks="runs"``, ``ray_runs``: the driver writes
 it streams back); workers send back slim rollouts, and the one physics record the outputs need
 (the best rollout's, for the video) is simulated again here, with the same numbers.
 
-This process's own costs compete with the workers for the cores, so they are kept small and
-off the critical path: its rollouts (the imitation, the retargeted demonstration) are slim as
-well, the workers are started before them (``RolloutPool.start``: their imports and model
-loading overlap), and the report's two fixed figures (the 24-Gaussian reproduction error and
-the goals' distance to the workspace, ~5 s of CPU) are computed in a thread while the search
-runs (``task.ReportInputs``) instead of after it, when the workers are idle.  The thread starts
-after this process's own rollouts: a rollout releases the GIL at every ``mj_step`` and waits up
-to the switch interval (5 ms) to get it back from a busy thread, which made the imitation
-rollout 8 s instead of 0.3 s.
+This process's own costs compete with the workers for the cores: its rollouts are slim too,
+the workers start before them (``RolloutPool.start``), and the report's two fixed figures are
+computed in a thread during the search (``task.ReportInputs``, which says when and why).
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
 reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
@@ -242,7 +236,9 @@ def reproduce(
                 pool.start()  # the workers import and set up while this process simulates
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
             retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t)
-            inputs = task.ReportInputs(config)  # after those: its thread would slow them
+            # in a thread while the workers run the search (not while this thread does)
+            in_here = backend == "process" and workers == 1
+            inputs = None if in_here else task.ReportInputs(config)
             results, timing = {}, {}
             for name in config.methods:
                 started = time.perf_counter()
@@ -259,7 +255,8 @@ def reproduce(
                     "rollouts_per_second": n_new / seconds if seconds > 0 else None,
                 }
             restarts = pool.restarts
-            inputs.join()  # inside the pool's one-thread BLAS (``task.ReportInputs``)
+            if inputs is not None:
+                inputs.join()  # inside the pool's one-thread BLAS (``task.ReportInputs``)
     except KeyboardInterrupt as interrupt:  # ours (``_Signal``), or Ray's stand-in for it
         if not signals:
             raise  # not a signal these handlers saw
@@ -299,8 +296,8 @@ def reproduce(
     if video:
         from .video import write_video
 
-        # the one physics record of the experiment: the refined policy's rollout again (the
-        # search's own numbers, bit for bit), or its physics run after kinematic rollouts
+        # the one physics record: the refined rollout again (the search's numbers, bit for
+        # bit), or its physics run after kinematic rollouts
         physics = evaluator if isinstance(evaluator, PhysicsEvaluator) else None
         physics = physics or PhysicsEvaluator(demo.goal, config)
         with threadpool_limits(1):

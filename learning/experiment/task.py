@@ -143,7 +143,12 @@ class ReportInputs:
     are idle; ``join()`` waits and re-raises what the thread raised, and the report then finds
     both in the caches.  They are computed in this process, as before, so their numbers do not
     depend on the backend.  Join it inside the pool's ``threadpool_limits(1)``: the thread's
-    own limits restore the BLAS threads they found on entry."""
+    own limits restore the BLAS threads they found on entry.
+
+    Start it only while the rollouts run elsewhere (workers, Ray), not while this process runs
+    one: a rollout releases the GIL at every ``mj_step`` and then waits up to the switch
+    interval (5 ms) to get it back from the busy thread (profiled: the driver's imitation
+    rollout took 8 s instead of 0.3 s)."""
 
     def __init__(self, config: ExperimentConfig):
         self._error: BaseException | None = None
