@@ -17,6 +17,9 @@ minimum-jerk ramp: s_ref(t) = s(t) + w(t / T_ramp) (s_0 - s(0)), w(tau) = 1 - (1
 A stiffening schedule v (T, K) in [0, 1] (the jamming input per module, ``params.
 JammingParams``) is interpolated like cc (PCHIP: no overshoot, so it stays in [0, 1]); with none,
 every module stays unjammed.
+
+The numerics underneath (the PCHIP fit and sampling, batched 3x3 inverses) are in
+``reference_numerics``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from scipy.interpolate import PPoly
 from . import kinematics_chain
 from .calibration import ChamberMap
 from .errors import UserInputError
+from .reference_numerics import block_diagonal, inverse3, pchip_coefficients, pchip_values
 
 __all__ = ["Reference", "prepare", "ramp_weight", "validate_stiffness", "validate_trajectory"]
 
@@ -72,8 +76,8 @@ class Reference:
 
     def __post_init__(self):
         if self.gain_block is None:
-            self.gain_block = _block_diagonal(self.gain)
-            self.gain_inv_block = _block_diagonal(self.gain_inv)
+            self.gain_block = block_diagonal(self.gain)
+            self.gain_inv_block = block_diagonal(self.gain_inv)
             self.tip_pinv_flat = self.tip_pinv.reshape(self.tip_pinv.shape[0], -1, 3)
         n = self.times.size
         if self.bending_flat is None:
@@ -93,80 +97,6 @@ class Reference:
         if self.ramp_offset is not None:
             out = out + ramp_weight(t, self.ramp_time)[0][:, None, None] * self.ramp_offset
         return out
-
-
-def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
-    """(M, K, 3, 3) blocks -> (M, 3K, 3K) block-diagonal matrices."""
-    n, k = blocks.shape[:2]
-    out = np.zeros((n, 3 * k, 3 * k))
-    for i in range(k):
-        out[:, 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[:, i]
-    return out
-
-
-def pchip_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The PCHIP interpolant's polynomial coefficients (4, T-1, ...) of knots y (T, ...) at
-    x (T,), T >= 2: ``scipy.interpolate.PchipInterpolator(x, y, axis=0).c``, by the same
-    operations (the same numbers to the bit, tested) without its input checks, which cost
-    more than the fit on a rollout's 51 knots."""
-    xv = x.reshape((-1,) + (1,) * (y.ndim - 1))
-    hk = xv[1:] - xv[:-1]
-    mk = (y[1:] - y[:-1]) / hk  # the secant slopes, also CubicHermiteSpline's
-    dk = np.empty_like(y)
-    if y.shape[0] == 2:  # two knots: the line through them
-        dk[0] = dk[1] = mk[0]
-    else:
-        smk = np.sign(mk)
-        condition = (smk[1:] != smk[:-1]) | (mk[1:] == 0) | (mk[:-1] == 0)
-        w1 = 2 * hk[1:] + hk[:-1]
-        w2 = hk[1:] + 2 * hk[:-1]
-        with np.errstate(divide="ignore", invalid="ignore"):  # where condition excludes
-            whmean = (w1 / mk[:-1] + w2 / mk[1:]) / (w1 + w2)
-            dk[1:-1] = np.where(condition, 0.0, 1.0 / whmean)
-        # both ends by the one-sided three-point estimate (Moler, pchiptx.m)
-        h0, h1, m0, m1 = hk[[0, -1]], hk[[1, -2]], mk[[0, -1]], mk[[1, -2]]
-        d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
-        mask = np.sign(d) != np.sign(m0)
-        mask2 = (np.sign(m0) != np.sign(m1)) & (np.abs(d) > 3.0 * np.abs(m0))
-        dk[[0, -1]] = np.where(mask, 0.0, np.where(mask2, 3.0 * m0, d))
-    t = (dk[:-1] + dk[1:] - 2 * mk) / hk
-    c = np.empty((4,) + mk.shape)
-    np.divide(t, hk, out=c[0])
-    np.subtract((mk - dk[:-1]) / hk, t, out=c[1])
-    c[2], c[3] = dk[:-1], y[:-1]
-    return c
-
-
-def pchip_values(c: np.ndarray, x: np.ndarray, t: np.ndarray, *, rate: bool = False):
-    """The piecewise cubic with coefficients c (4, ..., T-1) (``PPoly``'s c with the interval
-    axis moved last) on breakpoints x (T,) at t (N,) within [x[0], x[-1]]: values (..., N), and
-    with ``rate`` also first derivatives, as ``PPoly(c, x)(t)`` and ``.derivative()(t)``
-    evaluate them (the same sums in the same order: c3 + c2 s + c1 s^2 + c0 s^3, s = t - x_i).
-    The samples run along the last axis, where numpy's loops are long."""
-    i = np.minimum(np.searchsorted(x, t, side="right") - 1, x.size - 2)  # t >= x[0]
-    s = t - x[i]
-    c = c[..., i]
-    s2 = s * s
-    values = ((c[3] + c[2] * s) + c[1] * s2) + c[0] * (s2 * s)
-    if not rate:
-        return values
-    return values, (c[2] + (c[1] * 2.0) * s) + (c[0] * 3.0) * s2
-
-
-def inverse3(a: np.ndarray) -> np.ndarray:
-    """Inverses (3, 3, ...) of the 3x3 matrices a (3, 3, ...): adj(a) / det(a), the cofactors
-    a[i+1, j+1] a[i+2, j+2] - a[i+1, j+2] a[i+2, j+1] from a periodically extended copy (a few
-    numpy calls for the whole batch instead of one LAPACK call per matrix).
-    ``LinAlgError`` if a matrix is singular or not finite."""
-    ext = np.empty((5, 5) + a.shape[2:])  # ext[i, j] = a[i % 3, j % 3]
-    ext[:3, :3] = a
-    ext[3:, :3] = a[:2]
-    ext[:, 3:] = ext[:, :2]
-    cofactor = ext[1:4, 1:4] * ext[2:5, 2:5] - ext[1:4, 2:5] * ext[2:5, 1:4]
-    det = np.einsum("j...,j...->...", a[0], cofactor[0])
-    if not (np.abs(det) > 0.0).all():
-        raise np.linalg.LinAlgError("singular or non-finite 3x3 matrix")
-    return cofactor.swapaxes(0, 1) / det
 
 
 def ramp_weight(t: np.ndarray, ramp_time: float) -> tuple[np.ndarray, np.ndarray]:
