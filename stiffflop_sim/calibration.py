@@ -1,4 +1,4 @@
-"""Identification of the static chamber map from the physics model.
+"""The static chamber map: chamber pressures <-> a module's net axial force and bending moment.
 
 The closed-form chamber map (the statics of three chambers of area A at radius d and
 angles theta_k, 120 deg apart: the sums of their forces A p_k and of the moments of those
@@ -14,49 +14,48 @@ and so, for a target force F and moment vector M,
 A pressurised chamber lengthens its own side, so the module bends *away* from
 it: a bend towards alpha needs M = -m(beta) [cos alpha, sin alpha].
 
-What beam theory cannot give exactly is the module's static response to F and
-M in the discretised, geometrically non-linear chain (moment arms shrink as the
-links rotate). ``identify`` measures it on the physics, gravity off, module by
-module, and fits
+What beam theory cannot give exactly is the module's static response to F and M in the
+discretised, geometrically non-linear chain (the links' finite rotations, and with spatial
+chamber tendons moment arms that shrink as the links rotate). ``identify``
+(``calibration_identify``) measures it on the physics, gravity off, module by module, and fits
 
     L = L_rest + F / k_axial,        m(beta) = k_bend * beta + k_bend3 * beta^3.
 
-The result is stored: ``models/stiffflop/calibration.json`` for the committed
-model (a test checks it against a fresh identification; it ships as package data,
+The result is stored (``calibration_store``): ``models/stiffflop/calibration.json`` for the
+committed model (a test checks it against a fresh identification; it ships as package data,
 ``resources.CALIBRATION_JSON``), ``models/stiffflop_k{K}/calibration.json`` for the committed
 K-module arms (``resources.calibration_json(K)``, written by ``stiffflop model --modules K``),
-and a per-user cache (``$XDG_CACHE_HOME/stiffflop``)
-for any other model, keyed by ``robot.model_fingerprint``. A file that cannot be read
-gives a warning naming it, and the map is identified again.
+and a per-user cache (``$XDG_CACHE_HOME/stiffflop``) for any other model, keyed by
+``robot.model_fingerprint``. A file that cannot be read gives a warning naming it, and the map
+is identified again.
+
+This module is the map alone (``ChamberMap``: the closed form, the pressures, the Jacobians).
+The identification and the files import ``ChamberMap`` from here; their names (``identify``,
+``load_or_identify``, ``write_calibration``, ``COMMITTED_CALIBRATION``, ...) stay importable
+from this module as before, resolved on first use (``__getattr__``) so that the imports do not
+go round in a circle.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import json
-import os
-import pathlib
-import warnings
+import importlib
 
-import mujoco
 import numpy as np
 
-from . import resources
-from .atomic import atomic_write_json
-from .resources import CALIBRATION_JSON
-from .robot import ArmLayout, model_fingerprint
+# all but ChamberMap are resolved by ``__getattr__`` below, which ruff's F822 does not see
+__all__ = ["ChamberMap", "identify", "load_or_identify", "COMMITTED_CALIBRATION"]  # noqa: F822
 
-__all__ = ["ChamberMap", "identify", "load_or_identify", "COMMITTED_CALIBRATION"]
-
-COMMITTED_CALIBRATION = CALIBRATION_JSON  # the committed model's map, shipped as package data
-# Seconds each static experiment settles.  1.5 s: the committed two-module map (a 4 s settle
-# moves its k_bend by 0.7 %).  A longer chain settles more slowly: on the three-module arm, at
-# 1.5 s the proximal module is still moving (bend-fit rms 7.4e-3 N m, k_bend 9.7 % above the
-# 8 s value), at 4 s its rms is 1.1e-3 N m, at 8 s 9e-5 N m and the three modules' k_bend agree
-# within 0.2 % (as identical modules must) and with the two-module arm's 4 s value.
-SETTLE_TIME = 1.5  # s, K <= 2
-LONG_ARM_SETTLE_TIME = 8.0  # s, K >= 3
+# the names that moved out of this module, and the module each lives in now
+_MOVED = {
+    **dict.fromkeys(
+        ("identify", "SETTLE_TIME", "LONG_ARM_SETTLE_TIME", "_settle"), "calibration_identify"
+    ),
+    **dict.fromkeys(
+        ("COMMITTED_CALIBRATION", "load_or_identify", "write_calibration", "_read", "_cache_dir"),
+        "calibration_store",
+    ),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,154 +194,12 @@ class ChamberMap:
         return cls(**kwargs)
 
 
-def _settle(model: mujoco.MjModel, data: mujoco.MjData, ctrl: np.ndarray, seconds: float) -> None:
-    mujoco.mj_resetData(model, data)
-    data.ctrl[:] = ctrl
-    mujoco.mj_step(model, data, nstep=int(round(seconds / model.opt.timestep)))
-    if not np.isfinite(data.qpos).all() or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-        raise RuntimeError(
-            f"identification run went unstable at timestep {model.opt.timestep} s: "
-            "the model is not stable enough to calibrate"
-        )
+def __getattr__(name: str):
+    """``identify``, ``load_or_identify``, ... from the module each lives in (``_MOVED``)."""
+    if name not in _MOVED:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_MOVED[name]}", __package__), name)
 
 
-def identify(
-    model: mujoco.MjModel, *, settle_time: float | None = None, levels: int = 6
-) -> ChamberMap:
-    """Measure the static response of every module (gravity off) and fit the map.
-
-    Runs 2 * ``levels`` static experiments of ``settle_time`` seconds each (None:
-    ``SETTLE_TIME``, or ``LONG_ARM_SETTLE_TIME`` for three modules or more): all
-    three chambers at equal pressure (pure elongation), and chamber 0 alone
-    (bending). All modules are driven at once; without gravity their chambers
-    do not interact.
-    """
-    layout = ArmLayout(model)
-    if settle_time is None:
-        settle_time = SETTLE_TIME if layout.n_modules <= 2 else LONG_ARM_SETTLE_TIME
-    work = copy.deepcopy(model)
-    work.opt.gravity[:] = 0.0
-    data = mujoco.MjData(work)
-    area, offset = layout.chamber_area, layout.chamber_offset
-    fractions = np.linspace(0.0, 1.0, levels + 1)[1:]
-
-    # elongation: L = L_rest + F / k_a, F = 3 A p
-    forces, lengths = [], []
-    _settle(work, data, np.zeros(work.nu), settle_time)
-    rest = layout.module_lengths(data)
-    for frac in fractions:
-        pressure = frac * layout.max_pressure
-        _settle(work, data, layout.ctrl_from_pressures(pressure), settle_time)
-        forces.append((area * pressure).sum(axis=-1))
-        lengths.append(layout.module_lengths(data))
-    forces, lengths = np.array(forces), np.array(lengths)  # (levels, K)
-    k_axial = np.empty(layout.n_modules)
-    rms = {"axial_m": [], "bend_Nm": []}
-    for i in range(layout.n_modules):
-        design = np.stack([np.ones(levels), lengths[:, i] - rest[i]], axis=1)
-        # F = k_a (L - L_rest), least squares through the origin
-        k_axial[i] = np.linalg.lstsq(design[:, 1:], forces[:, i], rcond=None)[0][0]
-        rms["axial_m"].append(
-            float(np.sqrt(np.mean((lengths[:, i] - rest[i] - forces[:, i] / k_axial[i]) ** 2)))
-        )
-
-    # bending: chamber 0 alone, m = A d p0 (the moment about the bending axis)
-    moments, betas = [], []
-    for frac in fractions:
-        pressure = np.zeros((layout.n_modules, 3))
-        pressure[:, 0] = frac * layout.max_pressure[:, 0]
-        _settle(work, data, layout.ctrl_from_pressures(pressure), settle_time)
-        moments.append(area[:, 0] * offset[:, 0] * pressure[:, 0])
-        betas.append(np.linalg.norm(layout.bending_states(data)[:, 1:], axis=-1))
-    moments, betas = np.array(moments), np.array(betas)
-    k_bend, k_bend3 = np.empty(layout.n_modules), np.empty(layout.n_modules)
-    for i in range(layout.n_modules):
-        design = np.stack([betas[:, i], betas[:, i] ** 3], axis=1)
-        (k_bend[i], k_bend3[i]), *_ = np.linalg.lstsq(design, moments[:, i], rcond=None)
-        rms["bend_Nm"].append(
-            float(np.sqrt(np.mean((design @ [k_bend[i], k_bend3[i]] - moments[:, i]) ** 2)))
-        )
-    return ChamberMap(
-        fingerprint=model_fingerprint(model),
-        rest_length=rest,
-        axial_stiffness=k_axial,
-        bend_stiffness=k_bend,
-        bend_stiffness3=k_bend3,
-        chamber_area=area,
-        chamber_offset=offset,
-        chamber_angle=layout.chamber_angle,
-        max_pressure=layout.max_pressure,
-        max_bend=betas[-1],
-        fit_rms=rms,
-    )
-
-
-def _cache_dir() -> pathlib.Path:
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return pathlib.Path(root) / "stiffflop"
-
-
-def _read(path: pathlib.Path, *, missing_ok: bool) -> ChamberMap | None:
-    """The map stored in ``path``, or None (with a warning naming the file) if it is unusable.
-
-    A missing file is silent when ``missing_ok`` (a cache miss); a file that exists but cannot
-    be read or parsed (truncated, hand-edited, a missing field) warns, so that a corrupt file
-    costs an identification that the user can see and not a silent one every run.
-    """
-    try:
-        return ChamberMap.from_json(json.loads(path.read_text()))
-    except FileNotFoundError:
-        if not missing_ok:
-            warnings.warn(
-                f"calibration file {path} does not exist; identifying the chamber map again",
-                stacklevel=3,
-            )
-        return None
-    except (OSError, ValueError, TypeError) as exc:  # JSONDecodeError is a ValueError
-        warnings.warn(
-            f"calibration file {path} is unreadable ({type(exc).__name__}: {exc}); "
-            "identifying the chamber map again",
-            stacklevel=3,
-        )
-        return None
-
-
-def write_calibration(cmap: ChamberMap, path: pathlib.Path) -> None:
-    """Write atomically (temp file + rename), so a kill never leaves half a file."""
-    atomic_write_json(path, cmap.to_json())
-
-
-def load_or_identify(model: mujoco.MjModel, *, cache: bool = True) -> ChamberMap:
-    """The committed calibration if it matches ``model``, else the cache, else identify.
-
-    Committed: ``models/stiffflop/calibration.json``, or the one in the shipped folder of the
-    model's module count (``resources.calibration_json``).  The cache file is
-    ``calibration-{fingerprint[:16]}.json``; an unreadable committed or cached file warns
-    (naming it) and the map is identified again (and re-cached).
-    """
-    fingerprint = model_fingerprint(model)
-    n_modules = ArmLayout(model).n_modules
-    path = COMMITTED_CALIBRATION
-    if n_modules != resources.DEFAULT_MODULES and n_modules in resources.shipped_module_counts():
-        path = resources.calibration_json(n_modules)
-    committed = _read(path, missing_ok=False)
-    if committed is not None and committed.fingerprint == fingerprint:
-        return committed
-    cached_path = _cache_dir() / f"calibration-{fingerprint[:16]}.json"
-    if cache:
-        cached = _read(cached_path, missing_ok=True)
-        if cached is not None and cached.fingerprint == fingerprint:
-            return cached
-        if cached is not None:  # a 16-hex-digit prefix collision, or a file copied by hand
-            warnings.warn(
-                f"calibration file {cached_path} belongs to another model (fingerprint "
-                f"{cached.fingerprint[:16]}...); identifying the chamber map again",
-                stacklevel=2,
-            )
-    cmap = identify(model)
-    if cache:
-        try:
-            write_calibration(cmap, cached_path)
-        except OSError:
-            pass  # a read-only home is not an error: we just identify next time too
-    return cmap
+def __dir__() -> list:
+    return sorted(set(globals()) | set(_MOVED))
