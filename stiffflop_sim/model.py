@@ -15,11 +15,15 @@ so N joints in series reproduce E A_m / L0 and E I / L0. Damping is
 Kelvin-Voigt, b = k * tau. The chain does not twist (no torsion joint), as the
 constant-curvature model assumes.
 
-Chamber k of module i is the spatial tendon ``m{i}_chamber{k}`` through sites at
-radius d and angle theta_k on the module base, each link mid-plane and the module
-tip. Its actuator, also ``m{i}_chamber{k}``, is a motor with gear = chamber area
-A and ctrl = pressure in Pa: a positive force lengthens the tendon, i.e. pushes
-that side apart as an inflating chamber does.
+Chamber k of module i, at radius d and angle theta_k, is the tendon ``m{i}_chamber{k}``
+(``SimParams.chamber_tendon``). By default a fixed tendon: its length is the sum over the
+module's joints of slide + d sin(theta_k) q_x - d cos(theta_k) q_y, the chamber line of a
+rod at distance d from the neutral axis, so its moment arm about every hinge is d at any
+bend. With "spatial", a spatial tendon through sites either side of every joint (the same
+length to first order; its moment arm shrinks slightly as a joint bends). Both carry marker
+sites at radius d and angle theta_k on the module base and tip. Its actuator, also
+``m{i}_chamber{k}``, has gear = chamber area A and ctrl = the valve pressure in Pa: a positive
+force lengthens the tendon, i.e. pushes that side apart as an inflating chamber does.
 
 The default output is committed under ``models/stiffflop/`` (``write_model_files``), which
 ships as package data (``resources.MODEL_DIR``); ``tests/test_model.py`` fails if generator
@@ -142,7 +146,8 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
 
     angles = mod.chamber_angles
     d = mod.chamber_offset
-    site_gap = 0.05 * seg  # distance of the chamber sites from each joint
+    spatial = sim.chamber_tendon == "spatial"
+    site_gap = 0.05 * seg  # distance of a spatial tendon's sites from each joint
 
     def chamber_sites(body, prefix: str, z: float) -> None:
         body.add_site(name=f"{prefix}", pos=[0.0, 0.0, z], size=[0.0015, 0, 0])
@@ -159,6 +164,7 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
         rgba = _MODULE_RGBA[(i - 1) % len(_MODULE_RGBA)]
         chamber_sites(parent, f"m{i}_base", base_z)
         tendon_sites = [[f"m{i}_base_c{k}"] for k in range(3)]
+        tendon_joints = [[] for _ in range(3)]  # (joint, coefficient) of a fixed tendon
         for j in range(n_seg):
             last = j == n_seg - 1
             pos_z = base_z + seg / 2.0 if j == 0 else seg
@@ -178,14 +184,26 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
                 body.add_joint(name=f"m{i}_j{j}_{name}", default=cls, **extra)
                 k_joint = k_axial if name == "axial" else k_bend
                 joints.append((f"m{i}_j{j}_{name}", name, k_joint, k_joint * mat.damping_time))
-            # chamber sites just either side of the joint: the tendon's moment arm about
-            # the joint is then d cos(phi/2) - h sin(phi/2), within 1 % of d at full bend
             for k, theta in enumerate(angles):
                 xy = [d * math.cos(theta), d * math.sin(theta)]
-                z_in = (base_z + seg / 2.0 if j == 0 else seg) - site_gap
-                parent.add_site(name=f"m{i}_j{j}_c{k}_in", default=chamber_site, pos=[*xy, z_in])
-                body.add_site(name=f"m{i}_j{j}_c{k}_out", default=chamber_site, pos=[*xy, site_gap])
-                tendon_sites[k] += [f"m{i}_j{j}_c{k}_in", f"m{i}_j{j}_c{k}_out"]
+                # the chamber lengthens by the slide, and by d times the bend towards its
+                # far side: a rotation q_x about x lifts the point (x, y) by y q_x, one q_y
+                # about y by -x q_y (first order; exact for the continuum rod)
+                tendon_joints[k] += [
+                    (f"m{i}_j{j}_axial", 1.0),
+                    (f"m{i}_j{j}_bend_x", xy[1]),
+                    (f"m{i}_j{j}_bend_y", -xy[0]),
+                ]
+                if spatial:  # sites just either side of the joint: the moment arm about it
+                    # is then d cos(phi/2) - h sin(phi/2), within 1 % of d at full bend
+                    z_in = (base_z + seg / 2.0 if j == 0 else seg) - site_gap
+                    parent.add_site(
+                        name=f"m{i}_j{j}_c{k}_in", default=chamber_site, pos=[*xy, z_in]
+                    )
+                    body.add_site(
+                        name=f"m{i}_j{j}_c{k}_out", default=chamber_site, pos=[*xy, site_gap]
+                    )
+                    tendon_sites[k] += [f"m{i}_j{j}_c{k}_in", f"m{i}_j{j}_c{k}_out"]
             # the last link of a module also carries the next module's base half
             length = seg / 2.0 if (last and i == n_mod) else seg
             mass, inertia = _link_inertia(params, length)
@@ -210,8 +228,12 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
         base_z = seg / 2.0
         for k in range(3):
             tendon = spec.add_tendon(name=f"m{i}_chamber{k}", default=chamber)
-            for site in tendon_sites[k]:
-                tendon.wrap_site(site)
+            if spatial:
+                for site in tendon_sites[k]:
+                    tendon.wrap_site(site)
+            else:
+                for joint, coefficient in tendon_joints[k]:
+                    tendon.wrap_joint(joint, coefficient)
             spec.add_actuator(
                 name=f"m{i}_chamber{k}",
                 default=chamber,

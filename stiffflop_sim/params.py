@@ -28,6 +28,7 @@ import math
 from .errors import UserInputError
 
 __all__ = [
+    "CHAMBER_TENDONS",
     "DEFAULT",
     "JammingParams",
     "MaterialParams",
@@ -37,6 +38,9 @@ __all__ = [
     "SimParams",
     "TissueParams",
 ]
+
+# the chamber models SimParams.chamber_tendon allows (model.build_robot_spec builds both)
+CHAMBER_TENDONS = ("fixed", "spatial")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -250,6 +254,16 @@ class SimParams:
     # docs/timestep.md). 1.3x the simulated seconds per wall second of 1 ms.
     timestep: float = 0.00125  # s
     integrator: str = "implicitfast"
+    # How a chamber's length follows the chain: "fixed", L_k = sum over the module's joints of
+    # (slide + d sin(theta_k) q_x - d cos(theta_k) q_y), the chamber line of a rod at
+    # distance d from its neutral axis (Webster & Jones 2010: linear in the strains, so the
+    # moment arm is d at any bend); or "spatial", straight segments through sites 0.05 l
+    # either side of every joint (moment arm d cos(phi/2) - h sin(phi/2) on the outside of a
+    # bend, but on the inside the segment turns over past ~30 deg of module bend and its arm
+    # changes sign). A modelling choice, shown in scripts/tendon_study.py (docs/tendon.md):
+    # the same to first order; the closed-loop tip moves by at most 0.080 / 0.099 mm
+    # (imitation / sweep) between them; "fixed" makes mj_step 1.36x cheaper.
+    chamber_tendon: str = "fixed"
     # Standard gravity, hanging arm (the base points down, as through a trocar).
     gravity: float = 9.81  # m/s^2
     # Height of the base mount above the floor.
@@ -282,6 +296,10 @@ class RobotParams:
         if self.sim.integrator not in ("euler", "implicitfast", "implicit", "rk4"):
             raise UserInputError(
                 f"integrator={self.sim.integrator!r}; allowed: euler, implicitfast, implicit, rk4"
+            )
+        if self.sim.chamber_tendon not in CHAMBER_TENDONS:
+            raise UserInputError(
+                f"chamber_tendon={self.sim.chamber_tendon!r}; allowed: {', '.join(CHAMBER_TENDONS)}"
             )
         if not self.material.youngs_modulus > 0:
             raise UserInputError(f"youngs_modulus={self.material.youngs_modulus} Pa must be > 0")

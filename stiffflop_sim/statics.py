@@ -20,6 +20,7 @@ import scipy.linalg
 
 from .chainfk import ChainKinematics
 from .robot import ArmLayout
+from .tendon_moments import SpatialMoments, fixed_moments
 
 __all__ = ["Statics", "joint_targets"]
 
@@ -58,13 +59,6 @@ def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
     return qpos
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the first axis (3, ...), broadcast."""
-    return np.stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
 class Statics:
     """Static readouts of ``model`` at CC shapes; owns a scratch MjData of its own."""
 
@@ -75,50 +69,17 @@ class Statics:
         compliance = np.zeros(model.nv)
         compliance[model.jnt_dofadr] = 1.0 / np.maximum(model.jnt_stiffness, 1e-12)
         self._weight = np.sqrt(compliance)  # C^(1/2) of the weighted fit
-        self._moment = np.zeros((model.nu, model.nv))
         self._act = self.layout.actuators.ravel()  # (K * 3,) actuator of module i, chamber c
-        self._gear = model.actuator_gear[self._act, 0]  # the chamber areas, m^2
-        self._hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
-        self._tendons = self._chamber_tendons()
-        # the distinct sites the tendons run through, and each tendon site's place among them
-        self._sites, self._site_index = np.unique(self._tendons[0], return_inverse=True)
-        self._site_index = self._site_index.reshape(self._tendons[0].shape)
-        self._chain = ChainKinematics(model, self._sites)
-
-    def _chamber_tendons(self) -> tuple[np.ndarray, np.ndarray]:
-        """The chambers' spatial tendons: sites (C, S) each runs through in order (a shorter one
-        padded with its last site: segments of length 0) and first (C, njnt): the first of the
-        sites that joint j moves (those between it and the tip; S: none)."""
-        model = self.model
-        if not np.all(model.actuator_trntype[self._act] == mujoco.mjtTrn.mjTRN_TENDON):
-            raise ValueError("every chamber actuator must pull a tendon")
-        joints = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
-        if not np.all(np.isin(model.jnt_type, joints)):
-            raise ValueError("statics handles hinge and slide joints only")
-        paths = []
-        for tendon in model.actuator_trnid[self._act, 0]:
-            first = model.tendon_adr[tendon]
-            wraps = slice(first, first + model.tendon_num[tendon])
-            if not np.all(model.wrap_type[wraps] == mujoco.mjtWrap.mjWRAP_SITE):
-                raise ValueError("a chamber's tendon must run through sites only")
-            paths.append(model.wrap_objid[wraps])
-        n_sites = max(path.size for path in paths)
-        sites = np.array([np.pad(path, (0, n_sites - path.size), mode="edge") for path in paths])
-        moves = np.zeros((*sites.shape, model.njnt))
-        for index, site in np.ndenumerate(sites):
-            body = model.site_bodyid[site]
-            while body > 0:
-                first = model.body_jntadr[body]
-                moves[(*index, slice(first, first + model.body_jntnum[body]))] = 1.0
-                body = model.body_parentid[body]
-        # a serial chain, routed from the base out: the sites that a joint moves are the
-        # tendon's last ones, from site first[c, j] (S: none) on
-        count = moves.sum(axis=1).astype(int)  # (C, njnt)
-        first = sites.shape[1] - count
-        suffix = np.arange(sites.shape[1])[None, :, None] >= first[:, None, :]
-        if not np.array_equal(moves.astype(bool), suffix):
-            raise ValueError("a chamber's tendon must run from the base outwards along the chain")
-        return sites, first
+        self._fixed = fixed_moments(model, self._act)  # (nv, C), or None: spatial tendons
+        if self._fixed is None:
+            self._spatial = SpatialMoments(model, self._act)
+            sites = self._spatial.sites
+        else:
+            # constant moments: the fit is one linear map of the weighted gravity load,
+            # p = A^+ C^(1/2) qfrc_bias, A = C^(1/2) B^T (full column rank)
+            self._fit = np.linalg.pinv(self._fixed * self._weight[:, None])  # (C, nv)
+            sites = np.zeros(0, dtype=int)
+        self._chain = ChainKinematics(model, sites)
 
     def _gravity_systems(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The weighted fit's matrices (M, nv, C) and right-hand sides (M, nv) at rest at
@@ -128,46 +89,22 @@ class Statics:
         ``VECTORISED_POSES`` rows from MuJoCo's own stages pose by pose (``_mujoco_frames``: the
         very numbers ``mj_forward`` gives, without its collision detection, constraints and
         solver), for more from one numpy pass over the chain (``chainfk``: the same numbers to
-        round-off, a fraction of the cost for a rollout's ~400 control instants).  The
-        chambers' moments are the derivatives of their spatial tendons' lengths, L = sum
-        |x_(s+1) - x_s| over the tendon's sites, by the chain rule, for all rows at once: with
-        f_s = u_(s-1) - u_s (the unit directions of the segments into and out of site s),
-        dL/dq_j = a_j . sum_s (x_s - p_j) x f_s over the sites that hinge j (axis a_j, anchor
-        p_j) moves, a_j . sum_s f_s for a slide; times the gear (the chamber area).  Equal to
-        ``mj_forward``'s actuator_moment to round-off (tested); ``mj_tendon`` would build a
-        dense Jacobian per site, most of the cost.
+        round-off, a fraction of the cost for a rollout's ~400 control instants).  The matrix
+        is the chambers' moments (``tendon_moments``): constant for fixed tendons, by the chain
+        rule from the frames for spatial ones.
         """
-        model = self.model
-        n = qpos.shape[0]
-        if n >= VECTORISED_POSES:
-            chain = self._chain.frames(qpos)
-            xpos, anchor, axis, bias = (chain[k] for k in ("site_xpos", "anchor", "axis", "bias"))
+        xpos, anchor, axis, bias = self._frames(qpos)
+        if self._fixed is not None:
+            moment = np.broadcast_to(self._fixed, (qpos.shape[0], *self._fixed.shape))
         else:
-            xpos, anchor, axis, bias = self._mujoco_frames(qpos)
-        sites, first = self._tendons
-        # component first, (3, M, C, S): every operation below runs over contiguous rows
-        x = np.moveaxis(xpos, -1, 0)[:, :, self._site_index]
-        seg = x[..., 1:] - x[..., :-1]  # exactly 0 between padding sites
-        norm = np.sqrt(seg[0] ** 2 + seg[1] ** 2 + seg[2] ** 2)
-        unit = seg / np.where(norm > 0, norm, 1.0)
-        force = np.zeros_like(x)
-        force[..., 1:] += unit
-        force[..., :-1] -= unit
-        # a . ((x - p) x f) = [a, -(a x p)] . [x x f, f] for a hinge, [0, a] . [x x f, f] for a
-        # slide: one 6-vector per joint (6, M, njnt) and one per site (6, M, C, S)
-        anchor, axis = np.moveaxis(anchor, -1, 0), np.moveaxis(axis, -1, 0)
-        joint = np.concatenate([axis * self._hinge, -_cross(axis, anchor) * self._hinge])
-        joint[3:] += axis * ~self._hinge
-        site = np.concatenate([_cross(x, force), force])
-        # summed over the sites that joint j moves: from site first[c, j] to the tip
-        tail = np.zeros((*site.shape[:-1], site.shape[-1] + 1))
-        np.cumsum(site, axis=-1, out=tail[..., 1:])
-        tail = tail[..., -1:] - tail  # tail[..., s]: the sum from site s to the last
-        summed = tail[:, :, np.arange(sites.shape[0])[:, None], first]  # (6, M, C, njnt)
-        per_joint = np.einsum("kmcj,kmj->mjc", summed, joint)
-        moment = np.zeros((n, model.nv, sites.shape[0]))
-        moment[:, model.jnt_dofadr] = per_joint * self._gear
+            moment = self._spatial(xpos, anchor, axis)
         return moment * self._weight[:, None], bias * self._weight
+
+    def _frames(self, qpos: np.ndarray) -> tuple:
+        if qpos.shape[0] >= VECTORISED_POSES:
+            chain = self._chain.frames(qpos)
+            return tuple(chain[k] for k in ("site_xpos", "anchor", "axis", "bias"))
+        return self._mujoco_frames(qpos)
 
     def _mujoco_frames(self, qpos: np.ndarray) -> tuple:
         """The tendon sites' positions (M, S, 3), joint anchors and axes (M, njnt, 3) and
@@ -176,7 +113,8 @@ class Statics:
         model, data = self.model, self._data
         n = qpos.shape[0]
         bias = np.empty((n, model.nv))
-        xpos = np.empty((n, self._sites.size, 3))
+        sites = self._chain.sites
+        xpos = np.empty((n, sites.size, 3))
         anchor, axis = np.empty((n, model.njnt, 3)), np.empty((n, model.njnt, 3))
         data.qvel[:] = 0.0
         for row in range(n):
@@ -185,14 +123,15 @@ class Statics:
             mujoco.mj_comPos(model, data)
             mujoco.mj_comVel(model, data)  # zero at rest; the recursion reads it
             mujoco.mj_rne(model, data, 0, bias[row])
-            xpos[row] = data.site_xpos[self._sites]
+            xpos[row] = data.site_xpos[sites]
             anchor[row], axis[row] = data.xanchor, data.xaxis
         return xpos, anchor, axis, bias
 
     def gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:
         """Chamber pressures (M, K, 3) Pa that hold the static gravity load at every row of
-        ``cc_ref`` (M, K, 3), exactly (the weighted fit of the module docstring, solved by its
-        normal equations: the weighted moments are near orthogonal, condition number ~1.2).
+        ``cc_ref`` (M, K, 3), exactly (the weighted fit of the module docstring: for fixed
+        tendons one constant linear map of the load, for spatial ones solved pose by pose by
+        its normal equations, the weighted moments being near orthogonal, condition ~1.2).
 
         A row equal to an earlier one (a hold) reuses its answer, so a trajectory of holds
         costs one evaluation per distinct target; the rest is computed in blocks of rows.
@@ -207,6 +146,11 @@ class Statics:
         out = np.empty((distinct.shape[0], self._act.size))
         for first in range(0, distinct.shape[0], GRAVITY_BLOCK):
             rows = slice(first, first + GRAVITY_BLOCK)
+            if self._fixed is not None:
+                load = self._frames(qpos[rows])[3] * self._weight  # (M, nv)
+                # plain products and sums (no BLAS): a pose's numbers do not depend on its batch
+                out[rows] = (load[:, None, :] * self._fit).sum(axis=-1)
+                continue
             a_mat, b_vec = self._gravity_systems(qpos[rows])
             a_t = np.swapaxes(a_mat, -1, -2)
             out[rows] = np.linalg.solve(a_t @ a_mat, (a_t @ b_vec[:, :, None]))[:, :, 0]

@@ -52,7 +52,7 @@ def test_the_fit_matches_a_full_forward_pass(statics):
     for n, cc in enumerate(shapes):
         a_mat, b_vec, _ = _forward_fit(statics, cc)
         np.testing.assert_array_equal(b_fast[n], b_vec)  # MuJoCo's own bias stages
-        # the tendon moments by the chain rule: round-off only (measured 1.5e-14)
+        # the fixed tendons' constant moments: round-off only
         assert np.abs(a_fast[n] - a_mat).max() <= 1e-12 * np.abs(a_mat).max()
 
 
@@ -69,13 +69,13 @@ def test_a_repeated_target_costs_one_solve_and_gets_the_same_answer(statics, mon
     shapes = _random_shapes(statics.layout, 3, seed=2)
     rows = shapes[[0, 1, 1, 1, 2, 0]]
     solved = []
-    original = statics._gravity_systems  # noqa: SLF001
+    original = statics._frames  # noqa: SLF001  (every pose's frames and load pass through it)
 
     def counting(qpos):
         solved.append(qpos.shape[0])
         return original(qpos)
 
-    monkeypatch.setattr(statics, "_gravity_systems", counting)
+    monkeypatch.setattr(statics, "_frames", counting)
     out = statics.gravity_along(rows)
     assert sum(solved) == 3
     np.testing.assert_array_equal(out[1], out[3])

@@ -30,150 +30,78 @@
       <site name="m1_base_c0" class="chamber_site" pos="0.00975 0 0"/>
       <site name="m1_base_c1" class="chamber_site" pos="-0.004875 0.00844375 0"/>
       <site name="m1_base_c2" class="chamber_site" pos="-0.004875 -0.00844375 0"/>
-      <site name="m1_j0_c0_in" class="chamber_site" pos="0.00975 0 0.001875"/>
-      <site name="m1_j0_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.001875"/>
-      <site name="m1_j0_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.001875"/>
       <body name="m1_link0" pos="0 0 0.00208333">
         <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
         <joint name="m1_j0_axial" class="axial"/>
         <joint name="m1_j0_bend_x" class="bend" axis="1 0 0"/>
         <joint name="m1_j0_bend_y" class="bend" axis="0 1 0"/>
         <geom name="m1_link0_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-        <site name="m1_j0_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-        <site name="m1_j0_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-        <site name="m1_j0_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-        <site name="m1_j1_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-        <site name="m1_j1_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-        <site name="m1_j1_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
         <body name="m1_link1" pos="0 0 0.00416667">
           <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
           <joint name="m1_j1_bend_y" class="bend" axis="0 1 0"/>
           <joint name="m1_j1_bend_x" class="bend" axis="1 0 0"/>
           <joint name="m1_j1_axial" class="axial"/>
           <geom name="m1_link1_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-          <site name="m1_j1_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-          <site name="m1_j1_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-          <site name="m1_j1_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-          <site name="m1_j2_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-          <site name="m1_j2_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-          <site name="m1_j2_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
           <body name="m1_link2" pos="0 0 0.00416667">
             <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
             <joint name="m1_j2_axial" class="axial"/>
             <joint name="m1_j2_bend_x" class="bend" axis="1 0 0"/>
             <joint name="m1_j2_bend_y" class="bend" axis="0 1 0"/>
             <geom name="m1_link2_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-            <site name="m1_j2_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-            <site name="m1_j2_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-            <site name="m1_j2_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-            <site name="m1_j3_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-            <site name="m1_j3_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-            <site name="m1_j3_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
             <body name="m1_link3" pos="0 0 0.00416667">
               <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
               <joint name="m1_j3_bend_y" class="bend" axis="0 1 0"/>
               <joint name="m1_j3_bend_x" class="bend" axis="1 0 0"/>
               <joint name="m1_j3_axial" class="axial"/>
               <geom name="m1_link3_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-              <site name="m1_j3_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-              <site name="m1_j3_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-              <site name="m1_j3_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-              <site name="m1_j4_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-              <site name="m1_j4_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-              <site name="m1_j4_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
               <body name="m1_link4" pos="0 0 0.00416667">
                 <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                 <joint name="m1_j4_axial" class="axial"/>
                 <joint name="m1_j4_bend_x" class="bend" axis="1 0 0"/>
                 <joint name="m1_j4_bend_y" class="bend" axis="0 1 0"/>
                 <geom name="m1_link4_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                <site name="m1_j4_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                <site name="m1_j4_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                <site name="m1_j4_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                <site name="m1_j5_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                <site name="m1_j5_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                <site name="m1_j5_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                 <body name="m1_link5" pos="0 0 0.00416667">
                   <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                   <joint name="m1_j5_bend_y" class="bend" axis="0 1 0"/>
                   <joint name="m1_j5_bend_x" class="bend" axis="1 0 0"/>
                   <joint name="m1_j5_axial" class="axial"/>
                   <geom name="m1_link5_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                  <site name="m1_j5_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                  <site name="m1_j5_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                  <site name="m1_j5_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                  <site name="m1_j6_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                  <site name="m1_j6_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                  <site name="m1_j6_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                   <body name="m1_link6" pos="0 0 0.00416667">
                     <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                     <joint name="m1_j6_axial" class="axial"/>
                     <joint name="m1_j6_bend_x" class="bend" axis="1 0 0"/>
                     <joint name="m1_j6_bend_y" class="bend" axis="0 1 0"/>
                     <geom name="m1_link6_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                    <site name="m1_j6_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                    <site name="m1_j6_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                    <site name="m1_j6_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                    <site name="m1_j7_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                    <site name="m1_j7_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                    <site name="m1_j7_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                     <body name="m1_link7" pos="0 0 0.00416667">
                       <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                       <joint name="m1_j7_bend_y" class="bend" axis="0 1 0"/>
                       <joint name="m1_j7_bend_x" class="bend" axis="1 0 0"/>
                       <joint name="m1_j7_axial" class="axial"/>
                       <geom name="m1_link7_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                      <site name="m1_j7_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                      <site name="m1_j7_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                      <site name="m1_j7_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                      <site name="m1_j8_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                      <site name="m1_j8_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                      <site name="m1_j8_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                       <body name="m1_link8" pos="0 0 0.00416667">
                         <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                         <joint name="m1_j8_axial" class="axial"/>
                         <joint name="m1_j8_bend_x" class="bend" axis="1 0 0"/>
                         <joint name="m1_j8_bend_y" class="bend" axis="0 1 0"/>
                         <geom name="m1_link8_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                        <site name="m1_j8_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                        <site name="m1_j8_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                        <site name="m1_j8_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                        <site name="m1_j9_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                        <site name="m1_j9_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                        <site name="m1_j9_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                         <body name="m1_link9" pos="0 0 0.00416667">
                           <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                           <joint name="m1_j9_bend_y" class="bend" axis="0 1 0"/>
                           <joint name="m1_j9_bend_x" class="bend" axis="1 0 0"/>
                           <joint name="m1_j9_axial" class="axial"/>
                           <geom name="m1_link9_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                          <site name="m1_j9_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                          <site name="m1_j9_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                          <site name="m1_j9_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                          <site name="m1_j10_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                          <site name="m1_j10_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                          <site name="m1_j10_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                           <body name="m1_link10" pos="0 0 0.00416667">
                             <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                             <joint name="m1_j10_axial" class="axial"/>
                             <joint name="m1_j10_bend_x" class="bend" axis="1 0 0"/>
                             <joint name="m1_j10_bend_y" class="bend" axis="0 1 0"/>
                             <geom name="m1_link10_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                            <site name="m1_j10_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                            <site name="m1_j10_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                            <site name="m1_j10_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                            <site name="m1_j11_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                            <site name="m1_j11_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                            <site name="m1_j11_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                             <body name="m1_link11" pos="0 0 0.00416667">
                               <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                               <joint name="m1_j11_bend_y" class="bend" axis="0 1 0"/>
                               <joint name="m1_j11_bend_x" class="bend" axis="1 0 0"/>
                               <joint name="m1_j11_axial" class="axial"/>
                               <geom name="m1_link11_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.93 0.8 0.62 1" mass="0"/>
-                              <site name="m1_j11_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                              <site name="m1_j11_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                              <site name="m1_j11_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
                               <site name="m1_tip" size="0.0015" pos="0 0 0.00208333"/>
                               <site name="m1_tip_c0" class="chamber_site" pos="0.00975 0 0.00208333"/>
                               <site name="m1_tip_c1" class="chamber_site" pos="-0.004875 0.00844375 0.00208333"/>
@@ -182,150 +110,78 @@
                               <site name="m2_base_c0" class="chamber_site" pos="0.00975 0 0.00208333"/>
                               <site name="m2_base_c1" class="chamber_site" pos="-0.004875 0.00844375 0.00208333"/>
                               <site name="m2_base_c2" class="chamber_site" pos="-0.004875 -0.00844375 0.00208333"/>
-                              <site name="m2_j0_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                              <site name="m2_j0_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                              <site name="m2_j0_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                               <body name="m2_link0" pos="0 0 0.00416667">
                                 <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                 <joint name="m2_j0_axial" class="axial"/>
                                 <joint name="m2_j0_bend_x" class="bend" axis="1 0 0"/>
                                 <joint name="m2_j0_bend_y" class="bend" axis="0 1 0"/>
                                 <geom name="m2_link0_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                <site name="m2_j0_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                <site name="m2_j0_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                <site name="m2_j0_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                <site name="m2_j1_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                <site name="m2_j1_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                <site name="m2_j1_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                 <body name="m2_link1" pos="0 0 0.00416667">
                                   <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                   <joint name="m2_j1_bend_y" class="bend" axis="0 1 0"/>
                                   <joint name="m2_j1_bend_x" class="bend" axis="1 0 0"/>
                                   <joint name="m2_j1_axial" class="axial"/>
                                   <geom name="m2_link1_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                  <site name="m2_j1_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                  <site name="m2_j1_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                  <site name="m2_j1_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                  <site name="m2_j2_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                  <site name="m2_j2_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                  <site name="m2_j2_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                   <body name="m2_link2" pos="0 0 0.00416667">
                                     <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                     <joint name="m2_j2_axial" class="axial"/>
                                     <joint name="m2_j2_bend_x" class="bend" axis="1 0 0"/>
                                     <joint name="m2_j2_bend_y" class="bend" axis="0 1 0"/>
                                     <geom name="m2_link2_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                    <site name="m2_j2_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                    <site name="m2_j2_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                    <site name="m2_j2_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                    <site name="m2_j3_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                    <site name="m2_j3_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                    <site name="m2_j3_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                     <body name="m2_link3" pos="0 0 0.00416667">
                                       <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                       <joint name="m2_j3_bend_y" class="bend" axis="0 1 0"/>
                                       <joint name="m2_j3_bend_x" class="bend" axis="1 0 0"/>
                                       <joint name="m2_j3_axial" class="axial"/>
                                       <geom name="m2_link3_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                      <site name="m2_j3_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                      <site name="m2_j3_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                      <site name="m2_j3_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                      <site name="m2_j4_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                      <site name="m2_j4_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                      <site name="m2_j4_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                       <body name="m2_link4" pos="0 0 0.00416667">
                                         <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                         <joint name="m2_j4_axial" class="axial"/>
                                         <joint name="m2_j4_bend_x" class="bend" axis="1 0 0"/>
                                         <joint name="m2_j4_bend_y" class="bend" axis="0 1 0"/>
                                         <geom name="m2_link4_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                        <site name="m2_j4_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                        <site name="m2_j4_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                        <site name="m2_j4_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                        <site name="m2_j5_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                        <site name="m2_j5_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                        <site name="m2_j5_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                         <body name="m2_link5" pos="0 0 0.00416667">
                                           <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                           <joint name="m2_j5_bend_y" class="bend" axis="0 1 0"/>
                                           <joint name="m2_j5_bend_x" class="bend" axis="1 0 0"/>
                                           <joint name="m2_j5_axial" class="axial"/>
                                           <geom name="m2_link5_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                          <site name="m2_j5_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                          <site name="m2_j5_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                          <site name="m2_j5_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                          <site name="m2_j6_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                          <site name="m2_j6_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                          <site name="m2_j6_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                           <body name="m2_link6" pos="0 0 0.00416667">
                                             <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                             <joint name="m2_j6_axial" class="axial"/>
                                             <joint name="m2_j6_bend_x" class="bend" axis="1 0 0"/>
                                             <joint name="m2_j6_bend_y" class="bend" axis="0 1 0"/>
                                             <geom name="m2_link6_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                            <site name="m2_j6_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                            <site name="m2_j6_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                            <site name="m2_j6_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                            <site name="m2_j7_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                            <site name="m2_j7_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                            <site name="m2_j7_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                             <body name="m2_link7" pos="0 0 0.00416667">
                                               <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                               <joint name="m2_j7_bend_y" class="bend" axis="0 1 0"/>
                                               <joint name="m2_j7_bend_x" class="bend" axis="1 0 0"/>
                                               <joint name="m2_j7_axial" class="axial"/>
                                               <geom name="m2_link7_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                              <site name="m2_j7_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                              <site name="m2_j7_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                              <site name="m2_j7_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                              <site name="m2_j8_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                              <site name="m2_j8_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                              <site name="m2_j8_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                               <body name="m2_link8" pos="0 0 0.00416667">
                                                 <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                                 <joint name="m2_j8_axial" class="axial"/>
                                                 <joint name="m2_j8_bend_x" class="bend" axis="1 0 0"/>
                                                 <joint name="m2_j8_bend_y" class="bend" axis="0 1 0"/>
                                                 <geom name="m2_link8_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                                <site name="m2_j8_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                                <site name="m2_j8_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                                <site name="m2_j8_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                                <site name="m2_j9_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                                <site name="m2_j9_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                                <site name="m2_j9_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                                 <body name="m2_link9" pos="0 0 0.00416667">
                                                   <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                                   <joint name="m2_j9_bend_y" class="bend" axis="0 1 0"/>
                                                   <joint name="m2_j9_bend_x" class="bend" axis="1 0 0"/>
                                                   <joint name="m2_j9_axial" class="axial"/>
                                                   <geom name="m2_link9_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                                  <site name="m2_j9_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                                  <site name="m2_j9_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                                  <site name="m2_j9_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                                  <site name="m2_j10_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                                  <site name="m2_j10_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                                  <site name="m2_j10_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                                   <body name="m2_link10" pos="0 0 0.00416667">
                                                     <inertial pos="0 0 0.00208333" mass="0.00210882" diaginertia="1.3938e-07 1.3938e-07 2.72658e-07"/>
                                                     <joint name="m2_j10_axial" class="axial"/>
                                                     <joint name="m2_j10_bend_x" class="bend" axis="1 0 0"/>
                                                     <joint name="m2_j10_bend_y" class="bend" axis="0 1 0"/>
                                                     <geom name="m2_link10_geom" size="0.015 0.00208333" pos="0 0 0.00208333" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                                    <site name="m2_j10_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                                    <site name="m2_j10_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                                    <site name="m2_j10_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
-                                                    <site name="m2_j11_c0_in" class="chamber_site" pos="0.00975 0 0.00395833"/>
-                                                    <site name="m2_j11_c1_in" class="chamber_site" pos="-0.004875 0.00844375 0.00395833"/>
-                                                    <site name="m2_j11_c2_in" class="chamber_site" pos="-0.004875 -0.00844375 0.00395833"/>
                                                     <body name="m2_link11" pos="0 0 0.00416667">
                                                       <inertial pos="0 0 0.00104167" mass="0.00105441" diaginertia="6.8546e-08 6.8546e-08 1.36329e-07"/>
                                                       <joint name="m2_j11_bend_y" class="bend" axis="0 1 0"/>
                                                       <joint name="m2_j11_bend_x" class="bend" axis="1 0 0"/>
                                                       <joint name="m2_j11_axial" class="axial"/>
                                                       <geom name="m2_link11_geom" size="0.015 0.00104167" pos="0 0 0.00104167" type="cylinder" contype="2" rgba="0.72 0.86 0.93 1" mass="0"/>
-                                                      <site name="m2_j11_c0_out" class="chamber_site" pos="0.00975 0 0.000208333"/>
-                                                      <site name="m2_j11_c1_out" class="chamber_site" pos="-0.004875 0.00844375 0.000208333"/>
-                                                      <site name="m2_j11_c2_out" class="chamber_site" pos="-0.004875 -0.00844375 0.000208333"/>
                                                       <site name="m2_tip" size="0.0015" pos="0 0 0.00208333"/>
                                                       <site name="m2_tip_c0" class="chamber_site" pos="0.00975 0 0.00208333"/>
                                                       <site name="m2_tip_c1" class="chamber_site" pos="-0.004875 0.00844375 0.00208333"/>
@@ -358,174 +214,234 @@
   </worldbody>
 
   <tendon>
-    <spatial name="m1_chamber0" class="chamber" springlength="0.05">
-      <site site="m1_base_c0"/>
-      <site site="m1_j0_c0_in"/>
-      <site site="m1_j0_c0_out"/>
-      <site site="m1_j1_c0_in"/>
-      <site site="m1_j1_c0_out"/>
-      <site site="m1_j2_c0_in"/>
-      <site site="m1_j2_c0_out"/>
-      <site site="m1_j3_c0_in"/>
-      <site site="m1_j3_c0_out"/>
-      <site site="m1_j4_c0_in"/>
-      <site site="m1_j4_c0_out"/>
-      <site site="m1_j5_c0_in"/>
-      <site site="m1_j5_c0_out"/>
-      <site site="m1_j6_c0_in"/>
-      <site site="m1_j6_c0_out"/>
-      <site site="m1_j7_c0_in"/>
-      <site site="m1_j7_c0_out"/>
-      <site site="m1_j8_c0_in"/>
-      <site site="m1_j8_c0_out"/>
-      <site site="m1_j9_c0_in"/>
-      <site site="m1_j9_c0_out"/>
-      <site site="m1_j10_c0_in"/>
-      <site site="m1_j10_c0_out"/>
-      <site site="m1_j11_c0_in"/>
-      <site site="m1_j11_c0_out"/>
-      <site site="m1_tip_c0"/>
-    </spatial>
-    <spatial name="m1_chamber1" class="chamber" springlength="0.05">
-      <site site="m1_base_c1"/>
-      <site site="m1_j0_c1_in"/>
-      <site site="m1_j0_c1_out"/>
-      <site site="m1_j1_c1_in"/>
-      <site site="m1_j1_c1_out"/>
-      <site site="m1_j2_c1_in"/>
-      <site site="m1_j2_c1_out"/>
-      <site site="m1_j3_c1_in"/>
-      <site site="m1_j3_c1_out"/>
-      <site site="m1_j4_c1_in"/>
-      <site site="m1_j4_c1_out"/>
-      <site site="m1_j5_c1_in"/>
-      <site site="m1_j5_c1_out"/>
-      <site site="m1_j6_c1_in"/>
-      <site site="m1_j6_c1_out"/>
-      <site site="m1_j7_c1_in"/>
-      <site site="m1_j7_c1_out"/>
-      <site site="m1_j8_c1_in"/>
-      <site site="m1_j8_c1_out"/>
-      <site site="m1_j9_c1_in"/>
-      <site site="m1_j9_c1_out"/>
-      <site site="m1_j10_c1_in"/>
-      <site site="m1_j10_c1_out"/>
-      <site site="m1_j11_c1_in"/>
-      <site site="m1_j11_c1_out"/>
-      <site site="m1_tip_c1"/>
-    </spatial>
-    <spatial name="m1_chamber2" class="chamber" springlength="0.05">
-      <site site="m1_base_c2"/>
-      <site site="m1_j0_c2_in"/>
-      <site site="m1_j0_c2_out"/>
-      <site site="m1_j1_c2_in"/>
-      <site site="m1_j1_c2_out"/>
-      <site site="m1_j2_c2_in"/>
-      <site site="m1_j2_c2_out"/>
-      <site site="m1_j3_c2_in"/>
-      <site site="m1_j3_c2_out"/>
-      <site site="m1_j4_c2_in"/>
-      <site site="m1_j4_c2_out"/>
-      <site site="m1_j5_c2_in"/>
-      <site site="m1_j5_c2_out"/>
-      <site site="m1_j6_c2_in"/>
-      <site site="m1_j6_c2_out"/>
-      <site site="m1_j7_c2_in"/>
-      <site site="m1_j7_c2_out"/>
-      <site site="m1_j8_c2_in"/>
-      <site site="m1_j8_c2_out"/>
-      <site site="m1_j9_c2_in"/>
-      <site site="m1_j9_c2_out"/>
-      <site site="m1_j10_c2_in"/>
-      <site site="m1_j10_c2_out"/>
-      <site site="m1_j11_c2_in"/>
-      <site site="m1_j11_c2_out"/>
-      <site site="m1_tip_c2"/>
-    </spatial>
-    <spatial name="m2_chamber0" class="chamber" springlength="0.05">
-      <site site="m2_base_c0"/>
-      <site site="m2_j0_c0_in"/>
-      <site site="m2_j0_c0_out"/>
-      <site site="m2_j1_c0_in"/>
-      <site site="m2_j1_c0_out"/>
-      <site site="m2_j2_c0_in"/>
-      <site site="m2_j2_c0_out"/>
-      <site site="m2_j3_c0_in"/>
-      <site site="m2_j3_c0_out"/>
-      <site site="m2_j4_c0_in"/>
-      <site site="m2_j4_c0_out"/>
-      <site site="m2_j5_c0_in"/>
-      <site site="m2_j5_c0_out"/>
-      <site site="m2_j6_c0_in"/>
-      <site site="m2_j6_c0_out"/>
-      <site site="m2_j7_c0_in"/>
-      <site site="m2_j7_c0_out"/>
-      <site site="m2_j8_c0_in"/>
-      <site site="m2_j8_c0_out"/>
-      <site site="m2_j9_c0_in"/>
-      <site site="m2_j9_c0_out"/>
-      <site site="m2_j10_c0_in"/>
-      <site site="m2_j10_c0_out"/>
-      <site site="m2_j11_c0_in"/>
-      <site site="m2_j11_c0_out"/>
-      <site site="m2_tip_c0"/>
-    </spatial>
-    <spatial name="m2_chamber1" class="chamber" springlength="0.05">
-      <site site="m2_base_c1"/>
-      <site site="m2_j0_c1_in"/>
-      <site site="m2_j0_c1_out"/>
-      <site site="m2_j1_c1_in"/>
-      <site site="m2_j1_c1_out"/>
-      <site site="m2_j2_c1_in"/>
-      <site site="m2_j2_c1_out"/>
-      <site site="m2_j3_c1_in"/>
-      <site site="m2_j3_c1_out"/>
-      <site site="m2_j4_c1_in"/>
-      <site site="m2_j4_c1_out"/>
-      <site site="m2_j5_c1_in"/>
-      <site site="m2_j5_c1_out"/>
-      <site site="m2_j6_c1_in"/>
-      <site site="m2_j6_c1_out"/>
-      <site site="m2_j7_c1_in"/>
-      <site site="m2_j7_c1_out"/>
-      <site site="m2_j8_c1_in"/>
-      <site site="m2_j8_c1_out"/>
-      <site site="m2_j9_c1_in"/>
-      <site site="m2_j9_c1_out"/>
-      <site site="m2_j10_c1_in"/>
-      <site site="m2_j10_c1_out"/>
-      <site site="m2_j11_c1_in"/>
-      <site site="m2_j11_c1_out"/>
-      <site site="m2_tip_c1"/>
-    </spatial>
-    <spatial name="m2_chamber2" class="chamber" springlength="0.05">
-      <site site="m2_base_c2"/>
-      <site site="m2_j0_c2_in"/>
-      <site site="m2_j0_c2_out"/>
-      <site site="m2_j1_c2_in"/>
-      <site site="m2_j1_c2_out"/>
-      <site site="m2_j2_c2_in"/>
-      <site site="m2_j2_c2_out"/>
-      <site site="m2_j3_c2_in"/>
-      <site site="m2_j3_c2_out"/>
-      <site site="m2_j4_c2_in"/>
-      <site site="m2_j4_c2_out"/>
-      <site site="m2_j5_c2_in"/>
-      <site site="m2_j5_c2_out"/>
-      <site site="m2_j6_c2_in"/>
-      <site site="m2_j6_c2_out"/>
-      <site site="m2_j7_c2_in"/>
-      <site site="m2_j7_c2_out"/>
-      <site site="m2_j8_c2_in"/>
-      <site site="m2_j8_c2_out"/>
-      <site site="m2_j9_c2_in"/>
-      <site site="m2_j9_c2_out"/>
-      <site site="m2_j10_c2_in"/>
-      <site site="m2_j10_c2_out"/>
-      <site site="m2_j11_c2_in"/>
-      <site site="m2_j11_c2_out"/>
-      <site site="m2_tip_c2"/>
-    </spatial>
+    <fixed name="m1_chamber0" class="chamber" springlength="0">
+      <joint joint="m1_j0_axial" coef="1"/>
+      <joint joint="m1_j0_bend_x" coef="0"/>
+      <joint joint="m1_j0_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j1_axial" coef="1"/>
+      <joint joint="m1_j1_bend_x" coef="0"/>
+      <joint joint="m1_j1_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j2_axial" coef="1"/>
+      <joint joint="m1_j2_bend_x" coef="0"/>
+      <joint joint="m1_j2_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j3_axial" coef="1"/>
+      <joint joint="m1_j3_bend_x" coef="0"/>
+      <joint joint="m1_j3_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j4_axial" coef="1"/>
+      <joint joint="m1_j4_bend_x" coef="0"/>
+      <joint joint="m1_j4_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j5_axial" coef="1"/>
+      <joint joint="m1_j5_bend_x" coef="0"/>
+      <joint joint="m1_j5_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j6_axial" coef="1"/>
+      <joint joint="m1_j6_bend_x" coef="0"/>
+      <joint joint="m1_j6_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j7_axial" coef="1"/>
+      <joint joint="m1_j7_bend_x" coef="0"/>
+      <joint joint="m1_j7_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j8_axial" coef="1"/>
+      <joint joint="m1_j8_bend_x" coef="0"/>
+      <joint joint="m1_j8_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j9_axial" coef="1"/>
+      <joint joint="m1_j9_bend_x" coef="0"/>
+      <joint joint="m1_j9_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j10_axial" coef="1"/>
+      <joint joint="m1_j10_bend_x" coef="0"/>
+      <joint joint="m1_j10_bend_y" coef="-0.00975"/>
+      <joint joint="m1_j11_axial" coef="1"/>
+      <joint joint="m1_j11_bend_x" coef="0"/>
+      <joint joint="m1_j11_bend_y" coef="-0.00975"/>
+    </fixed>
+    <fixed name="m1_chamber1" class="chamber" springlength="0">
+      <joint joint="m1_j0_axial" coef="1"/>
+      <joint joint="m1_j0_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j0_bend_y" coef="0.004875"/>
+      <joint joint="m1_j1_axial" coef="1"/>
+      <joint joint="m1_j1_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j1_bend_y" coef="0.004875"/>
+      <joint joint="m1_j2_axial" coef="1"/>
+      <joint joint="m1_j2_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j2_bend_y" coef="0.004875"/>
+      <joint joint="m1_j3_axial" coef="1"/>
+      <joint joint="m1_j3_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j3_bend_y" coef="0.004875"/>
+      <joint joint="m1_j4_axial" coef="1"/>
+      <joint joint="m1_j4_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j4_bend_y" coef="0.004875"/>
+      <joint joint="m1_j5_axial" coef="1"/>
+      <joint joint="m1_j5_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j5_bend_y" coef="0.004875"/>
+      <joint joint="m1_j6_axial" coef="1"/>
+      <joint joint="m1_j6_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j6_bend_y" coef="0.004875"/>
+      <joint joint="m1_j7_axial" coef="1"/>
+      <joint joint="m1_j7_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j7_bend_y" coef="0.004875"/>
+      <joint joint="m1_j8_axial" coef="1"/>
+      <joint joint="m1_j8_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j8_bend_y" coef="0.004875"/>
+      <joint joint="m1_j9_axial" coef="1"/>
+      <joint joint="m1_j9_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j9_bend_y" coef="0.004875"/>
+      <joint joint="m1_j10_axial" coef="1"/>
+      <joint joint="m1_j10_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j10_bend_y" coef="0.004875"/>
+      <joint joint="m1_j11_axial" coef="1"/>
+      <joint joint="m1_j11_bend_x" coef="0.00844375"/>
+      <joint joint="m1_j11_bend_y" coef="0.004875"/>
+    </fixed>
+    <fixed name="m1_chamber2" class="chamber" springlength="0">
+      <joint joint="m1_j0_axial" coef="1"/>
+      <joint joint="m1_j0_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j0_bend_y" coef="0.004875"/>
+      <joint joint="m1_j1_axial" coef="1"/>
+      <joint joint="m1_j1_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j1_bend_y" coef="0.004875"/>
+      <joint joint="m1_j2_axial" coef="1"/>
+      <joint joint="m1_j2_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j2_bend_y" coef="0.004875"/>
+      <joint joint="m1_j3_axial" coef="1"/>
+      <joint joint="m1_j3_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j3_bend_y" coef="0.004875"/>
+      <joint joint="m1_j4_axial" coef="1"/>
+      <joint joint="m1_j4_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j4_bend_y" coef="0.004875"/>
+      <joint joint="m1_j5_axial" coef="1"/>
+      <joint joint="m1_j5_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j5_bend_y" coef="0.004875"/>
+      <joint joint="m1_j6_axial" coef="1"/>
+      <joint joint="m1_j6_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j6_bend_y" coef="0.004875"/>
+      <joint joint="m1_j7_axial" coef="1"/>
+      <joint joint="m1_j7_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j7_bend_y" coef="0.004875"/>
+      <joint joint="m1_j8_axial" coef="1"/>
+      <joint joint="m1_j8_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j8_bend_y" coef="0.004875"/>
+      <joint joint="m1_j9_axial" coef="1"/>
+      <joint joint="m1_j9_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j9_bend_y" coef="0.004875"/>
+      <joint joint="m1_j10_axial" coef="1"/>
+      <joint joint="m1_j10_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j10_bend_y" coef="0.004875"/>
+      <joint joint="m1_j11_axial" coef="1"/>
+      <joint joint="m1_j11_bend_x" coef="-0.00844375"/>
+      <joint joint="m1_j11_bend_y" coef="0.004875"/>
+    </fixed>
+    <fixed name="m2_chamber0" class="chamber" springlength="0">
+      <joint joint="m2_j0_axial" coef="1"/>
+      <joint joint="m2_j0_bend_x" coef="0"/>
+      <joint joint="m2_j0_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j1_axial" coef="1"/>
+      <joint joint="m2_j1_bend_x" coef="0"/>
+      <joint joint="m2_j1_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j2_axial" coef="1"/>
+      <joint joint="m2_j2_bend_x" coef="0"/>
+      <joint joint="m2_j2_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j3_axial" coef="1"/>
+      <joint joint="m2_j3_bend_x" coef="0"/>
+      <joint joint="m2_j3_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j4_axial" coef="1"/>
+      <joint joint="m2_j4_bend_x" coef="0"/>
+      <joint joint="m2_j4_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j5_axial" coef="1"/>
+      <joint joint="m2_j5_bend_x" coef="0"/>
+      <joint joint="m2_j5_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j6_axial" coef="1"/>
+      <joint joint="m2_j6_bend_x" coef="0"/>
+      <joint joint="m2_j6_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j7_axial" coef="1"/>
+      <joint joint="m2_j7_bend_x" coef="0"/>
+      <joint joint="m2_j7_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j8_axial" coef="1"/>
+      <joint joint="m2_j8_bend_x" coef="0"/>
+      <joint joint="m2_j8_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j9_axial" coef="1"/>
+      <joint joint="m2_j9_bend_x" coef="0"/>
+      <joint joint="m2_j9_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j10_axial" coef="1"/>
+      <joint joint="m2_j10_bend_x" coef="0"/>
+      <joint joint="m2_j10_bend_y" coef="-0.00975"/>
+      <joint joint="m2_j11_axial" coef="1"/>
+      <joint joint="m2_j11_bend_x" coef="0"/>
+      <joint joint="m2_j11_bend_y" coef="-0.00975"/>
+    </fixed>
+    <fixed name="m2_chamber1" class="chamber" springlength="0">
+      <joint joint="m2_j0_axial" coef="1"/>
+      <joint joint="m2_j0_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j0_bend_y" coef="0.004875"/>
+      <joint joint="m2_j1_axial" coef="1"/>
+      <joint joint="m2_j1_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j1_bend_y" coef="0.004875"/>
+      <joint joint="m2_j2_axial" coef="1"/>
+      <joint joint="m2_j2_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j2_bend_y" coef="0.004875"/>
+      <joint joint="m2_j3_axial" coef="1"/>
+      <joint joint="m2_j3_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j3_bend_y" coef="0.004875"/>
+      <joint joint="m2_j4_axial" coef="1"/>
+      <joint joint="m2_j4_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j4_bend_y" coef="0.004875"/>
+      <joint joint="m2_j5_axial" coef="1"/>
+      <joint joint="m2_j5_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j5_bend_y" coef="0.004875"/>
+      <joint joint="m2_j6_axial" coef="1"/>
+      <joint joint="m2_j6_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j6_bend_y" coef="0.004875"/>
+      <joint joint="m2_j7_axial" coef="1"/>
+      <joint joint="m2_j7_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j7_bend_y" coef="0.004875"/>
+      <joint joint="m2_j8_axial" coef="1"/>
+      <joint joint="m2_j8_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j8_bend_y" coef="0.004875"/>
+      <joint joint="m2_j9_axial" coef="1"/>
+      <joint joint="m2_j9_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j9_bend_y" coef="0.004875"/>
+      <joint joint="m2_j10_axial" coef="1"/>
+      <joint joint="m2_j10_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j10_bend_y" coef="0.004875"/>
+      <joint joint="m2_j11_axial" coef="1"/>
+      <joint joint="m2_j11_bend_x" coef="0.00844375"/>
+      <joint joint="m2_j11_bend_y" coef="0.004875"/>
+    </fixed>
+    <fixed name="m2_chamber2" class="chamber" springlength="0">
+      <joint joint="m2_j0_axial" coef="1"/>
+      <joint joint="m2_j0_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j0_bend_y" coef="0.004875"/>
+      <joint joint="m2_j1_axial" coef="1"/>
+      <joint joint="m2_j1_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j1_bend_y" coef="0.004875"/>
+      <joint joint="m2_j2_axial" coef="1"/>
+      <joint joint="m2_j2_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j2_bend_y" coef="0.004875"/>
+      <joint joint="m2_j3_axial" coef="1"/>
+      <joint joint="m2_j3_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j3_bend_y" coef="0.004875"/>
+      <joint joint="m2_j4_axial" coef="1"/>
+      <joint joint="m2_j4_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j4_bend_y" coef="0.004875"/>
+      <joint joint="m2_j5_axial" coef="1"/>
+      <joint joint="m2_j5_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j5_bend_y" coef="0.004875"/>
+      <joint joint="m2_j6_axial" coef="1"/>
+      <joint joint="m2_j6_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j6_bend_y" coef="0.004875"/>
+      <joint joint="m2_j7_axial" coef="1"/>
+      <joint joint="m2_j7_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j7_bend_y" coef="0.004875"/>
+      <joint joint="m2_j8_axial" coef="1"/>
+      <joint joint="m2_j8_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j8_bend_y" coef="0.004875"/>
+      <joint joint="m2_j9_axial" coef="1"/>
+      <joint joint="m2_j9_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j9_bend_y" coef="0.004875"/>
+      <joint joint="m2_j10_axial" coef="1"/>
+      <joint joint="m2_j10_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j10_bend_y" coef="0.004875"/>
+      <joint joint="m2_j11_axial" coef="1"/>
+      <joint joint="m2_j11_bend_x" coef="-0.00844375"/>
+      <joint joint="m2_j11_bend_y" coef="0.004875"/>
+    </fixed>
   </tendon>
 
   <actuator>
