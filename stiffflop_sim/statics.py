@@ -32,6 +32,9 @@ GRAVITY_BLOCK = 256  # poses per vectorised block of ``gravity_along`` (bounds i
 # control instants gain, the projection's 35-50 rows do not); both give the same numbers to
 # round-off (~1e-14)
 VECTORISED_POSES = 128
+# chord steps with the joints' diagonal stiffness before ``equilibrium`` builds the full one:
+# measured 9 steps at the experiment's first targets (a contraction by ~0.1 per step)
+DIAGONAL_CHORD_STEPS = 30
 
 
 def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
@@ -221,20 +224,29 @@ class Statics:
         iterations: int = 20,
     ) -> np.ndarray:
         """qpos (nq,) of the arm at rest under chamber ``pressures`` (K, 3) Pa, near shape
-        ``cc`` (K, 3) (or from qpos ``start``): chord Newton on the net joint force, with the
-        stiffness of ``_stiffness`` at the first iterate.  Raises ``RuntimeError`` if it does
-        not converge (an unstable pose: see ``static_stability``)."""
+        ``cc`` (K, 3) (or from qpos ``start``), to ``tol`` rad (or m) of joint deflection.
+
+        Chord Newton on the net joint force: first with the joints' own stiffness as the chord
+        (free: the chamber moments are constant for fixed tendons and gravity's stiffness is
+        small against the silicone's, so it converges in ~10 steps), and if that has not
+        converged within ``DIAGONAL_CHORD_STEPS``, on with the full stiffness of
+        ``_stiffness`` at that iterate (the costly part: 2 nv force evaluations) for up to
+        ``iterations`` more.  Raises ``RuntimeError`` if it does not converge (an unstable
+        pose: see ``static_stability``)."""
         model = self.model
         self._apply(pressures)
         q = joint_targets(self.layout, cc, model.nq) if start is None else start.copy()
         scale = np.maximum(model.jnt_stiffness[model.dof_jntid], 1e-12)
-        factor = None  # chord Newton: one stiffness (the costly part), reused while it converges
+        factor = None  # the full stiffness, once the diagonal chord has not converged
         converged = False
-        for _ in range(iterations + 1):
+        for step in range(DIAGONAL_CHORD_STEPS + iterations + 1):
             force = self._net_force(q)
-            converged = bool(np.max(np.abs(force) / scale) < tol)  # rad (or m) of deflection
+            converged = bool(np.max(np.abs(force) / scale) < tol)
             if converged:
                 break
+            if step < DIAGONAL_CHORD_STEPS:
+                q = q + force / scale
+                continue
             if factor is None:
                 factor = scipy.linalg.lu_factor(self._stiffness(q))
             q = q + scipy.linalg.lu_solve(factor, force)

@@ -105,3 +105,25 @@ def test_the_net_static_force_matches_a_full_forward_pass(statics):
     mujoco.mj_forward(m, data)
     statics._apply(np.zeros_like(pressures))  # noqa: SLF001
     np.testing.assert_array_equal(fast, data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias)
+
+
+def test_the_equilibrium_by_the_diagonal_chord_is_the_full_newton_one(statics, monkeypatch):
+    import stiffflop_sim.statics as statics_module
+
+    layout = statics.layout
+    for cc in _random_shapes(layout, 3, seed=6):
+        cc[:, 0] = np.clip(cc[:, 0], layout.rest_length, None)
+        pressures = np.clip(
+            np.full((layout.n_modules, 3), 2e4) + statics.gravity_pressures(cc), 0, None
+        )
+        fast = statics.equilibrium(cc, pressures)
+        monkeypatch.setattr(statics_module, "DIAGONAL_CHORD_STEPS", 0)  # the full stiffness
+        full = statics.equilibrium(cc, pressures)
+        monkeypatch.undo()
+        # both meet the 1e-9 rad (m) deflection tolerance: they agree to about that
+        assert np.abs(fast - full).max() < 2e-9
+        statics._apply(pressures)  # noqa: SLF001  (equilibrium released them)
+        force = statics._net_force(fast)  # noqa: SLF001
+        statics._apply(np.zeros_like(pressures))  # noqa: SLF001
+        scale = statics.model.jnt_stiffness[statics.model.dof_jntid]
+        assert np.max(np.abs(force) / scale) < 1e-9
