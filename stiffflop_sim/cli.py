@@ -11,6 +11,7 @@ and the learning package meet: the learning commands dispatch to ``learning.expe
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from .commands import DEFAULT_MAX_TIP_SHIFT_MM, EXIT_UNSTABLE, HANDLERS
@@ -69,7 +70,8 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def _build_parser() -> argparse.ArgumentParser:
+def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; of the learning commands, only ``command``'s options are built."""
     parser = argparse.ArgumentParser(
         prog="stiffflop",
         description="STIFF-FLOP soft robot in MuJoCo: simulation, video, benchmarks, learning.",
@@ -185,40 +187,45 @@ def _build_parser() -> argparse.ArgumentParser:
         help="print the model's physical parameters as JSON, each with its unit and source",
     )
 
-    for name, (module, help_text) in _learning_commands().items():
-        module.add_arguments(_subparser(sub, name, help_text))
+    for name, (module, help_text) in LEARNING_COMMANDS.items():
+        learning_parser = _subparser(sub, name, help_text)
+        if name == command:
+            importlib.import_module(module).add_arguments(learning_parser)
     return parser
 
 
-def _learning_commands() -> dict:
-    """The commands of ``learning.experiment``: name -> (module with add_arguments, main; help)."""
-    from learning.experiment import cli as reproduce
-    from learning.experiment import new_goals, primitives, variability
+# The commands of ``learning.experiment``: name -> (module with add_arguments and main, help).
+# A module is imported only when its command is the one asked for (it costs ~1.6 s of imports
+# to build them all, which every other command would pay).
+LEARNING_COMMANDS = {
+    "reproduce": ("learning.experiment.cli", "the paper's experiment: imitation + RWR on physics"),
+    "primitives": (
+        "learning.experiment.primitives",
+        "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
+    ),
+    "new-goals": (
+        "learning.experiment.new_goals",
+        "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
+    ),
+    "variability": (
+        "learning.experiment.variability",
+        "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
+        "under a tip load",
+    ),
+}
 
-    return {
-        "reproduce": (reproduce, "the paper's experiment: imitation + RWR on physics"),
-        "primitives": (
-            primitives,
-            "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
-        ),
-        "new-goals": (
-            new_goals,
-            "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
-        ),
-        "variability": (
-            variability,
-            "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
-            "under a tip load",
-        ),
-    }
+
+def _command_of(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` asks for: its first argument that is not an option."""
+    return next((arg for arg in argv if not arg.startswith("-")), None)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = _build_parser(_command_of(argv))
     args = parser.parse_args(argv)
-    learning_commands = _learning_commands()
-    if args.command in learning_commands:
-        handler = learning_commands[args.command][0].main
+    if args.command in LEARNING_COMMANDS:
+        handler = importlib.import_module(LEARNING_COMMANDS[args.command][0]).main
     else:
         handler = HANDLERS[args.command]
     try:
