@@ -89,26 +89,6 @@ def test_started_workers_exist_before_the_first_rollout_and_change_no_number():
         np.testing.assert_array_equal(a.tip_path, b.tip_path)
 
 
-def test_report_inputs_fill_the_caches_with_the_numbers_of_a_direct_call(monkeypatch):
-    config = ExperimentConfig()
-    direct = (task.reproduction_error(config), task.goal_workspace(config))
-    monkeypatch.setattr(task, "_REPRODUCTION", {})
-    monkeypatch.setattr(task, "_WORKSPACE", {})
-    task.ReportInputs(config).join()
-    assert len(task._REPRODUCTION) == 1 and len(task._WORKSPACE) == 1  # the report's cache hits
-    assert (task.reproduction_error(config), task.goal_workspace(config)) == direct
-
-
-def test_report_inputs_raise_what_their_thread_raised(monkeypatch):
-    def broken(config):
-        raise RuntimeError("a bug in the reproduction figure")
-
-    monkeypatch.setattr(task, "reproduction_error", broken)
-    inputs = task.ReportInputs(ExperimentConfig())
-    with pytest.raises(RuntimeError, match="a bug in the reproduction figure"):
-        inputs.join()
-
-
 def test_a_rollout_worker_imports_neither_the_runner_nor_matplotlib():
     probe = (
         "import json, sys\n"

@@ -22,8 +22,12 @@ it streams back); workers send back slim rollouts, and the one physics record th
 (the best rollout's, for the video) is simulated again here, with the same numbers.
 
 This process's own costs compete with the workers for the cores: its rollouts are slim too,
-the workers start before them (``RolloutPool.start``), and the report's two fixed figures are
-computed in a thread during the search (``task.ReportInputs``, which says when and why).
+and the workers start before them (``RolloutPool.start``).  The report's two fixed figures
+(``task.reproduction_error``, ``task.goal_workspace``) are computed after the search, in this
+thread: computed in a thread beside the search they were 4-5 s cheaper in wall time, but their
+last bits then depended on the BLAS thread count that thread happened to see (a process-wide
+setting the main thread's ``threadpool_limits`` also changes), so the report was not
+bit-identical from run to run.
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
 reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
@@ -236,9 +240,6 @@ def reproduce(
                 pool.start()  # the workers import and set up while this process simulates
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
             retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t)
-            # in a thread while the workers run the search (not while this thread does)
-            in_here = backend == "process" and workers == 1
-            inputs = None if in_here else task.ReportInputs(config)
             results, timing = {}, {}
             for name in config.methods:
                 started = time.perf_counter()
@@ -255,8 +256,6 @@ def reproduce(
                     "rollouts_per_second": n_new / seconds if seconds > 0 else None,
                 }
             restarts = pool.restarts
-            if inputs is not None:
-                inputs.join()  # inside the pool's one-thread BLAS (``task.ReportInputs``)
     except KeyboardInterrupt as interrupt:  # ours (``_Signal``), or Ray's stand-in for it
         if not signals:
             raise  # not a signal these handlers saw

@@ -13,8 +13,6 @@ experiment's numbers must not depend on the machine.
 
 from __future__ import annotations
 
-import threading
-
 from threadpoolctl import threadpool_limits
 
 from learning import pipeline
@@ -23,7 +21,6 @@ from stiffflop_sim.params import DEFAULT, RobotParams
 from .config import ExperimentConfig
 
 __all__ = [
-    "ReportInputs",
     "demonstration",
     "goal_workspace",
     "reproduction_error",
@@ -134,37 +131,3 @@ def goal_workspace(config: ExperimentConfig | None = None) -> dict:
     key = (*_demo_key(config), config.model_path)
     out = _cached(_WORKSPACE, key, compute)
     return {k: (list(v) if isinstance(v, list) else v) for k, v in out.items()}
-
-
-class ReportInputs:
-    """``reproduction_error`` and ``goal_workspace`` of ``config`` computed in a thread, so
-    that ``runner.reproduce`` can run them (~5 s of CPU at the defaults, the report's slowest
-    part) while its search waits on the workers, instead of after the search, when the workers
-    are idle; ``join()`` waits and re-raises what the thread raised, and the report then finds
-    both in the caches.  They are computed in this process, as before, so their numbers do not
-    depend on the backend.  Join it inside the pool's ``threadpool_limits(1)``: the thread's
-    own limits restore the BLAS threads they found on entry.
-
-    Start it only while the rollouts run elsewhere (workers, Ray), not while this process runs
-    one: a rollout releases the GIL at every ``mj_step`` and then waits up to the switch
-    interval (5 ms) to get it back from the busy thread (profiled: the driver's imitation
-    rollout took 8 s instead of 0.3 s)."""
-
-    def __init__(self, config: ExperimentConfig):
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(
-            target=self._run, args=(config,), name="report-inputs", daemon=True
-        )
-        self._thread.start()
-
-    def _run(self, config: ExperimentConfig) -> None:
-        try:
-            reproduction_error(config)
-            goal_workspace(config)
-        except BaseException as error:  # noqa: BLE001 - handed to ``join``, which raises it
-            self._error = error
-
-    def join(self) -> None:
-        self._thread.join()
-        if self._error is not None:
-            raise self._error
