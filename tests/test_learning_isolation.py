@@ -9,6 +9,7 @@ both.
 from __future__ import annotations
 
 import ast
+import importlib.util
 import os
 import subprocess
 import sys
@@ -74,7 +75,21 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
         if path.name != COMMAND_LINE and "learning" in _imported_packages(path)
     ]
     assert offenders == []
-    assert "learning" in _imported_packages(ROOT / "stiffflop_sim" / COMMAND_LINE)
+    # the command line imports each learning command's module when it is asked for
+    from stiffflop_sim import cli
+
+    modules = [module for module, _ in cli.LEARNING_COMMANDS.values()]
+    assert modules and all(module.startswith("learning.") for module in modules)
+    assert all(importlib.util.find_spec(module) is not None for module in modules)
+    # and is the only simulator module that names a learning module to import at run time
+    dynamic = [
+        path.name
+        for path in sorted((ROOT / "stiffflop_sim").glob("*.py"))
+        if path.name != COMMAND_LINE
+        and "import_module(" in path.read_text()
+        and '"learning' in path.read_text()
+    ]
+    assert dynamic == []
 
 
 def test_the_check_sees_an_import_of_learning(tmp_path):
