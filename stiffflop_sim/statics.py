@@ -27,10 +27,11 @@ __all__ = ["Statics", "joint_targets"]
 STIFFNESS_STEP = 1e-6  # rad or m: central-difference step of the static stiffness
 GRAVITY_BLOCK = 256  # poses per vectorised block of ``gravity_along`` (bounds its memory)
 # from this many poses on, the chain's frames and gravity load come from one numpy pass
-# (``chainfk``) instead of MuJoCo's stages pose by pose: the whole fit measured 3.1 ms either way
-# at 96 poses, 4.0 against 4.3 ms at 128, 7.8 against 9.9 ms at 256 (so a rollout's ~400
-# control instants gain, the projection's 35-50 rows do not); both give the same numbers to
-# round-off (~1e-14)
+# (``chainfk``) instead of MuJoCo's stages pose by pose.  With spatial chamber tendons the whole
+# fit measured 4.0 against 4.3 ms at 128 poses; with the fixed tendons (the load alone) 1.6
+# against 1.5 ms at 128, 2.4 against 2.8 ms at 256, 4.0 against 4.3 ms at 462 (a rollout's
+# reference), so the crossing moved to ~160 poses; no batch of a rollout lies between, so the
+# value is kept.  Both give the same numbers to round-off (~1e-14)
 VECTORISED_POSES = 128
 # chord steps with the joints' diagonal stiffness before ``equilibrium`` builds the full one:
 # measured 9 steps at the experiment's first targets (a contraction by ~0.1 per step)
