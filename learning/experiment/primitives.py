@@ -25,8 +25,9 @@ The primitives' arm (choices, each for a reason)
 - ``DEFAULT_WEIGHTS`` = (0.7, 0.3) (bend, elongation): a reach mostly by bend propagation.
 
 Outputs in ``--out``: report.json (per primitive, ``primitive_report``: design, tip path,
-CC-vs-physics tip and module errors, measured bend speed), primitives.png (``primitive_figures``), primitives.mp4
-(the three runs back to back; unless ``--no-video``) and bend_run/, elongation_run/,
+CC-vs-physics tip and module errors, measured bend speed), primitives.png
+(``primitive_figures``), primitives.mp4 (the three runs back to back; unless ``--no-video``)
+and bend_run/, elongation_run/,
 combination_run/ (each run's record, re-renderable with ``stiffflop render``).
 """
 
