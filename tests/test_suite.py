@@ -362,11 +362,9 @@ def test_the_press_is_deterministic_under_a_seed_and_seeds_start_apart():
 def test_the_holdable_force_is_measured_below_the_chambers_axial_force():
     held = suite.holdable_force()
     axial = DEFAULT.module.chamber_area * DEFAULT.module.max_pressure * 3  # N, per module
-    # measured 2.84 N (5.73 N with the spatial chamber tendons of before docs/tendon.md: the
-    # probe stops at the first 4 mm level whose lateral tip drift passes 1 mm, and the drift
-    # at level 2 is 1.02 mm here against 0.71 mm there); above the press demo's 1.4 N, far
-    # below the 34 N of the chambers
-    assert 2.0 < held < 0.5 * axial
+    # measured 5.77 N (5.75 N with the spatial chamber tendons): above the press demo's 1.4 N,
+    # far below the 34 N of the chambers
+    assert 3.0 < held < 0.5 * axial
 
 
 def test_press_targets_are_refused_outside_the_holdable_range_naming_it():
