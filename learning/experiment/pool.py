@@ -52,8 +52,9 @@ class WorkersKeepDying(RuntimeError):
 def keep_dying_message(what: str = "rollout workers") -> str:
     return (
         f"the {what} died {MAX_RESTARTS} times in a row without finishing a rollout (killed "
-        "for memory?); the checkpoints are kept: continue with --resume, perhaps with fewer "
-        "--workers"
+        'for memory? or, from a script of your own, no `if __name__ == "__main__":` guard: '
+        "each spawned worker re-runs the script); the checkpoints are kept: continue with "
+        "--resume, perhaps with fewer --workers"
     )
 
 
