@@ -110,10 +110,11 @@ class Statics:
             return tuple(chain[k] for k in ("site_xpos", "anchor", "axis", "bias"))
         return self._mujoco_frames(qpos)
 
-    def _mujoco_frames(self, qpos: np.ndarray) -> tuple:
-        """The tendon sites' positions (M, S, 3), joint anchors and axes (M, njnt, 3) and
-        qfrc_bias (M, nv) at rest at every row of ``qpos``, from MuJoCo's stages pose by pose
-        (kinematics, centre-of-mass frames, recursive Newton-Euler at qvel = 0)."""
+    def _mujoco_frames(self, qpos: np.ndarray, frames: bool = True) -> tuple:
+        """The tendon sites' positions (M, S, 3), joint anchors and axes (M, njnt, 3) (left
+        unset unless ``frames``) and qfrc_bias (M, nv) at rest at every row of ``qpos``, from
+        MuJoCo's stages pose by pose (kinematics, centre-of-mass frames, recursive Newton-Euler
+        at qvel = 0)."""
         model, data = self.model, self._data
         n = qpos.shape[0]
         bias = np.empty((n, model.nv))
@@ -127,9 +128,17 @@ class Statics:
             mujoco.mj_comPos(model, data)
             mujoco.mj_comVel(model, data)  # zero at rest; the recursion reads it
             mujoco.mj_rne(model, data, 0, bias[row])
-            xpos[row] = data.site_xpos[sites]
-            anchor[row], axis[row] = data.xanchor, data.xaxis
+            if frames:
+                xpos[row] = data.site_xpos[sites]
+                anchor[row], axis[row] = data.xanchor, data.xaxis
         return xpos, anchor, axis, bias
+
+    def _load(self, qpos: np.ndarray) -> np.ndarray:
+        """qfrc_bias (M, nv) at rest at every row of ``qpos``: ``_frames``'s last part alone
+        (fixed tendons need no frames), by the same route and so the same numbers."""
+        if qpos.shape[0] >= VECTORISED_POSES:
+            return self._chain.frames(qpos)["bias"]
+        return self._mujoco_frames(qpos, frames=False)[3]
 
     def gravity_along(self, cc_ref: np.ndarray) -> np.ndarray:
         """Chamber pressures (M, K, 3) Pa that hold the static gravity load at every row of
@@ -151,7 +160,7 @@ class Statics:
         for first in range(0, distinct.shape[0], GRAVITY_BLOCK):
             rows = slice(first, first + GRAVITY_BLOCK)
             if self._fixed is not None:
-                load = self._frames(qpos[rows])[3] * self._weight  # (M, nv)
+                load = self._load(qpos[rows]) * self._weight  # (M, nv)
                 # plain products and sums (no BLAS): a pose's numbers do not depend on its batch
                 out[rows] = (load[:, None, :] * self._fit).sum(axis=-1)
                 continue

@@ -69,13 +69,13 @@ def test_a_repeated_target_costs_one_solve_and_gets_the_same_answer(statics, mon
     shapes = _random_shapes(statics.layout, 3, seed=2)
     rows = shapes[[0, 1, 1, 1, 2, 0]]
     solved = []
-    original = statics._frames  # noqa: SLF001  (every pose's frames and load pass through it)
+    original = statics._load  # noqa: SLF001  (every pose's gravity load passes through it)
 
     def counting(qpos):
         solved.append(qpos.shape[0])
         return original(qpos)
 
-    monkeypatch.setattr(statics, "_frames", counting)
+    monkeypatch.setattr(statics, "_load", counting)
     out = statics.gravity_along(rows)
     assert sum(solved) == 3
     np.testing.assert_array_equal(out[1], out[3])
