@@ -5,7 +5,8 @@ before it; tip, tip target and measured module states are derived after the run
 (``derive_record``) from the frames of the sites they need, which the loop copies from each
 step's own forward pass (the kinematics of the state before the step: what ``mj_kinematics``
 of the recorded qpos gives, bit for bit), so the loop stays close to bare ``mj_step`` speed.
-A search needs far less: ``ControlTrace`` is the measured tip at the control instants alone.  The
+A search needs far less: ``ControlTrace`` is the measured tip at the control instants alone.
+The loops that step a run and collect these are in ``stepping``.  The
 ctrl holds every input: chamber valve commands, jamming inputs and the external tip load, so
 replaying it from ``qpos0``, ``qvel0`` and ``act0`` (the chamber pressures, the lag's state) in
 plain MuJoCo on the same model file reproduces ``tip`` exactly (``replay_tips``; tested).
@@ -32,8 +33,6 @@ __all__ = [
     "file_sha256",
     "record_sites",
     "replay_tips",
-    "step_at_control_instants",
-    "step_recorded",
     "tips_in_base",
     "unstable",
 ]
@@ -178,7 +177,6 @@ def replay_tips(model: mujoco.MjModel, qpos0, qvel0, ctrl, act0=None) -> np.ndar
     return tips
 
 
-# ---- the stepping loops of ``simulate.run_trajectory`` ----------------------------------
 _BAD_STATE = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -203,94 +201,3 @@ def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None, 
     if qpos.dot(qpos) <= 9.0:  # (qpos @ qpos: the same, slower for 1-D arrays)
         return False
     return not (qpos.max() <= np.pi and qpos.min() >= -np.pi)
-
-
-def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
-    """Step the controlled run, recording per physics step the time, the ctrl, the state before
-    the step, the contact sensor and the frames of ``record.record_sites``.  Those frames are
-    taken from the step's own forward pass, i.e. the kinematics of the state before it (every
-    integrator but RK4, whose later stages overwrite them: there they are derived afterwards).
-    Returns (arrays, steps done, step that went unstable or None)."""
-    layout, spc = ctl.layout, ctl.steps_per_control
-    sensor = layout.contact_sensor
-    sites = record_sites(layout)
-    flags = bad_state_flags(data)
-    capture = model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
-    arrays = {
-        "qpos": np.empty((n_steps, model.nq)),
-        "contact": np.zeros((n_steps, 3)),  # world frame while running; base frame in the record
-        "xpos": np.empty((n_steps, sites.size, 3)) if capture else None,
-        "xmat": np.empty((n_steps, sites.size, 9)) if capture else None,
-    }
-    qpos_rec, contact, xpos, xmat = (arrays[k] for k in ("qpos", "contact", "xpos", "xmat"))
-    # per control update, its time and ctrl, spread over its steps after the loop
-    n_ctrl = -(-n_steps // spc)
-    starts, ctrl_held = np.empty(n_ctrl), np.empty((n_ctrl, model.nu))
-    # MjData hands out a new view on every attribute access: fetched once for the loop
-    qpos, site_xpos, site_xmat, ctrl = data.qpos, data.site_xpos, data.site_xmat, data.ctrl
-    sensordata, timestep, mj_step = data.sensordata, model.opt.timestep, mujoco.mj_step
-    step, failed_at = 0, None
-    for n in range(n_ctrl):
-        chunk = min(spc, n_steps - step)
-        ctl.update(data, ref, n)
-        if load is not None:
-            ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
-        starts[n], ctrl_held[n] = data.time, ctrl
-        for _ in range(chunk):
-            qpos_rec[step] = qpos
-            mj_step(model, data)
-            if capture:
-                xpos[step] = site_xpos[sites]
-                xmat[step] = site_xmat[sites]
-            if sensor is not None:  # computed in this step, at the state before it
-                contact[step] = sensordata[sensor]
-            step += 1
-        if unstable(data, layout, flags, qpos):
-            failed_at = step - 1
-            break
-        if bar is not None:
-            bar.update(chunk)
-    # step k of update n = k // spc: t_n + k % spc timesteps, the ctrl of update n
-    arrays["time"] = (starts[:, None] + timestep * np.arange(spc)).reshape(-1)[:n_steps]
-    arrays["ctrl"] = np.repeat(ctrl_held, spc, axis=0)[:n_steps]
-    return arrays, step, failed_at
-
-
-def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
-    """Step the controlled run in C between control updates (``mj_step(..., nstep)``), keeping
-    only the measured tip at each control instant: the same physics as ``step_recorded``, bit
-    for bit, without the per-step record.  The tip comes from the first step's forward pass,
-    which sees the state at the instant (RK4: ``mj_kinematics`` of it)."""
-    layout, spc = ctl.layout, ctl.steps_per_control
-    sites = record_sites(layout)
-    n_ctrl = -(-n_steps // spc)
-    times = np.empty(n_ctrl)
-    xpos, xmat = np.empty((n_ctrl, sites.size, 3)), np.empty((n_ctrl, sites.size, 9))
-    rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    flags, qpos = bad_state_flags(data), data.qpos
-    site_xpos, site_xmat, ctrl = data.site_xpos, data.site_xmat, data.ctrl  # views, once
-    mj_step, step, failed_at = mujoco.mj_step, 0, None
-    for n in range(n_ctrl):
-        chunk = min(spc, n_steps - step)
-        ctl.update(data, ref, n)
-        if load is not None:
-            ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
-        times[n] = data.time
-        if rk4:
-            mujoco.mj_kinematics(model, data)
-            xpos[n], xmat[n] = site_xpos[sites], site_xmat[sites]
-            mj_step(model, data, chunk)
-        else:
-            mj_step(model, data)
-            xpos[n], xmat[n] = site_xpos[sites], site_xmat[sites]
-            if chunk > 1:
-                mj_step(model, data, chunk - 1)  # nstep, positional: cheaper to pass
-        step += chunk
-        if unstable(data, layout, flags, qpos):
-            failed_at = step - 1
-            n_ctrl = n + 1
-            break
-        if bar is not None:
-            bar.update(chunk)
-    tips = tips_in_base(xpos[:n_ctrl], xmat[:n_ctrl])
-    return {"time": times[:n_ctrl], "tip": tips}, step, failed_at

@@ -19,16 +19,8 @@ from scipy.interpolate import PchipInterpolator
 from . import kinematics
 from .controller import CCController, ControllerGains
 from .errors import InfeasibleTargetError, SimulationUnstableError, UserInputError
-from .record import (
-    ControlTrace,
-    RunRecord,
-    derive_record,
-    file_sha256,
-    replay_tips,
-    step_at_control_instants,
-    step_recorded,
-    unstable,
-)
+from .record import ControlTrace, RunRecord, derive_record, file_sha256, replay_tips, unstable
+from .stepping import step_at_control_instants, step_recorded
 from .trajectory import (  # re-exported: the run API in one place
     DEMOS,
     INITIAL_STATES,

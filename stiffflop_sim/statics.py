@@ -25,7 +25,12 @@ from .tendon_moments import SpatialMoments, fixed_moments
 __all__ = ["Statics", "joint_targets"]
 
 STIFFNESS_STEP = 1e-6  # rad or m: central-difference step of the static stiffness
-GRAVITY_BLOCK = 256  # poses per vectorised block of ``gravity_along`` (bounds its memory)
+GRAVITY_BLOCK = 256  # poses per block of ``gravity_along``: a last one of fewer goes by its size
+# vectorised blocks are computed together, ~this many poses in one pass (it bounds the memory,
+# ~6 kB a pose): a pose's numbers do not depend on its batch, so the same numbers as
+# block by block, at less cost (403 poses, a rollout's reference: 2.3 ms in one pass against
+# 3.2 ms as blocks of 256 and 147)
+GRAVITY_PASS = 1024
 # from this many poses on, the chain's frames and gravity load come from one numpy pass
 # (``chainfk``) instead of MuJoCo's stages pose by pose.  With spatial chamber tendons the whole
 # fit measured 4.0 against 4.3 ms at 128 poses; with the fixed tendons (the load alone) 1.6
@@ -61,6 +66,20 @@ def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
     qpos[..., layout.bend_x_qpos] = angle_x
     qpos[..., layout.bend_y_qpos] = angle_y
     return qpos
+
+
+def _passes(n: int) -> list[slice]:
+    """The row slices of ``gravity_along``: its blocks of ``GRAVITY_BLOCK`` rows (the last one
+    shorter), the vectorised ones merged into passes of ``GRAVITY_PASS`` rows (the last pass
+    with the last block, if that is vectorised too); a last block of fewer than
+    ``VECTORISED_POSES`` rows stays on its own (MuJoCo's route)."""
+    full = n - n % GRAVITY_BLOCK
+    cuts = [*range(0, full, GRAVITY_PASS), full]
+    if full and n - full >= VECTORISED_POSES:
+        cuts[-1] = n
+    elif n > full:
+        cuts.append(n)
+    return [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
 
 
 class Statics:
@@ -157,8 +176,7 @@ class Statics:
             distinct, inverse = np.unique(flat, axis=0, return_inverse=True)
         qpos = joint_targets(self.layout, distinct.reshape(-1, *cc_ref.shape[1:]), self.model.nq)
         out = np.empty((distinct.shape[0], self._act.size))
-        for first in range(0, distinct.shape[0], GRAVITY_BLOCK):
-            rows = slice(first, first + GRAVITY_BLOCK)
+        for rows in _passes(distinct.shape[0]):
             if self._fixed is not None:
                 load = self._load(qpos[rows]) * self._weight  # (M, nv)
                 # plain products and sums (no BLAS): a pose's numbers do not depend on its batch

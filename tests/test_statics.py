@@ -127,3 +127,33 @@ def test_the_equilibrium_by_the_diagonal_chord_is_the_full_newton_one(statics, m
         statics._apply(np.zeros_like(pressures))  # noqa: SLF001
         scale = statics.model.jnt_stiffness[statics.model.dof_jntid]
         assert np.max(np.abs(force) / scale) < 1e-9
+
+
+def test_gravity_passes_cover_the_blocks_and_keep_their_routes():
+    import stiffflop_sim.statics as statics_module
+
+    block, vectorised = statics_module.GRAVITY_BLOCK, statics_module.VECTORISED_POSES
+    for n in (1, 61, 127, 128, block, block + 44, 403, 2 * block + 89, 4 * block + 20, 3000):
+        passes = statics_module._passes(n)  # noqa: SLF001
+        assert passes[0].start == 0 and passes[-1].stop == n
+        assert all(a.stop == b.start for a, b in zip(passes[:-1], passes[1:], strict=True))
+        tail = n % block
+        # a last block too short to vectorise is computed on its own, as block by block
+        if n > block and 0 < tail < vectorised:
+            assert passes[-1] == slice(n - tail, n)
+        else:
+            assert all(p.stop - p.start >= min(n, vectorised) for p in passes)
+
+
+def test_gravity_in_passes_is_gravity_block_by_block(statics):
+    import stiffflop_sim.statics as statics_module
+
+    block = statics_module.GRAVITY_BLOCK
+    shapes = _random_shapes(statics.layout, 2 * block + 89, seed=7)  # 601: 512 + 89 poses
+    # the blocks run over the distinct rows in their sorted order
+    _, first = np.unique(shapes.reshape(shapes.shape[0], -1), axis=0, return_index=True)
+    ordered = shapes[first]
+    by_block = np.concatenate(
+        [statics.gravity_along(ordered[a : a + block]) for a in range(0, ordered.shape[0], block)]
+    )
+    np.testing.assert_array_equal(statics.gravity_along(shapes)[first], by_block)

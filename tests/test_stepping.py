@@ -1,0 +1,44 @@
+"""The stepping loops keep the frames they copy whole per step and pick per block: the record
+and the control trace are the same whatever the block size, and the recorded tips are the
+plain-MuJoCo replay's."""
+
+import numpy as np
+import pytest
+
+from stiffflop_sim import model, simulate, stepping
+from stiffflop_sim.controller import CCController
+from stiffflop_sim.record import replay_tips
+
+
+@pytest.fixture(scope="module")
+def scene():
+    m = model.load_model()
+    return m, CCController(m)
+
+
+def _runs(m, ctl):
+    t, cc = simulate.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
+    t = t * (0.3 / t[-1])  # 240 steps, 60 control updates
+    full = simulate.run_trajectory(m, t, cc, controller=ctl)
+    trace = simulate.run_trajectory(m, t, cc, controller=ctl, record=False)
+    return full, trace
+
+
+@pytest.mark.parametrize("block", [1, 5, 16, 10_000])
+def test_the_frame_block_size_changes_no_number(scene, monkeypatch, block):
+    m, ctl = scene
+    full, trace = _runs(m, ctl)
+    monkeypatch.setattr(stepping, "FRAME_BLOCK", block)  # 1, 5: one update per block
+    other_full, other_trace = _runs(m, ctl)
+    for name in ("tip", "cc_measured", "qpos", "ctrl", "time"):
+        np.testing.assert_array_equal(getattr(other_full, name), getattr(full, name))
+    np.testing.assert_array_equal(other_trace.tip, trace.tip)
+    np.testing.assert_array_equal(trace.tip, full.tip[:: ctl.steps_per_control])
+
+
+def test_the_recorded_tip_is_the_replays(scene, monkeypatch):
+    m, ctl = scene
+    monkeypatch.setattr(stepping, "FRAME_BLOCK", 12)  # several blocks in the run
+    full, _ = _runs(m, ctl)
+    tips = replay_tips(m, full.qpos0, full.qvel0, full.ctrl, full.act0)
+    np.testing.assert_array_equal(full.tip, tips)
