@@ -60,6 +60,8 @@ class ChainKinematics:
             rows = np.flatnonzero(site_body == body)
             self._site_rows[body] = (rows, model.site_pos[self.sites[rows]])
         self._hinge = model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE
+        self._hinge_rows = np.flatnonzero(self._hinge)
+        self._slide_rows = np.flatnonzero(~self._hinge)
         # qfrc_bias at rest is gravity alone (fluid forces vanish at rest and, like gravity
         # compensation, are passive forces in MuJoCo, not part of the bias)
         off = model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY
@@ -77,7 +79,9 @@ class ChainKinematics:
         qpos = np.asarray(qpos, dtype=float)
         n = qpos.shape[0]
         angle = (qpos[:, model.jnt_qposadr] - model.qpos0[model.jnt_qposadr]).T  # (njnt, M)
-        cos, sin = np.cos(angle), np.sin(angle)
+        cos, sin = np.ones_like(angle), np.zeros_like(angle)  # the hinges' (slides use none)
+        hinges, slides = self._hinge_rows, self._slide_rows
+        cos[hinges], sin[hinges] = np.cos(angle[hinges]), np.sin(angle[hinges])
         world = np.zeros((3, n))
         unit = [np.zeros((3, n)) for _ in range(3)]
         for k in range(3):
@@ -90,21 +94,23 @@ class ChainKinematics:
         for body in self._bodies:
             parent = model.body_parentid[body]
             r = rot[parent]
-            x = pos[parent] + _apply(r, self._body_pos[body])
+            x = _shifted(pos[parent], r, self._body_pos[body])
             if not self._identity[body]:
                 local = self._rot[body]
                 r = [sum(r[i] * local[i, k] for i in range(3)) for k in range(3)]
             first = model.body_jntadr[body]
             for j in range(first, first + model.body_jntnum[body]):
                 axis[j] = _apply(r, self._jnt_axis[j])
-                anchor[j] = x + _apply(r, self._jnt_pos[j])
+                offset = self._jnt_pos[j]
+                anchor[j] = _shifted(x, r, offset)
                 if self._hinge[j]:
                     r = _turn(r, self._coordinate[j], model.jnt_axis[j], cos[j], sin[j])
-                    x = anchor[j] - _apply(r, self._jnt_pos[j])
+                    # x - 0 is x: a joint at the body's origin leaves it where it is
+                    x = anchor[j] - _apply(r, offset) if offset else anchor[j]
                 else:
                     x = x + axis[j] * angle[j]
             pos[body], rot[body] = x, r
-            com[body] = x + _apply(r, self._ipos[body])
+            com[body] = _shifted(x, r, self._ipos[body])
             rows, offsets = self._site_rows[body]
             if rows.size:  # x + R site_pos for the sites on this body, (S_b, 3, M)
                 site_xpos[rows] = x + sum(r[k] * offsets[:, k, None, None] for k in range(3))
@@ -115,17 +121,20 @@ class ChainKinematics:
             parent = model.body_parentid[body]
             moment[parent] += moment[body]
             mass[parent] += mass[body]
+        # each joint kind's load on its own rows; plain products and sums (not einsum): a
+        # pose's numbers do not depend on its batch
         jbody = model.jnt_bodyid
-        lever = moment[jbody] - mass[jbody][:, None, None] * anchor  # (njnt, 3, M)
-        torque = np.cross(lever, -self._gravity, axisa=1, axisc=1)
-        # plain products and sums (not einsum): a pose's numbers do not depend on its batch
-        per_joint = np.where(
-            self._hinge[:, None],
-            (axis * torque).sum(axis=1),
-            -mass[jbody][:, None] * (axis * self._gravity[:, None]).sum(axis=1),
+        hinge_body, up = jbody[hinges], -self._gravity
+        lever = moment[hinge_body] - mass[hinge_body][:, None, None] * anchor[hinges]
+        l0, l1, l2 = lever[:, 0], lever[:, 1], lever[:, 2]
+        torque = np.stack(  # lever x (-g), as np.cross computes it
+            [l1 * up[2] - l2 * up[1], l2 * up[0] - l0 * up[2], l0 * up[1] - l1 * up[0]], axis=1
         )
         bias = np.zeros((n, model.nv))
-        bias[:, model.jnt_dofadr] = per_joint.T
+        bias[:, model.jnt_dofadr[hinges]] = (axis[hinges] * torque).sum(axis=1).T
+        slide_body = jbody[slides]
+        pull = (axis[slides] * self._gravity[:, None]).sum(axis=1)
+        bias[:, model.jnt_dofadr[slides]] = (-mass[slide_body][:, None] * pull).T
         return {
             "site_xpos": np.transpose(site_xpos, (2, 0, 1)),
             "anchor": np.transpose(anchor, (2, 0, 1)),
@@ -148,11 +157,19 @@ def _terms(vec: np.ndarray) -> list[tuple[int, float]]:
 def _apply(rot: list, terms: list[tuple[int, float]]) -> np.ndarray | float:
     """R v (3, M) for a frame R given by its columns (3 of (3, M)) and one vector v given by
     its non-zero components ``terms`` (``_terms``): most of the chain's offsets and axes lie
-    along one coordinate axis."""
+    along one coordinate axis, so R v is a column, or a column times a number (0.0 for v = 0).
+    The sum starts from its first term, not from 0.0 + it (the same numbers, but for the sign
+    of a zero: -0.0 + 0.0 is +0.0), one array operation fewer per term."""
     out = 0.0
-    for k, value in terms:
-        out = out + (rot[k] if value == 1.0 else rot[k] * value)
+    for n, (k, value) in enumerate(terms):
+        term = rot[k] if value == 1.0 else rot[k] * value
+        out = term if n == 0 else out + term
     return out
+
+
+def _shifted(x: np.ndarray, rot: list, terms: list[tuple[int, float]]) -> np.ndarray:
+    """x + R v (``_apply``), and x itself for v = 0 (x + 0.0 is x but for the sign of a zero)."""
+    return x + _apply(rot, terms) if terms else x
 
 
 def _turn(rot: list, k: int, axis: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> list:

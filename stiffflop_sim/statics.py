@@ -133,7 +133,7 @@ class Statics:
         """The tendon sites' positions (M, S, 3), joint anchors and axes (M, njnt, 3) (left
         unset unless ``frames``) and qfrc_bias (M, nv) at rest at every row of ``qpos``, from
         MuJoCo's stages pose by pose (kinematics, centre-of-mass frames, recursive Newton-Euler
-        at qvel = 0)."""
+        at qvel = 0, where the velocity stage gives zeros)."""
         model, data = self.model, self._data
         n = qpos.shape[0]
         bias = np.empty((n, model.nv))
@@ -141,11 +141,14 @@ class Statics:
         xpos = np.empty((n, sites.size, 3))
         anchor, axis = np.empty((n, model.njnt, 3)), np.empty((n, model.njnt, 3))
         data.qvel[:] = 0.0
+        # the recursion reads the body velocities and cdof's derivative, which vanish at rest
+        # in every pose: zeroed once, not by mj_comVel at every pose (the same numbers)
+        data.cvel[:] = 0.0
+        data.cdof_dot[:] = 0.0
         for row in range(n):
             data.qpos[:] = qpos[row]
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
-            mujoco.mj_comVel(model, data)  # zero at rest; the recursion reads it
             mujoco.mj_rne(model, data, 0, bias[row])
             if frames:
                 xpos[row] = data.site_xpos[sites]
