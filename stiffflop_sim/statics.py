@@ -68,6 +68,20 @@ def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
     return qpos
 
 
+def _distinct_sorted(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(flat, axis=0, return_inverse=True)``: the distinct rows of ``flat`` (R, C)
+    in lexicographic order and each row's index among them, by one ``np.lexsort`` and a
+    comparison of neighbours (~2x cheaper for a rollout's rows; the same arrays, tested)."""
+    order = np.lexsort(flat.T[::-1])
+    ordered = flat[order]
+    new = np.empty(order.size, dtype=bool)
+    new[0] = True
+    np.any(ordered[1:] != ordered[:-1], axis=1, out=new[1:])
+    inverse = np.empty(order.size, dtype=np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
+
+
 def _passes(n: int) -> list[slice]:
     """The row slices of ``gravity_along``: its blocks of ``GRAVITY_BLOCK`` rows (the last one
     shorter), the vectorised ones merged into passes of ``GRAVITY_PASS`` rows (the last pass
@@ -176,7 +190,7 @@ class Statics:
         if flat.shape[0] == 1:
             distinct, inverse = flat, np.zeros(1, dtype=int)
         else:
-            distinct, inverse = np.unique(flat, axis=0, return_inverse=True)
+            distinct, inverse = _distinct_sorted(flat)
         qpos = joint_targets(self.layout, distinct.reshape(-1, *cc_ref.shape[1:]), self.model.nq)
         out = np.empty((distinct.shape[0], self._act.size))
         for rows in _passes(distinct.shape[0]):

@@ -157,3 +157,19 @@ def test_gravity_in_passes_is_gravity_block_by_block(statics):
         [statics.gravity_along(ordered[a : a + block]) for a in range(0, ordered.shape[0], block)]
     )
     np.testing.assert_array_equal(statics.gravity_along(shapes)[first], by_block)
+
+
+def test_distinct_rows_are_numpys_unique():
+    from stiffflop_sim.statics import _distinct_sorted
+
+    rng = np.random.default_rng(8)
+    for trial in range(30):
+        rows = rng.integers(0, 3, (rng.integers(2, 200), 6)).astype(float)  # many repeats
+        if trial % 2:
+            rows = rng.standard_normal(rows.shape)
+            rows[rng.integers(0, rows.shape[0], 5)] = rows[0]
+        distinct, inverse = _distinct_sorted(rows)
+        expected, expected_inverse = np.unique(rows, axis=0, return_inverse=True)
+        np.testing.assert_array_equal(distinct, expected)
+        np.testing.assert_array_equal(inverse, expected_inverse.reshape(-1))
+        np.testing.assert_array_equal(distinct[inverse], rows)
