@@ -89,7 +89,6 @@ class FeedbackLoop:
         if jams or self.jamming.engaged:
             return self._update_jamming(read, ref, n, drive, trim_gain)
         z_tip, z_int, rate_f, err = self._views
-        tip_err = tip_ref[n] - read.tip()
         np.subtract(bending_ref[n] + z_tip, read.bending(), out=err)
         # first-order low-pass on the measured rate: keeps the D term off the chain's
         # fast internal modes, which a 200 Hz zero-order hold would otherwise excite
@@ -106,8 +105,9 @@ class FeedbackLoop:
             self.saturated_updates += 1
         else:
             z_int += self._ki_dt * err
-            # the tip loop trims small residuals; its authority is bounded
-            z_tip += trim_gain[n].dot(tip_err)
+            # the tip loop trims small residuals; its authority is bounded (the tip is read
+            # only here: nothing has moved since the update began)
+            z_tip += trim_gain[n].dot(tip_ref[n] - read.tip())
             np.maximum(z_tip, self._neg_trim_flat, out=z_tip)  # np.clip, cheaper
             np.minimum(z_tip, self._trim_flat, out=z_tip)
         valve = self._through_lag(read, clipped) if self.pneumatic_lag else clipped

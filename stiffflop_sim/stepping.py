@@ -57,6 +57,7 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
     sensor = layout.contact_sensor
     sites = record_sites(layout)
     flags = bad_state_flags(data)
+    bad_qpos, bad_qvel, bad_qacc = flags
     capture = model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
     qpos_rec = np.empty((n_steps, model.nq))
     contact = np.zeros((n_steps, 3))  # world frame while running; base frame in the record
@@ -70,6 +71,7 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
     block = _FrameBlock(model, sites, n_steps, size) if capture else None
     block_x, block_m = (block.x, block.m) if capture else (None, None)
     step, failed_at, first, k = 0, None, 0, 0  # first: the record row of the block's row 0
+    plain = capture and sensor is None
     for n in range(n_ctrl):
         chunk = min(spc, n_steps - step)
         ctl.update(data, ref, n)
@@ -79,17 +81,29 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
         if capture and k + chunk > block.size:
             block.flush(first, k)
             first, k = step, 0
-        for _ in range(chunk):
-            qpos_rec[step] = qpos
-            mj_step(model, data)
-            if capture:
-                block_x[k] = site_xpos
-                block_m[k] = site_xmat
-                k += 1
-            if sensor is not None:  # computed in this step, at the state before it
-                contact[step] = sensordata[sensor]
-            step += 1
-        if unstable(data, layout, flags, qpos):
+        if plain:  # the common case, without the branches
+            for row in range(k, k + chunk):
+                qpos_rec[step] = qpos
+                mj_step(model, data)
+                block_x[row] = site_xpos
+                block_m[row] = site_xmat
+                step += 1
+            k += chunk
+        else:
+            for _ in range(chunk):
+                qpos_rec[step] = qpos
+                mj_step(model, data)
+                if capture:
+                    block_x[k] = site_xpos
+                    block_m[k] = site_xmat
+                    k += 1
+                if sensor is not None:  # computed in this step, at the state before it
+                    contact[step] = sensordata[sensor]
+                step += 1
+        # ``record.unstable``'s first, cheap part inline (it runs after every update); the
+        # whole check only where that part does not clear the state
+        suspect = bad_qpos.number or bad_qvel.number or bad_qacc.number
+        if (suspect or not qpos.dot(qpos) <= 9.0) and unstable(data, layout, flags, qpos):
             failed_at = step - 1
             break
         if bar is not None:
@@ -122,6 +136,7 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
     block_x, block_m, size = block.x, block.m, block.size
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     flags, qpos = bad_state_flags(data), data.qpos
+    bad_qpos, bad_qvel, bad_qacc = flags
     site_xpos, site_xmat, ctrl = data.site_xpos, data.site_xmat, data.ctrl  # views, once
     mj_step, step, failed_at, first, k = mujoco.mj_step, 0, None, 0, 0
     for n in range(n_ctrl):
@@ -146,7 +161,10 @@ def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
                 mj_step(model, data, chunk - 1)  # nstep, positional: cheaper to pass
         k += 1
         step += chunk
-        if unstable(data, layout, flags, qpos):
+        # ``record.unstable``'s first, cheap part inline (it runs after every update); the
+        # whole check only where that part does not clear the state
+        suspect = bad_qpos.number or bad_qvel.number or bad_qacc.number
+        if (suspect or not qpos.dot(qpos) <= 9.0) and unstable(data, layout, flags, qpos):
             failed_at = step - 1
             n_ctrl = n + 1
             break
