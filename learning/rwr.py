@@ -50,9 +50,13 @@ backtrack = recovery = 1 is the paper's plain algorithm.
 
 Trust region (``max_step``, default None = off).  The goal step g* - mu_g can be shortened to at
 most ``max_step`` standard deviations of the kept goals (Mahalanobis length under Sigma_gg^+),
-so the linear regression is only followed near its data.  Measured, it slows the search: here
-(P=36, G=9, M=18, 30 runs) max_step 2 fails 13/30 and 3 fails 0/30 with a median of 10
-iterations against 7 unlimited.
+so the linear regression is only followed near its data.  On the synthetic problem above it
+slows the search (P=36, G=9, M=18, 30 runs: max_step 2 fails 13/30 and 3 fails 0/30 with a
+median of 10 iterations against 7 unlimited), so the class leaves it off, the paper's plain
+step.  On the physics experiment it is what keeps runs from stalling: the first regression
+steps there extrapolate from 20 initial samples to a goal many of their std away, overshoot
+by up to 40 mm, and those samples then steer the kept set; the experiment sets
+``ExperimentConfig.rwr_max_step`` = 4 (measured in ``docs/experiment.md``).
 
 Before ``n_initial`` samples have been told (the paper: 20 random policies), ``ask`` draws from
 N(initial_policy, initial covariance) instead.  Hard limits: ``feasible`` (policy -> bool) makes
@@ -382,6 +386,7 @@ class RWRSearch:
         reward_fn: Callable[[np.ndarray], float],
         *,
         sigma0_goal=None,
+        max_step="same",
         seed: int | None = None,
     ) -> RWRSearch:
         """A search for another desired goal that starts from this one's samples (no rollouts).
@@ -391,7 +396,8 @@ class RWRSearch:
         and eq. (5) is refitted on the best M for it.  The new search regresses at once
         (``n_initial`` 0, step factor 1); its first ``search_distribution()`` is that refitted
         joint Gaussian conditioned on ``desired_goal``.  ``sigma0_goal`` replaces the goal-block
-        ridge (default: this search's), ``seed`` seeds its draws.  Settings otherwise as here.
+        ridge (default: this search's), ``max_step`` the trust region (default "same": this
+        search's; None: off), ``seed`` seeds its draws.  Settings otherwise as here.
         """
         goal = np.asarray(desired_goal, dtype=float)
         if goal.shape != (self.goal_dim,) or not np.all(np.isfinite(goal)):
@@ -409,7 +415,7 @@ class RWRSearch:
             max_resample=self.max_resample,
             backtrack=self.backtrack,
             recovery=self.recovery,
-            max_step=self.max_step,
+            max_step=self.max_step if max_step == "same" else max_step,
             reward_fn=reward_fn,
             seed=seed,
         )

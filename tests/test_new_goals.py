@@ -91,6 +91,14 @@ def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
     assert old.desired_goal.tolist() == [0.0] * G  # the refined search is left as it was
 
 
+def test_for_goal_keeps_the_trust_region_unless_told_and_the_conditioned_search_has_none():
+    old = rwr.RWRSearch(desired_goal=np.zeros(G), sigma0_policy=0.02 * np.ones(P), max_step=4.0)
+    old.tell(np.zeros(P), np.zeros(G), 1.0)
+    assert old.for_goal(np.ones(G), lambda g: 1.0).max_step == 4.0
+    assert old.for_goal(np.ones(G), lambda g: 1.0, max_step=None).max_step is None
+    assert ConditionedRWR(old, np.ones(G), 100.0, 0.001, 0).search.max_step is None
+
+
 # ---- the experiment on the kinematic evaluator (the paper's setting) ------------------------
 @pytest.fixture(scope="module")
 def refined(tmp_path_factory):
@@ -118,7 +126,11 @@ def test_conditioning_beats_a_fresh_start_at_an_equal_budget(refined, run, tmp_p
     imitation = np.array([r["imitation"]["mean_distance_mm"] for r in rows])
     assert cond.mean() < 0.8 * fresh.mean()  # measured: 0.22-0.67 (4 runs x 2 seeds)
     assert np.sum(cond < fresh) >= 4  # measured: 5/5 in 7 of 8 runs, 4/5 in one
-    assert np.all(zero < imitation)  # with no new rollout, closer than the imitation
+    # with no new rollout, closer than the imitation: on average, and on 4 of 5 goals at least
+    # (measured from trust-region sources, 32 kinematic cases: 31 of 32; the exception is the
+    # 5 mm shift of run 1, 5.68 against 5.23 mm, a near tie since the refined policy itself is
+    # about 5 mm from a goal shifted 5 mm; docs/new_goals.md)
+    assert zero.mean() < imitation.mean() and np.sum(zero < imitation) >= 4
 
 
 def test_a_resumed_measurement_keeps_the_finished_goals(refined, tmp_path):

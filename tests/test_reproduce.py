@@ -20,6 +20,7 @@ from learning.experiment.evaluators import (
 from learning.experiment.history import checkpoint_path
 from learning.experiment.report import numbers
 from learning.experiment.runner import reproduce
+from learning.experiment.search import make_search
 from stiffflop_sim import simulate
 from stiffflop_sim.errors import UserInputError
 
@@ -75,6 +76,17 @@ def test_the_config_is_written_and_checkpoints_are_versioned_json(uninterrupted,
     )
     blob = json.loads(checkpoint_path(tmp_path, "cma", 0).read_text())
     assert blob["format"] == "stiffflop-experiment-checkpoint" and blob["version"] == 1
+
+
+def test_the_trust_region_reaches_the_search_and_an_older_config_reads_without_it():
+    demo = task.demonstration(KINEMATIC)
+    seed = np.random.SeedSequence(0)
+    assert make_search("rwr", demo, KINEMATIC, seed).search.max_step == 4.0
+    off = KINEMATIC.replace(rwr_max_step=None)
+    assert make_search("rwr", demo, off, seed).search.max_step is None
+    blob = KINEMATIC.to_json()
+    del blob["rwr_max_step"]  # a config.json written before the setting: no trust region then
+    assert ExperimentConfig.from_json(blob) == off
 
 
 def test_a_checkpoint_of_another_version_is_refused(tmp_path):
@@ -215,6 +227,8 @@ def test_an_internal_error_in_a_rollout_propagates(tmp_path, monkeypatch):
         ({"method": "pso"}, "method='pso'"),
         ({"evaluator": "fem"}, "evaluator='fem'"),
         ({"settle": float("nan")}, "settle=nan"),
+        ({"rwr_max_step": 0.0}, "rwr_max_step=0.0"),
+        ({"rwr_max_step": float("inf")}, "rwr_max_step=inf"),
     ],
 )
 def test_bad_settings_raise_a_user_input_error_naming_them(options, message):

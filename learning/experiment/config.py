@@ -16,6 +16,11 @@ Where each default comes from (tuning history and figures: ``docs/experiment.md`
   (chosen on a 16-run screen, ``docs/experiment.md``).
 - ``n_best`` = 30: M, the best samples kept by eq. (5)'s importance sampling; a 9-D goal needs
   M well above 9 (M = 10 never left the initial batch in 4 of 4 physics runs).
+- ``rwr_max_step`` = 4: the regression's goal step is shortened to at most 4 std of the kept
+  goals (``learning.rwr`` trust region; the paper's plain step is None).  Without it the first
+  regression steps, taken from 20 initial samples to a goal many of their std away, overshoot
+  and 4 of 30 runs stalled at 0.77-0.85 (30 runs: mean final tip distance 0.44 mm; 3 std
+  0.28 mm, 4 std 0.20 mm, 5 std 0.29 mm: ``docs/experiment.md``).
 - ``demo`` = "octopus": the demonstration, a built-in motion (``pipeline.BUILTIN_MOTIONS``; the
   synthetic octopus reach is the only one) or the path of the user's own ``.npz``/``.csv``
   recording (``learning.octopus.load_recording``).  A file is read and checked when the config
@@ -68,6 +73,9 @@ CONFIG_VERSION = 1
 RESUMABLE = ("iterations",)
 ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over the two modules (module docstring)
 RECORDING_SUFFIXES = (".npz", ".csv")  # learning.octopus.load_recording
+# settings added after version 1 was written, and their value in a config.json without them:
+# such a file was written by a search that had no trust region
+WRITTEN_BEFORE = {"rwr_max_step": None}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +103,7 @@ class ExperimentConfig:
     n_best: int = 30
     rwr_backtrack: float = rwr.DEFAULT_BACKTRACK
     rwr_recovery: float = rwr.DEFAULT_RECOVERY
+    rwr_max_step: float | None = 4.0  # goal-step trust region, std of the kept goals; None: off
     demo: str = "octopus"  # a built-in motion or a recording file
     demo_sha256: str | None = None  # of the recording file; filled in when the config is made
     n_modules: int = resources.DEFAULT_MODULES
@@ -142,6 +151,8 @@ class ExperimentConfig:
                 f"rwr_backtrack={self.rwr_backtrack!r}, rwr_recovery={self.rwr_recovery!r}; "
                 "allowed: 0 < backtrack <= 1 <= recovery"
             )
+        if self.rwr_max_step is not None:
+            _check_positive("rwr_max_step", self.rwr_max_step)
         if self.timestep is not None:
             _check_positive("timestep", self.timestep)
 
@@ -213,7 +224,10 @@ class ExperimentConfig:
         unknown = sorted(set(blob) - names - {"format", "version"})
         if unknown:
             raise UserInputError(f"{source} has unknown settings {unknown}")
-        return cls(**{k: v for k, v in blob.items() if k in names})
+        settings = {k: v for k, v in blob.items() if k in names}
+        for name, then in WRITTEN_BEFORE.items():  # what a setting that a file lacks was then
+            settings.setdefault(name, then)
+        return cls(**settings)
 
     def write(self, out_dir: pathlib.Path) -> None:
         from stiffflop_sim.atomic import atomic_write_json

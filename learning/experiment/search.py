@@ -80,6 +80,7 @@ class RWR(Search):
             n_initial=config.n_initial,
             backtrack=config.rwr_backtrack,
             recovery=config.rwr_recovery,
+            max_step=config.rwr_max_step,
             seed=seed,
         )
         self._asked = 0
@@ -128,7 +129,12 @@ class ConditionedRWR(RWR):
             return float(reward_from_distances(pipeline.goal_distances(achieved, goal), delta))
 
         self.fallback_goal = goal.copy()
-        self.search = source.for_goal(goal, reward, sigma0_goal=sigma0_goal, seed=seed)
+        # no trust region: a refined search's kept goals lie within a fraction of a mm of its
+        # goal, so a few of their std would stop the step to a goal mm away; the goal-block
+        # ridge ``sigma0_goal`` bounds this extrapolation instead (docs/new_goals.md)
+        self.search = source.for_goal(
+            goal, reward, sigma0_goal=sigma0_goal, max_step=None, seed=seed
+        )
         self.n_prior = source.n_samples
         self._asked = 0
 
