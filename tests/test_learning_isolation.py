@@ -27,6 +27,7 @@ CORE_MODULES = (
     "learning.primitives",
     "learning.retarget",
     "learning.rwr",
+    "learning.rwr_regression",
     "learning.stiffness",
     "learning.surfaces",
 )
