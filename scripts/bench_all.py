@@ -11,10 +11,15 @@ other jobs, less disturbed by them.
   ``run_trajectory``, record included, against bare ``mj_step``);
 - ``rollouts``: physics rollouts of the experiment as a search's workers run them
   (``PhysicsEvaluator.with_records(False)``), policy decoding included: efficiency = bare
-  ``mj_step`` time of their steps / their wall time;
+  ``mj_step`` time of their steps / their wall time; ``efficiency_own_steps`` = the same with
+  the baseline of their own steps: each rollout's recorded steps replayed in C
+  (``bench.replay_c``, bitwise) cost ``own_steps_over_bare`` times the bare ones (a moving arm
+  costs more per step than the baseline's arm at rest: physics, not overhead);
 - ``search``: ``learning.experiment.runner.reproduce`` with one run, a small iteration count and
   one worker: efficiency = bare ``mj_step`` time of the search's steps / the search's wall time
   (and / the whole command's, demonstration, report and figures included);
+  ``efficiency_own_steps`` applies the rollouts' own-steps factor to it (the search's policies
+  are others, drawn from the same distribution);
 - ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included);
 - ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances, and
   means alone, against the ``gmr`` package's means if it is installed.
@@ -92,6 +97,33 @@ def _policies(demo, n: int, seed: int = 0) -> list[np.ndarray]:
     return [demo.policy + POLICY_SPREAD * rng.standard_normal(demo.policy.size) for _ in range(n)]
 
 
+def own_steps_factor(config: ExperimentConfig, model, demo, policies) -> dict:
+    """What the rollouts' own steps cost in C against the bare baseline's: each rollout run
+    again with its record, its recorded steps replayed by ``bench.replay_c`` (bitwise: the
+    record's qpos) right after bare ``mj_step`` over as many steps (the ratio of the two, median
+    over the rollouts, so that the machine's load cancels), its unrecorded settle counted at the
+    bare cost (at rest, as the baseline).  ``factor``: own-steps time / bare time per rollout."""
+    evaluator = make_evaluator(config, demo.goal).with_records(True)
+    evaluator.setup()
+    data = mujoco.MjData(model)
+    per_rollout = steps_per_rollout(config, model)
+    ratios, recorded, matches = [], [], []
+    for policy in policies:
+        record = evaluate_policy(policy, demo.decoder, evaluator).record
+        n = len(record.ctrl)
+        bare = bench.bare_c(model, data, n)
+        rate, match = bench.replay_c(model, record, data)
+        ratios.append(bare / rate)
+        recorded.append(n)
+        matches.append(match)
+    ratio, n = float(np.median(ratios)), float(np.mean(recorded))
+    return {
+        "factor": (per_rollout - n + ratio * n) / per_rollout,
+        "replay_over_bare_recorded_steps": ratio,
+        "replay_matches_record": all(matches),
+    }
+
+
 def rollout_efficiency(config: ExperimentConfig, model, n_rollouts: int) -> dict:
     demo = task.demonstration(config)
     evaluator = make_evaluator(config, demo.goal).with_records(False)
@@ -103,8 +135,17 @@ def rollout_efficiency(config: ExperimentConfig, model, n_rollouts: int) -> dict
         timed = _bracketed(
             model, n_steps, lambda: [evaluate_policy(p, demo.decoder, evaluator) for p in policies]
         )
+        own = own_steps_factor(config, model, demo, policies)
     timed.pop("result")
-    return {"rollouts": n_rollouts, "steps": n_steps, **timed}
+    return {
+        "rollouts": n_rollouts,
+        "steps": n_steps,
+        **timed,
+        "own_steps_over_bare": own["factor"],
+        "replay_over_bare_recorded_steps": own["replay_over_bare_recorded_steps"],
+        "efficiency_own_steps": timed["efficiency"] * own["factor"],
+        "replay_matches_record": own["replay_matches_record"],
+    }
 
 
 def search_efficiency(config: ExperimentConfig, model) -> dict:
@@ -222,6 +263,8 @@ def run_all(
     search_config = dataclasses.replace(config, runs=1, iterations=iterations, method="rwr")
     n_bare = int(round(seconds / model.opt.timestep))
     bare = [bare_seconds(model, n_bare) for _ in range(repeats)]
+    rollouts = rollout_efficiency(config, model, n_rollouts)
+    search = search_efficiency(search_config, model)
     return {
         "format": SCHEMA,
         "version": SCHEMA_VERSION,
@@ -233,8 +276,12 @@ def run_all(
             "samples_s": bare,
         },
         "controlled": bench.run_benchmark(model, seconds=seconds, repeats=repeats),
-        "rollouts": rollout_efficiency(config, model, n_rollouts),
-        "search": search_efficiency(search_config, model),
+        "rollouts": rollouts,
+        "search": {
+            **search,
+            # the rollouts' own-steps factor, measured on the rollouts above (other policies)
+            "efficiency_own_steps": search["efficiency"] * rollouts["own_steps_over_bare"],
+        },
         "kinematic": kinematic_rate(config, n_kinematic),
         "gmr": gmr_timing(),
     }
@@ -261,8 +308,11 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(path, json.dumps(report, indent=2) + "\n")
     print(
         f"controlled_total/bare {report['controlled']['ratio_controlled_total_to_bare_c']:.3f}, "
-        f"rollout efficiency {report['rollouts']['efficiency']:.3f}, "
-        f"search efficiency {report['search']['efficiency']:.3f}, "
+        f"(own steps {report['controlled']['ratio_controlled_total_to_replay_c']:.3f}), "
+        f"rollout efficiency {report['rollouts']['efficiency']:.3f} "
+        f"(own steps {report['rollouts']['efficiency_own_steps']:.3f}), "
+        f"search efficiency {report['search']['efficiency']:.3f} "
+        f"(own steps {report['search']['efficiency_own_steps']:.3f}), "
         f"kinematic {report['kinematic']['rollouts_per_second']:.0f}/s"
     )
     return 0

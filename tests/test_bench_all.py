@@ -38,11 +38,17 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, 
         report["bare_mj_step"]["steps"] == steps and report["bare_mj_step"]["steps_per_second"] > 0
     )
     assert 0 < report["controlled"]["ratio_controlled_total_to_bare_c"]
+    assert 0 < report["controlled"]["ratio_controlled_total_to_replay_c"]
+    assert report["controlled"]["replay_matches_record"] is True  # the baseline: its own steps
     per_rollout = bench_all.steps_per_rollout(tiny, bench_all.model_module.load_model())
     assert per_rollout == round((0.3 + 2.0 + 0.01) / DEFAULT.sim.timestep)  # settle, motion, tail
     rollouts = report["rollouts"]
     assert rollouts["rollouts"] == 1 and rollouts["steps"] == per_rollout
     assert 0 < rollouts["efficiency"] and rollouts["wall_time_s"] > 0
+    assert rollouts["replay_matches_record"] is True and rollouts["own_steps_over_bare"] > 0
+    assert np.isclose(
+        rollouts["efficiency_own_steps"], rollouts["efficiency"] * rollouts["own_steps_over_bare"]
+    )
     search = report["search"]
     # a budget of 2 + 1 rollouts; one of them may be the demonstration's (the imitation's run)
     assert 2 <= search["rollouts"] <= 3 and search["steps"] == search["rollouts"] * per_rollout
