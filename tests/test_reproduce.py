@@ -89,6 +89,20 @@ def test_the_trust_region_reaches_the_search_and_an_older_config_reads_without_i
     assert ExperimentConfig.from_json(blob) == off
 
 
+def test_a_folder_written_before_the_trust_region_resumes_as_it_ran(tmp_path):
+    plain = KINEMATIC.replace(runs=1, method="rwr", rwr_max_step=None)
+    run(tmp_path / "old", plain.replace(iterations=2))
+    path = tmp_path / "old" / "config.json"
+    blob = json.loads(path.read_text())
+    del blob["rwr_max_step"]  # as the version before the setting wrote it
+    path.write_text(json.dumps(blob))
+    # the command line's config: the new default, which the folder did not run with
+    resumed = run(tmp_path / "old", plain.replace(rwr_max_step=4.0, iterations=4), resume=True)
+    assert numbers(resumed) == numbers(run(tmp_path / "new", plain.replace(iterations=4)))
+    with pytest.raises(UserInputError, match="rwr_max_step=3.0 differs"):  # a choice: refused
+        run(tmp_path / "old", plain.replace(rwr_max_step=3.0, iterations=4), resume=True)
+
+
 def test_a_checkpoint_of_another_version_is_refused(tmp_path):
     config = KINEMATIC.replace(runs=1, iterations=0, method="rwr")
     run(tmp_path, config)

@@ -234,6 +234,19 @@ class ExperimentConfig:
 
         atomic_write_json(pathlib.Path(out_dir) / CONFIG_FILE, self.to_json())
 
+    def settled_for(self, stored: ExperimentConfig) -> ExperimentConfig:
+        """This config, with each setting newer than version 1 (``WRITTEN_BEFORE``) taken from
+        ``stored`` where this one keeps the default and ``stored`` has the value such a file
+        meant: a folder written before the setting existed (the command line cannot set it)
+        resumes as it ran."""
+        defaults = {field.name: field.default for field in dataclasses.fields(self)}
+        changes = {
+            name: then
+            for name, then in WRITTEN_BEFORE.items()
+            if getattr(stored, name) == then and getattr(self, name) == defaults[name]
+        }
+        return self.replace(**changes) if changes else self
+
     def check_resume(self, stored: ExperimentConfig) -> None:
         """Refuse to continue checkpoints written under other settings (one line per cause)."""
         for field in dataclasses.fields(self):

@@ -216,6 +216,7 @@ def reproduce(
     _prepare_out_dir(out_dir, resume, force)
     stored = read_config(out_dir)
     if stored is not None:
+        config = config.settled_for(stored)
         config.check_resume(stored)
 
     wall = time.perf_counter()
