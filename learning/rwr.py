@@ -38,7 +38,11 @@ by up to 40 mm, and those samples then steer the kept set; the experiment sets
 Before ``n_initial`` samples have been told (the paper: 20 random policies), ``ask`` draws from
 N(initial_policy, initial covariance) instead.  Hard limits: ``feasible`` (policy -> bool) makes
 ``ask`` redraw up to ``max_resample`` times, then ``constraint`` (policy -> projected policy) is
-applied, so every policy returned satisfies both.
+applied.  The projection's answer is returned as it is: a point projected onto the boundary of
+a feasible set lies on it only to round-off (``p / max(1, |p|)`` has norm 1 + 1 ulp on some
+CPUs), so checking it again with a strict ``feasible`` would fail on one machine and pass on
+another.  Without a ``constraint``, a draw that is still infeasible after the redraws is an
+error.
 
 New goals (``RWRSearch.for_goal``).  The same samples serve another desired goal g': the
 achieved goals are facts about the policies, only the rewards depend on g*.  ``for_goal``
@@ -336,10 +340,10 @@ class RWRSearch:
                 raise ValueError(
                     f"constraint returned shape {policy.shape}; need ({self.policy_dim},)"
                 )
-        if self.feasible is not None and not self.feasible(policy):
+        elif self.feasible is not None and not self.feasible(policy):
             raise RuntimeError(
-                f"no feasible policy in {self.max_resample + 1} draws and no constraint projection "
-                "made it feasible; give a constraint (projection) or raise max_resample"
+                f"no feasible policy in {self.max_resample + 1} draws; give a constraint "
+                "(projection) or raise max_resample"
             )
         return policy
 

@@ -109,10 +109,26 @@ def test_feasibility_resampling_then_projection():
     inside = lambda p: bool(np.linalg.norm(p) <= 1.0)  # noqa: E731
     project = lambda p: p / max(1.0, np.linalg.norm(p))  # noqa: E731
     search = new_search(np.zeros(GOAL_DIM), 0, feasible=inside, constraint=project)
-    assert all(inside(search.ask()) for _ in range(50))
+    # on the boundary to round-off: |p| may be 1 + 1 ulp, depending on the CPU's last bits
+    norms = [np.linalg.norm(search.ask()) for _ in range(50)]
+    assert max(norms) <= 1.0 + 4 * np.finfo(float).eps
+    assert min(norms) < 1.0  # some draws were inside already and kept as drawn
     strict = new_search(np.zeros(GOAL_DIM), 0, feasible=lambda p: False, max_resample=3)
     with pytest.raises(RuntimeError, match="no feasible policy in 4 draws"):
         strict.ask()
+
+
+def test_a_projection_one_ulp_outside_a_strict_check_is_returned_as_projected():
+    # the round-off a projection onto a boundary has on some CPU, made deterministic here: the
+    # projected point is 1 ulp outside the strict unit ball; ask must not call that infeasible
+    outside_by_an_ulp = lambda p: np.nextafter(p / np.linalg.norm(p), 2 * p)  # noqa: E731
+    inside = lambda p: bool(np.linalg.norm(p) <= 1.0)  # noqa: E731
+    search = new_search(
+        np.zeros(GOAL_DIM), 0, feasible=lambda p: False, constraint=outside_by_an_ulp
+    )
+    assert not inside(outside_by_an_ulp(np.ones(POLICY_DIM)))
+    policy = search.ask()
+    np.testing.assert_allclose(np.linalg.norm(policy), 1.0, rtol=1e-15)
 
 
 def test_regression_targets_the_desired_goal_on_linear_data():
