@@ -1,8 +1,8 @@
 """The ``stiffflop`` commands: what each does once its options are parsed (``cli``).
 
 Every command writes into the folder ``--out`` names (created if missing) and refuses to
-overwrite its own files there without ``--force`` (``out_folder``); every option is checked
-before any work starts.
+overwrite its own files there without ``--force``; every option, and where each file will be
+written (``output.out_folder``), is checked before any work starts.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import pathlib
 import sys
 
 from .errors import SimulationUnstableError, UserInputError
+from .output import out_folder
 
 EXIT_UNSTABLE = 3
 # The largest tip shift (mm) that moving infeasible targets may cause before `simulate` calls it
@@ -19,21 +20,6 @@ EXIT_UNSTABLE = 3
 # imitation) to a few mm (a target at the edge of the workspace); a target given in mm or
 # degrees moves it by centimetres to metres.
 DEFAULT_MAX_TIP_SHIFT_MM = 5.0
-
-
-def out_folder(path, files, force: bool) -> pathlib.Path:
-    """The output folder ``path``, checked: not a file, and not holding any of ``files``
-    unless ``force``."""
-    folder = pathlib.Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise UserInputError(f"--out {folder} is a file; --out names a folder")
-    present = [name for name in files if (folder / name).exists()]
-    if present and not force:
-        raise UserInputError(
-            f"--out {folder} already holds {', '.join(present)}; choose another folder or pass "
-            "--force to overwrite"
-        )
-    return folder  # created when the first file is written: a refused run leaves nothing
 
 
 def _check_video(model, args) -> None:
@@ -52,13 +38,28 @@ def _load(path, scene: str = "default"):
     return model_mod.load_model(path), path
 
 
+# the built-in trajectories that need a scene other than the arm alone: press pushes into tissue
+DEMO_SCENES = {"press": "tissue"}
+
+
 def _cmd_simulate(args) -> int:
     from . import simulate
-
-    model, model_path = _load(args.model, args.scene)
     from .robot import ArmLayout
 
+    needed = DEMO_SCENES.get(args.demo)
+    scene = args.scene or needed or "default"
+    if needed and scene != needed:
+        raise UserInputError(
+            f"--demo {args.demo} presses into the {needed} scene; --scene {scene} has none "
+            f"(leave --scene out, or pass --scene {needed})"
+        )
+    model, model_path = _load(args.model, scene)
     layout = ArmLayout(model)
+    if needed == "tissue" and layout.contact_sensor is None:
+        raise UserInputError(
+            f"--demo {args.demo} presses into tissue; --model {args.model} has no tissue "
+            "(use --scene tissue, or a tissue scene file)"
+        )
     if args.demo:
         t, cc = simulate.demo_trajectory(
             args.demo, n_modules=layout.n_modules, rest_length=float(layout.rest_length[0])
@@ -112,12 +113,13 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
-def _render(run_dir, out, args, *, trail: bool) -> int:
+def _render(run_dir, out, args, *, trail: bool, model=None) -> int:
     from . import render
 
     info = render.render_run(
         run_dir,
         out,
+        model_path=model,
         fps=args.fps,
         width=args.width,
         height=args.height,
@@ -135,10 +137,11 @@ def _cmd_render(args) -> int:
     from .render import load_run, run_model_path
 
     _, summary = load_run(pathlib.Path(args.run_dir))
-    model = model_mod.load_model(run_model_path(pathlib.Path(args.run_dir), summary, None))
+    path = run_model_path(pathlib.Path(args.run_dir), summary, args.model)
+    model = model_mod.load_model(path)
     _check_video(model, args)
     out = out_folder(args.out or args.run_dir, ["video.mp4"], args.force)
-    return _render(args.run_dir, out / "video.mp4", args, trail=not args.no_trail)
+    return _render(args.run_dir, out / "video.mp4", args, trail=not args.no_trail, model=path)
 
 
 def _write_json(path, blob) -> None:
@@ -256,31 +259,6 @@ def _cmd_calibrate(args) -> int:
     return 0
 
 
-def arm_params(n_modules: int):
-    """The ``RobotParams`` of the K-module arm in ``models/stiffflop_k{K}`` (K = 2: DEFAULT).
-
-    Every module is the default module; what depends on the arm's length scales with K: the
-    tissue surface stays at 1.2 L0 per module below the mount (``TissueParams.surface_depth``'s
-    rule).  The mount stays where it is, so an arm whose straight, fully elongated length
-    reaches the floor is refused.
-    """
-    from .params import DEFAULT
-    from .resources import _check_modules
-
-    k = _check_modules(n_modules)
-    if k == DEFAULT.n_modules:
-        return DEFAULT
-    length = k * DEFAULT.module.max_length
-    if length >= DEFAULT.sim.mount_height:
-        raise UserInputError(
-            f"--modules {k}: the fully elongated arm ({length:.2f} m) would reach the floor "
-            f"{DEFAULT.sim.mount_height:.2f} m below the mount; allowed: --modules <= "
-            f"{int(DEFAULT.sim.mount_height / DEFAULT.module.max_length - 1e-9)}"
-        )
-    depth = DEFAULT.tissue.surface_depth * k / DEFAULT.n_modules
-    return DEFAULT.replace(n_modules=k, tissue__surface_depth=depth)
-
-
 def _calibration_current(folder: pathlib.Path, model) -> bool:
     from . import calibration
     from .robot import model_fingerprint
@@ -297,7 +275,7 @@ def _cmd_model(args) -> int:
     from . import model as model_mod
 
     n_modules = getattr(args, "modules", resources.DEFAULT_MODULES)
-    params = arm_params(n_modules)
+    params = model_mod.arm_params(n_modules)
     folder = resources.model_dir(n_modules)
     if args.describe:
         from .params import describe

@@ -43,6 +43,7 @@ import numpy as np
 from learning.rwr import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.output import check_writable, out_file
 from stiffflop_sim.params import DEFAULT
 
 from . import task
@@ -235,10 +236,7 @@ def _prepare(out_dir: pathlib.Path, resume: bool, force: bool) -> None:
             f"--out {out_dir} is not empty; choose a new folder, pass --resume to keep its "
             "finished goals, or --force to start afresh"
         )
-    try:
-        (out_dir / GOALS_DIR).mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserInputError(f"--out {out_dir} is not writable ({error})") from error
+    check_writable(out_dir)
 
 
 def measure_new_goals(
@@ -409,6 +407,17 @@ def add_arguments(parser):
 def main(args) -> int:
     """Run from parsed arguments; UserInputError for bad options (one line, exit 2)."""
     if args.write_goals is not None:
+        given = [
+            option
+            for option, value in (("--goals", args.goals), ("--out", args.out))
+            if value is not None
+        ]
+        if given:
+            raise UserInputError(
+                f"--write-goals FILE only writes the goal file and stops; it does not take "
+                f"{' or '.join(given)} (run again with --goals FILE --out DIR to measure them)"
+            )
+        out_file(args.write_goals, force=True, option="--write-goals")
         config = read_config(args.source)
         if config is None:
             raise UserInputError(f"{args.source} holds no config.json: not a reproduce folder")

@@ -155,8 +155,8 @@ def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool
     """Play the three primitives and write the outputs into ``out``; returns the report."""
     from stiffflop_sim import render
     from stiffflop_sim.atomic import atomic_write_json
-    from stiffflop_sim.commands import out_folder
     from stiffflop_sim.framing import check_camera
+    from stiffflop_sim.output import out_folder
 
     from . import primitive_figures
 
