@@ -8,5 +8,11 @@ is set here, before any module of the package imports them. A user who set ``MUJ
 """
 
 import os
+from importlib.metadata import PackageNotFoundError, version
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+try:
+    __version__ = version("stiffflop-sim")
+except PackageNotFoundError:  # a checkout on sys.path, not installed
+    __version__ = "0+unknown"

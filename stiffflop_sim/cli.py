@@ -14,8 +14,11 @@ import argparse
 import importlib
 import sys
 
+from . import __version__
+from .choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
 from .commands import DEFAULT_MAX_TIP_SHIFT_MM, EXIT_UNSTABLE, HANDLERS
 from .errors import SimulationUnstableError, UserInputError
+from .scenes import SCENES
 
 __all__ = ["main"]
 
@@ -32,16 +35,32 @@ def _positive(kind):
     return parse
 
 
+# the video options and their defaults; in ``simulate`` they apply with --video only
+VIDEO_DEFAULTS = {
+    "fps": 30.0,
+    "width": 640,
+    "height": 480,
+    "camera": "perspective",
+    "no_overlay": False,
+}
+
+
 def _add_video_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--fps", type=_positive(float), default=30.0, help="video frame rate (1/s)")
-    parser.add_argument("--width", type=_positive(int), default=640, help="video width (px, even)")
+    video = VIDEO_DEFAULTS
     parser.add_argument(
-        "--height", type=_positive(int), default=480, help="video height (px, even)"
+        "--fps", type=_positive(float), default=video["fps"], help="video frame rate (1/s)"
+    )
+    parser.add_argument(
+        "--width", type=_positive(int), default=video["width"], help="video width (px, even)"
+    )
+    parser.add_argument(
+        "--height", type=_positive(int), default=video["height"], help="video height (px, even)"
     )
     parser.add_argument(
         "--camera",
-        default="perspective",
-        help="camera of the scene (front, side, perspective, below) or free (an overview)",
+        default=video["camera"],
+        help="camera of the scene (front, side, perspective, below) or free (an overview) "
+        "(default: %(default)s)",
     )
     parser.add_argument(
         "--no-overlay", action="store_true", help="no time, labels or tip ring on the frames"
@@ -62,11 +81,19 @@ def _subparser(sub, name: str, help_text: str) -> argparse.ArgumentParser:
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
-    """--help shows every option's default (but not the noise of 'default: None')."""
+    """--help shows every option's default once: not for flags (a ``store_true`` or
+    ``store_false`` option's default is only the absence of the flag), not 'default: None',
+    and not where the help text already says its default."""
 
     def _get_help_string(self, action):
-        if action.default in (None, False) or "%(default)" in (action.help or ""):
-            return action.help
+        text = action.help or ""
+        if (
+            action.default is None
+            or isinstance(action.default, bool)
+            or action.nargs == 0
+            or "default" in text
+        ):
+            return text
         return super()._get_help_string(action)
 
 
@@ -76,6 +103,7 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
         prog="stiffflop",
         description="STIFF-FLOP soft robot in MuJoCo: simulation, video, benchmarks, learning.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     sim = _subparser(sub, "simulate", "run a CC trajectory (t, cc) on the physics")
@@ -83,8 +111,8 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     src.add_argument("trajectory", nargs="?", help="TRAJ.npz with t (T,) s and cc (T, K, 3)")
     src.add_argument(
         "--demo",
-        choices=("static", "circle", "sweep", "press"),
-        help="built-in trajectory (press: into the tissue of --scene tissue)",
+        choices=DEMOS,
+        help="built-in trajectory (press: into the tissue; it runs in the tissue scene)",
     )
     _add_out(sim, "run.npz, summary.json, video.mp4 with --video")
     sim.add_argument(
@@ -101,7 +129,7 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--initial",
-        choices=("home", "static"),
+        choices=INITIAL_STATES,
         default=None,
         help="where the arm starts: home (straight, at rest) or static (at rest at the first"
         " target, solved statically) (default: the file's 'initial', else home)",
@@ -120,24 +148,33 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--feasibility",
-        choices=("tip", "module"),
+        choices=FEASIBILITY_MODES,
         default=None,
         help="how an infeasible target is moved: 'tip' keeps the tip nearest the requested one"
         " (all modules jointly), 'module' moves each offending module alone (default: the"
         " file's 'feasibility', else tip)",
     )
-    sim.add_argument(
+    scene = sim.add_mutually_exclusive_group()
+    scene.add_argument(
         "--scene",
-        default="default",
-        help="shipped scene: default (the arm alone) or tissue (trocar and soft tissue)",
+        choices=tuple(SCENES),
+        default=None,
+        help="shipped scene: default (the arm alone) or tissue (trocar and soft tissue) "
+        "(default: tissue for --demo press, else default)",
     )
-    sim.add_argument("--model", default=None, help="a scene file instead of --scene")
+    scene.add_argument("--model", default=None, help="a scene file instead of --scene")
     sim.add_argument("--video", action="store_true", help="also render video.mp4 into --out")
     _add_video_options(sim)
 
     ren = _subparser(sub, "render", "render a run folder to video.mp4 through EGL")
     ren.add_argument("run_dir", help="a run folder (run.npz, summary.json) of 'simulate'")
     _add_out(ren, "video.mp4; default: the run folder", required=False)
+    ren.add_argument(
+        "--model",
+        default=None,
+        help="the scene file of the run (default: the one its summary.json names, or the "
+        "shipped scene with the same bytes)",
+    )
     ren.add_argument("--no-trail", action="store_true", help="do not draw the tip trail")
     _add_video_options(ren)
 
@@ -180,8 +217,11 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
         default=2,
         help="number of modules K: 2 is models/stiffflop, any other K models/stiffflop_kK",
     )
-    mdl.add_argument("--check", action="store_true", help="only check that the files are current")
-    mdl.add_argument(
+    what = mdl.add_mutually_exclusive_group()
+    what.add_argument(
+        "--check", action="store_true", help="only check that the files are current"
+    )
+    what.add_argument(
         "--describe",
         action="store_true",
         help="print the model's physical parameters as JSON, each with its unit and source",
@@ -220,6 +260,23 @@ def _command_of(argv: list[str]) -> str | None:
     return next((arg for arg in argv if not arg.startswith("-")), None)
 
 
+def _check_unused_options(args: argparse.Namespace) -> None:
+    """Refuse options that would be silently ignored: ``simulate``'s video options without
+    ``--video``.  (Options that exclude each other are argparse's mutually exclusive groups.)"""
+    if args.command == "simulate" and not args.video:
+        given = [
+            "--" + name.replace("_", "-")
+            for name, default in VIDEO_DEFAULTS.items()
+            if getattr(args, name) != default
+        ]
+        if given:
+            raise UserInputError(
+                f"{', '.join(given)} set{'s' if len(given) == 1 else ''} the video, which "
+                "simulate writes only with --video: add --video or leave "
+                f"{'it' if len(given) == 1 else 'them'} out"
+            )
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = _build_parser(_command_of(argv))
@@ -229,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         handler = HANDLERS[args.command]
     try:
+        _check_unused_options(args)
         return int(handler(args) or 0)
     except UserInputError as exc:
         print(f"stiffflop: error: {exc}", file=sys.stderr)

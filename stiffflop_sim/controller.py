@@ -46,8 +46,9 @@ import numpy as np
 
 from . import kinematics, reference
 from .calibration import ChamberMap, load_or_identify
+from .choices import FEASIBILITY_MODES
 from .errors import InfeasibleTargetError, UserInputError
-from .feasibility import FEASIBILITY_MODES, Limits, Projector
+from .feasibility import Limits, Projector
 from .feedback import FeedbackLoop
 from .gains import KI_TIP_BY_MODULES, ControllerGains
 from .jamming import JamLock
@@ -57,7 +58,6 @@ from .robot import ArmLayout
 from .statics import Statics
 
 __all__ = [
-    "FEASIBILITY_MODES",
     "KI_TIP_BY_MODULES",
     "ControllerGains",
     "Reference",

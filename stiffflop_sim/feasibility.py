@@ -32,9 +32,8 @@ from .errors import InfeasibleTargetError
 from .feasibility_box import box_lstsq, box_lstsq_batch
 from .feasibility_solve import keep_tip, project_modules
 
-__all__ = ["FEASIBILITY_MODES", "Limits", "Projector", "box_lstsq", "box_lstsq_batch"]
+__all__ = ["Limits", "Projector", "box_lstsq", "box_lstsq_batch"]
 
-FEASIBILITY_MODES = ("tip", "module")
 # the previous sample's answer starts the next solve only within this module-metric distance of
 # its target: a trajectory sampled finely moves a few mm per sample; after a jump, a far warm
 # start lands in worse local optima than the clipped target does

@@ -41,13 +41,19 @@ import numpy as np
 from .actuators import add_jamming, add_tip_load
 from .errors import UserInputError
 from .params import DEFAULT, RobotParams
-from .resources import MODEL_DIR, ROBOT_XML, SCENE_XML  # re-exported: model.SCENE_XML
+from .resources import (  # SCENE_XML: model.SCENE_XML
+    MODEL_DIR,
+    ROBOT_XML,
+    SCENE_XML,
+    check_module_count,
+)
 from .scenes import SCENES, scene_text, scene_xml, tissue_xml
 
 __all__ = [
     "MODEL_DIR",
     "ROBOT_XML",
     "SCENE_XML",
+    "arm_params",
     "build_robot_spec",
     "robot_xml",
     "scene_xml",
@@ -295,6 +301,21 @@ def scene_path(scene: str = "default") -> pathlib.Path:
     if scene not in SCENES:
         raise UserInputError(f"unknown scene {scene!r}; allowed: {', '.join(map(repr, SCENES))}")
     return MODEL_DIR / SCENES[scene]
+
+
+def arm_params(n_modules: int):
+    """The ``RobotParams`` of the K-module arm in ``models/stiffflop_k{K}`` (K = 2: DEFAULT).
+
+    Every module is the default module; what depends on the arm's length scales with K: the
+    tissue surface stays at 1.2 L0 per module below the mount (``TissueParams.surface_depth``'s
+    rule).  The mount stays where it is, so an arm whose straight, fully elongated length
+    reaches the floor is refused.
+    """
+    k = check_module_count(n_modules)
+    if k == DEFAULT.n_modules:
+        return DEFAULT
+    depth = DEFAULT.tissue.surface_depth * k / DEFAULT.n_modules
+    return DEFAULT.replace(n_modules=k, tissue__surface_depth=depth)
 
 
 def model_files(params: RobotParams = DEFAULT) -> dict[str, str]:

@@ -21,6 +21,7 @@ import importlib.resources
 import pathlib
 
 from .errors import UserInputError
+from .params import DEFAULT, RobotParams
 
 __all__ = [
     "CALIBRATION_JSON",
@@ -29,6 +30,8 @@ __all__ = [
     "ROBOT_XML",
     "SCENE_XML",
     "calibration_json",
+    "check_module_count",
+    "max_module_count",
     "model_dir",
     "model_folder_name",
     "scene_xml",
@@ -64,6 +67,25 @@ def _check_modules(n_modules) -> int:
     return n_modules
 
 
+def max_module_count(params: RobotParams = DEFAULT) -> int:
+    """The most modules an arm of ``params``' modules may have: straight and fully elongated,
+    it must stay above the floor ``sim.mount_height`` below the mount."""
+    return int(params.sim.mount_height / params.module.max_length - 1e-9)
+
+
+def check_module_count(n_modules) -> int:
+    """``n_modules`` as an int, or a ``UserInputError`` naming the allowed range."""
+    k = _check_modules(n_modules)
+    limit = max_module_count()
+    if k > limit:
+        raise UserInputError(
+            f"--modules {k}: the fully elongated arm ({k * DEFAULT.module.max_length:.2f} m) "
+            f"would reach the floor {DEFAULT.sim.mount_height:.2f} m below the mount; allowed: "
+            f"--modules 1 to {limit}"
+        )
+    return k
+
+
 def model_folder_name(n_modules: int = DEFAULT_MODULES) -> str:
     """``stiffflop`` for the two-module arm, ``stiffflop_k{K}`` for K modules."""
     k = _check_modules(n_modules)
@@ -79,6 +101,7 @@ def scene_xml(n_modules: int = DEFAULT_MODULES) -> pathlib.Path:
     """``scene.xml`` of the K-module arm; a UserInputError names the command that makes it."""
     path = model_dir(n_modules) / "scene.xml"
     if not path.is_file():
+        check_module_count(n_modules)  # a K that no model can have: say so, not 'generate it'
         shipped = ", ".join(map(str, shipped_module_counts()))
         raise UserInputError(
             f"n_modules={n_modules}: no model folder {path.parent} (shipped: {shipped} "

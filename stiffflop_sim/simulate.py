@@ -9,6 +9,7 @@ re-exported here, so that ``simulate`` is the one module a user of runs needs.
 
 from __future__ import annotations
 
+import os
 import pathlib
 import time
 
@@ -116,6 +117,7 @@ def run_trajectory(
             f"duration={duration} s leaves nothing to simulate; a trajectory with one sample "
             "needs a duration (--duration), how long to hold it"
         )
+    _check_memory(model, ctl, n_steps, duration, record)
     check_units(cc, layout.rest_length)
     if tip_force is not None:
         tip_force = validate_tip_force(tip_force, t.size)
@@ -188,7 +190,8 @@ def run_trajectory(
         "timestep_s": float(model.opt.timestep),
         "control_period_s": float(ctl.control_period),
         "duration_s": duration,
-        "model_file": str(model_file) if model_file else None,
+        # absolute, so that the record finds its model from any folder (``render``)
+        "model_file": str(pathlib.Path(model_file).resolve()) if model_file else None,
         "model_sha256": file_sha256(model_file) if model_file else None,
         "robot_file_sha256": (
             file_sha256(pathlib.Path(model_file).with_name("stiffflop.xml"))
@@ -225,6 +228,47 @@ def run_trajectory(
         record.summary["unstable_at_step"] = int(failed_at)
         raise SimulationUnstableError(_unstable_message(failed_at, model), record, failed_at)
     return record
+
+
+# What a run keeps, in float64 values.  A record, per step: its time, ctrl, qpos, contact
+# force, tip and tip target, measured and target cc, stiffness and load (``RunRecord``: 2.0 kB
+# a step with 2 modules, measured), and the loop's own qpos, contact and ctrl held, from which
+# the record is derived (so about twice the record while it is made).  A trace, per control
+# instant: its time and the tip (``ControlTrace``).
+def _run_bytes(model: mujoco.MjModel, ctl: CCController, n_steps: int, record: bool) -> float:
+    if record:
+        k = ctl.layout.n_modules
+        per_step = 1 + 2 * model.nu + 2 * model.nq + 2 * 3 + 2 * 3 + 2 * 3 * k + k + 3
+        return 8.0 * n_steps * per_step
+    return 8.0 * -(-n_steps // ctl.steps_per_control) * (1 + 3)
+
+
+def available_memory() -> float:
+    """Bytes of memory available to a new allocation (Linux: MemAvailable; else physical)."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return 1024.0 * float(line.split()[1])
+    except OSError:
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def _check_memory(model, ctl, n_steps: int, duration: float, record: bool) -> None:
+    """Refuse a run whose arrays would take more than half the memory available now, before
+    anything is allocated (``--duration 1e9`` asked for 1.46 TiB and died in numpy)."""
+    needed, free = _run_bytes(model, ctl, n_steps, record), available_memory()
+    if needed > 0.5 * free:
+        raise UserInputError(
+            f"duration={duration:g} s is {n_steps:,} steps of {1e3 * model.opt.timestep:g} ms; "
+            f"its {'record' if record else 'trace'} would take {_gib(needed)}, more than half "
+            f"the {_gib(free)} of memory available; simulate shorter pieces"
+        )
+
+
+def _gib(n_bytes: float) -> str:
+    return f"{n_bytes / 2**30:.3g} GiB" if n_bytes < 2**40 else f"{n_bytes / 2**40:.3g} TiB"
 
 
 def _unstable_message(failed_at: int, model) -> str:

@@ -17,7 +17,7 @@ from learning.experiment.config import ROBOT_LENGTH_PER_MODULE, ExperimentConfig
 from learning.experiment.runner import reproduce
 from stiffflop_sim import calibration, cli, resources
 from stiffflop_sim import model as model_lib
-from stiffflop_sim.commands import arm_params
+from stiffflop_sim.model import arm_params
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.robot import ArmLayout, model_fingerprint
 
