@@ -159,7 +159,7 @@ class PhysicsEvaluator(_Evaluator):
         from stiffflop_sim.controller import CCController
 
         path = self.config.model_path or model_module.SCENE_XML
-        self._model = model_module.load_model(path)
+        self._model, self._model_path = model_module.load_model(path), path
         if self.config.timestep is not None:
             self._model.opt.timestep = self.config.timestep
         self._controller = CCController(self._model, feasibility=self.config.feasibility)
@@ -179,6 +179,7 @@ class PhysicsEvaluator(_Evaluator):
             controller=self._controller,
             settle=config.settle,
             initial=config.initial,
+            model_file=self._model_path if record else None,  # a record names its model
             record=record,
         )
 
