@@ -78,8 +78,10 @@ def test_summary_of_several_runs_gives_spread_median_and_count(three_runs):
 
 def test_summary_of_a_run_with_no_new_rollouts_gives_no_rate(one_run):
     _, report = one_run
-    text = summary_text({**report, "rollouts": 0, "rollouts_per_second": None})
-    assert text.splitlines()[-1] == f"0 rollouts in {report['wall_time_s']:.1f} s"
+    text = summary_text({**report, "simulated_rollouts": 0, "rollouts_per_second": None})
+    assert text.splitlines()[-1] == (
+        f"{report['rollouts']} rollouts on record, 0 simulated in {report['wall_time_s']:.1f} s"
+    )
 
 
 # --- convergence band ----------------------------------------------------------------------

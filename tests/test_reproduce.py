@@ -18,7 +18,7 @@ from learning.experiment.evaluators import (
     failed,
 )
 from learning.experiment.history import checkpoint_path
-from learning.experiment.report import numbers
+from learning.experiment.report import numbers, summary_text
 from learning.experiment.runner import reproduce
 from learning.experiment.search import make_search
 from stiffflop_sim import simulate
@@ -109,8 +109,8 @@ def test_a_checkpoint_of_another_version_is_refused(tmp_path):
     path = checkpoint_path(tmp_path, "rwr", 0)
     blob = json.loads(path.read_text())
     path.write_text(json.dumps({**blob, "version": 99}))
-    with pytest.raises(UserInputError, match="format version 99"):
-        run(tmp_path, config, resume=True)
+    with pytest.raises(UserInputError, match="format version 99"):  # continuing reads it
+        run(tmp_path, config.replace(iterations=1), resume=True)
 
 
 def test_a_tampered_cma_checkpoint_is_refused(tmp_path):
@@ -121,7 +121,7 @@ def test_a_tampered_cma_checkpoint_is_refused(tmp_path):
     blob["history"]["policies"][3][0] += 1e-3  # not what replaying the strategy proposes
     path.write_text(json.dumps(blob))
     with pytest.raises(UserInputError, match="does not propose the policies on record"):
-        run(tmp_path, config, resume=True)
+        run(tmp_path, config.replace(iterations=3), resume=True)  # continuing reads it
 
 
 def test_both_methods_write_the_sample_efficiency_figure(tmp_path):
@@ -295,11 +295,32 @@ def test_cli_reports_user_errors_on_one_line(tmp_path, capsys):
 def test_report_totals_count_every_invocation(tmp_path):
     config = KINEMATIC.replace(runs=1, iterations=2, method="rwr")
     first = run(tmp_path, config)
-    assert first["rollouts"] == 21  # the imitation stands for rollout 0
-    again = run(tmp_path, config, resume=True)  # a finished folder: nothing new to simulate
-    assert again["rollouts"] == 21 and again["wall_time_s"] >= first["wall_time_s"]
+    # 22 rollouts on record, as the progress bar and the timing count them; the imitation
+    # stands for rollout 0, simulated once before the search
+    assert first["rollouts"] == 22 and first["simulated_rollouts"] == 22
+    assert first["timing"]["rwr"]["rollouts"] == 22
     longer = run(tmp_path, config.replace(iterations=5), resume=True)
-    assert longer["rollouts"] == 24
+    # 3 more, and the imitation simulated again by the second invocation
+    assert longer["rollouts"] == 25 and longer["simulated_rollouts"] == 26
+    assert longer["wall_time_s"] > first["wall_time_s"]
+
+
+def test_rollouts_on_record_and_simulated_with_several_runs(tmp_path):
+    report = run(tmp_path, KINEMATIC.replace(runs=3, iterations=1, method="rwr"))
+    assert report["rollouts"] == 3 * 21  # what the bar counts
+    assert report["simulated_rollouts"] == 3 * 20 + 1  # the imitation once for all runs
+    line = summary_text(report).splitlines()[-1]
+    assert line.startswith("63 rollouts on record (21 per run), 61 simulated in ")
+
+
+def test_resuming_a_finished_folder_runs_and_rewrites_nothing(tmp_path):
+    config = KINEMATIC.replace(runs=1, iterations=1, method="rwr")
+    first = run(tmp_path, config)
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    again = run(tmp_path, config, resume=True)
+    after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    assert after == before  # not one file written again, timing.json included
+    assert again["finished_before"] and again["wall_time_s"] == first["wall_time_s"]
 
 
 def test_force_starts_a_folder_afresh(tmp_path):
@@ -308,4 +329,4 @@ def test_force_starts_a_folder_afresh(tmp_path):
     with pytest.raises(UserInputError, match="--force to start afresh"):
         run(tmp_path, config.replace(seed=3))
     report = run(tmp_path, config.replace(seed=3), force=True)
-    assert report["seed"] == 3 and report["rollouts"] == 20
+    assert report["seed"] == 3 and report["rollouts"] == 21

@@ -5,8 +5,19 @@ from __future__ import annotations
 import argparse
 import pathlib
 import sys
+from argparse import SUPPRESS
 
-from .config import EVALUATORS, FEASIBILITY_MODES, METHODS, ExperimentConfig, VideoSettings
+from stiffflop_sim.errors import UserInputError
+
+from .config import (
+    CONFIG_FILE,
+    EVALUATORS,
+    FEASIBILITY_MODES,
+    METHODS,
+    ExperimentConfig,
+    VideoSettings,
+    read_config,
+)
 from .runner import BACKENDS, RAY_TASKS
 
 __all__ = ["add_arguments", "main"]
@@ -22,16 +33,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--out", type=pathlib.Path, required=True, help="output folder (new or empty)"
     )
     parser.add_argument(
-        "--runs", type=int, default=_DEFAULT.runs, help="independent seeded runs (default: 1)"
+        "--runs", type=int, default=SUPPRESS, help="independent seeded runs (default: 1)"
     )
     parser.add_argument(
         "--iterations",
         type=int,
-        default=_DEFAULT.iterations,
+        default=SUPPRESS,
         help=f"self-refinement iterations after the {_DEFAULT.n_initial} initial rollouts "
         f"(default: {_DEFAULT.iterations})",
     )
-    parser.add_argument("--seed", type=int, default=_DEFAULT.seed, help="master seed (default: 0)")
+    parser.add_argument("--seed", type=int, default=SUPPRESS, help="master seed (default: 0)")
     parser.add_argument(
         "--workers",
         type=int,
@@ -60,34 +71,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "the task; an interrupted run restarts from its last checkpoint; default: %(default)s)",
     )
     parser.add_argument(
-        "--method", choices=METHODS, default=_DEFAULT.method, help="search (default: rwr)"
+        "--method", choices=METHODS, default=SUPPRESS, help="search (default: rwr)"
     )
     parser.add_argument(
         "--evaluator",
         choices=EVALUATORS,
-        default=_DEFAULT.evaluator,
+        default=SUPPRESS,
         help="rollouts (default: physics)",
     )
     parser.add_argument(
         "--feasibility",
         choices=FEASIBILITY_MODES,
-        default=_DEFAULT.feasibility,
+        default=SUPPRESS,
         help="how the controller moves infeasible targets (default: tip)",
     )
     parser.add_argument(
         "--demo",
-        default=_DEFAULT.demo,
+        default=SUPPRESS,
         help="the demonstration: a built-in motion (octopus) or a .npz/.csv arm recording "
         "(learning.octopus.load_recording: 'points' (T, N, 3) in m, or frame,index,x,y,z rows)",
     )
     parser.add_argument(
         "--modules",
         type=int,
-        default=_DEFAULT.n_modules,
+        default=SUPPRESS,
         help="modules of the arm; K other than 2 uses models/stiffflop_kK "
         "('stiffflop model --modules K' makes it)",
     )
-    parser.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the experiment in --out with the settings of its config.json (an option "
+        "given again must agree with them, except --iterations, which may grow it)",
+    )
     parser.add_argument(
         "--force",
         action="store_true",
@@ -96,6 +112,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--no-video", dest="video", action="store_false", help="skip reach.mp4")
     parser.add_argument("--quiet", dest="progress", action="store_false", help="no progress bars")
     return parser
+
+
+# the options that are settings of the experiment (config.json): option dest -> field
+CONFIG_OPTIONS = {
+    "demo": "demo",
+    "modules": "n_modules",
+    "runs": "runs",
+    "iterations": "iterations",
+    "seed": "seed",
+    "method": "method",
+    "evaluator": "evaluator",
+    "feasibility": "feasibility",
+}
+
+
+def config_from_args(args: argparse.Namespace) -> ExperimentConfig:
+    """The experiment's settings: the options given, over the defaults, or with ``--resume``
+    over the folder's config.json (``runner.reproduce`` then refuses a given option that
+    conflicts with it)."""
+    given = {field: getattr(args, dest) for dest, field in CONFIG_OPTIONS.items() if dest in args}
+    if not args.resume:
+        return ExperimentConfig(**given)
+    stored = read_config(args.out) if args.out.is_dir() else None
+    if stored is None:
+        raise UserInputError(
+            f"--resume: {args.out} holds no experiment to continue (no {CONFIG_FILE}); leave "
+            "--resume out to start one there"
+        )
+    changed = {k: v for k, v in given.items() if v != getattr(stored, k)}
+    return stored.replace(**changed) if changed else stored
 
 
 def main(args: argparse.Namespace) -> int:
@@ -108,16 +154,7 @@ def main(args: argparse.Namespace) -> int:
     from .report import summary_text
     from .runner import ExperimentInterrupted, reproduce
 
-    config = ExperimentConfig(
-        demo=args.demo,
-        n_modules=args.modules,
-        runs=args.runs,
-        iterations=args.iterations,
-        seed=args.seed,
-        method=args.method,
-        evaluator=args.evaluator,
-        feasibility=args.feasibility,
-    )
+    config = config_from_args(args)
     try:
         report = reproduce(
             args.out,
@@ -138,5 +175,11 @@ def main(args: argparse.Namespace) -> int:
     except WorkersKeepDying as dying:  # the machine's doing, not a bug: say how to go on
         print(f"stiffflop: error: {dying}", file=sys.stderr)
         return 1
+    if report.get("finished_before"):
+        print(
+            f"stiffflop: {args.out} already holds this experiment, finished: nothing was run or "
+            "rewritten (--force starts it afresh)",
+            file=sys.stderr,
+        )
     print(summary_text(report))
     return 0

@@ -33,7 +33,7 @@ TIMING_KEYS = (
     "wall_time_s",
     "total_wall_time_s",
     "rollouts_per_second",
-    "rollouts",
+    "simulated_rollouts",  # the imitation is simulated again by each invocation
     "timing",
     "workers",
     "worker_restarts",
@@ -131,10 +131,15 @@ def build_report(
     retargeted: Rollout,
     results: dict,
     wall_time_s: float,
-    n_rollouts: int,
+    n_simulated: int,
     best: dict,
 ) -> dict:
-    """The report of a finished experiment; ``results`` maps a method to its runs' histories."""
+    """The report of a finished experiment; ``results`` maps a method to its runs' histories.
+
+    ``rollouts`` counts the rollouts on record, ``budget`` per run and method (what the progress
+    bar, ``timing`` and ``reward_per_rollout`` count); ``simulated_rollouts`` (``n_simulated``)
+    those simulated over every invocation on the folder: fewer, since the imitation's rollout 0
+    is simulated once for all runs, and ``rollouts_per_second`` is theirs."""
     methods = {}
     for name, histories in results.items():
         run_reports = [_run_report(i, h, config.n_initial) for i, h in enumerate(histories)]
@@ -164,8 +169,9 @@ def build_report(
         "methods": methods,
         "best": best,
         "wall_time_s": float(wall_time_s),
-        "rollouts": int(n_rollouts),
-        "rollouts_per_second": float(n_rollouts / wall_time_s) if wall_time_s > 0 else None,
+        "rollouts": int(sum(len(h) * config.budget for h in results.values())),
+        "simulated_rollouts": int(n_simulated),
+        "rollouts_per_second": float(n_simulated / wall_time_s) if wall_time_s > 0 else None,
     }
 
 
@@ -229,10 +235,18 @@ def _method_line(summary: dict, n_runs: int) -> str:
 
 
 def _rollouts_line(report: dict) -> str:
-    """How many rollouts this invocation ran, in how long (a resumed, finished run: none)."""
-    rate = report["rollouts_per_second"]
-    per_second = "" if rate is None or report["rollouts"] == 0 else f" ({rate:.1f} /s)"
-    return f"{report['rollouts']} rollouts in {report['wall_time_s']:.1f} s{per_second}"
+    """The rollouts on record and how many were simulated, in how long (over every invocation
+    on the folder)."""
+    rate, n, simulated = report["rollouts_per_second"], report["rollouts"], report.get(
+        "simulated_rollouts", report["rollouts"]
+    )
+    per_second = "" if rate is None or simulated == 0 else f" ({rate:.1f} /s)"
+    seconds = f"in {report['wall_time_s']:.1f} s{per_second}"
+    if simulated == n:
+        return f"{n} rollouts {seconds}"
+    runs = report["config"]["runs"]
+    per_run = f" ({n // runs} per run)" if runs > 1 else ""
+    return f"{n} rollouts on record{per_run}, {simulated} simulated {seconds}"
 
 
 def _mm(value: float) -> str:

@@ -47,6 +47,7 @@ import time
 from threadpoolctl import threadpool_limits
 
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.output import check_writable
 
 from . import figures, schedule, task
 from . import report as reporting
@@ -142,13 +143,28 @@ def _prepare_out_dir(out_dir: pathlib.Path, resume: bool, force: bool = False) -
             f"--out {out_dir} is not empty; choose a new folder, pass --resume to continue its "
             "checkpoints, or --force to start afresh"
         )
+    check_writable(out_dir)
+
+
+def _finished_report(out_dir: pathlib.Path, config: ExperimentConfig, video: bool) -> dict | None:
+    """The report of ``out_dir`` if it holds this experiment finished, with every output asked
+    for (then a resume has nothing to do: it rewrites nothing and adds no time); else None.
+    The report is returned with ``"finished_before": True`` (not written)."""
+    path = out_dir / "report.json"
+    if not path.is_file():
+        return None
+    report = read_json(path)
+    stored = report.get("config") if isinstance(report, dict) else None
     try:
-        (out_dir / CHECKPOINT_DIR).mkdir(parents=True, exist_ok=True)
-        probe = out_dir / CHECKPOINT_DIR / f".write-test{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as error:
-        raise UserInputError(f"--out {out_dir} is not writable ({error})") from error
+        same = ExperimentConfig.from_json(stored, str(path)) == config
+    except (UserInputError, TypeError):  # a report of another version: make it anew
+        return None
+    wanted = ["policy.npz", "convergence.png", "tips.png"]
+    wanted += ["sample_efficiency.png"] if config.method == "both" else []
+    wanted += ["reach.mp4"] if video else []
+    if not same or not all((out_dir / name).is_file() for name in wanted):
+        return None
+    return {**report, "finished_before": True}
 
 
 TIMING_FILE = "timing.json"  # in the checkpoints: wall time and rollouts over every invocation
@@ -218,6 +234,9 @@ def reproduce(
     if stored is not None:
         config = config.settled_for(stored)
         config.check_resume(stored)
+        finished = _finished_report(out_dir, config, video)
+        if finished is not None:
+            return finished
 
     wall = time.perf_counter()
     demo = task.demonstration(config)
@@ -240,6 +259,7 @@ def reproduce(
             if hasattr(pool, "start"):
                 pool.start()  # the workers import and set up while this process simulates
             imitation = evaluate_policy(demo.policy, demo.decoder, evaluator)
+            done.new += 1  # rollout 0 of every run: simulated here, once for all
             retargeted = evaluator.evaluate(demo.cc_retargeted, demo.t)
             results, timing = {}, {}
             for name in config.methods:
@@ -283,7 +303,7 @@ def reproduce(
         retargeted=retargeted,
         results=results,
         wall_time_s=totals["wall_time_s"],
-        n_rollouts=totals["rollouts"],
+        n_simulated=totals["rollouts"],
         best={"method": config.methods[0], "run": best_run, "rollout": history.best_index},
     )
     summary["timing"] = timing  # per method, this invocation only (the totals: every one)
