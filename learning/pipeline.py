@@ -94,6 +94,12 @@ REPRODUCTION_COMPONENTS = 24
 REPRODUCTION_RESTARTS = 8
 KP = 400.0  # DS stiffness per unit movement time (see module docstring, point 4)
 CHANNEL_STD = 3.0  # std of every scaled surface channel (module docstring, point 3)
+# The least spread a surface channel is scaled by: 1 urad for the angles, 1 nm for Delta L,
+# below anything a recording resolves.  A channel that does not vary (a motion in one plane
+# has theta_x = theta_z = 0 throughout) is held constant by the model rather than divided by
+# its round-off (a spread of 0, or 1e-17, that the scaling would blow up to the size of the
+# real channels).
+CHANNEL_STD_FLOOR = np.array([1e-6, 1e-6, 1e-6, 1e-9])  # rad, rad, rad, m
 GMM_SEED = 0  # k-means++ seed of the demonstration's GMM
 # Built-in motions by name: raw recordings (T, N, 3) m.  The octopus reach is the only one so far
 # (the paper's experiment); a user's recording is given as a file instead.
@@ -281,7 +287,7 @@ def build_demonstration(
     x = np.concatenate([angles, offsets[..., None]], axis=-1)  # [theta_z, theta_y, theta_x, dL]
     t = np.linspace(0.0, 1.0, x.shape[0])
     s = np.linspace(0.0, 1.0, x.shape[1])
-    channel_scale = x.reshape(-1, 4).std(axis=0) / channel_std
+    channel_scale = np.maximum(x.reshape(-1, 4).std(axis=0), CHANNEL_STD_FLOOR) / channel_std
     kv = critical_damping(kp)  # the paper: critical damping
     model = DSGMR(n_components, kp=kp, kv=kv, seed=gmm_seed).fit(t, s, x / channel_scale)
     theta, template = policy_from_gmm(model.gmm)
@@ -297,7 +303,9 @@ def build_demonstration(
     # spread of the GMM data xi = [t, s, y] per dimension (y: the fitted attractor surfaces)
     y = attractor_surfaces(x / channel_scale, t, kp, kv).reshape(-1, 4)
     grid_t, grid_s = np.meshgrid(t, s, indexing="ij")
-    xi_std = np.concatenate([[grid_t.std(), grid_s.std()], y.std(axis=0)])
+    # a channel held constant (``CHANNEL_STD_FLOOR``) is explored by its floor: 1 urad or 1 nm
+    y_std = np.maximum(y.std(axis=0), CHANNEL_STD_FLOOR / channel_scale)
+    xi_std = np.concatenate([[grid_t.std(), grid_s.std()], y_std])
     natural_scale = np.tile(np.concatenate([xi_std, xi_std]), n_components)  # [mu_k, u_k] * K
     cc_retargeted = retarget_to_robot(angles, offsets, robot)
     return Demonstration(

@@ -96,3 +96,60 @@ def test_decoding_needs_the_robot_limits():
 def test_robot_limits_are_checked():
     with pytest.raises(ValueError, match="max_beta=4"):
         pipeline.RobotLimits(n_modules=2, rest_length=0.05, max_elongation=0.8, max_beta=4.0)
+
+
+def planar_bend(plane_angle: float = 0.0, curvature: float = 1.5) -> np.ndarray:
+    """A recording (60, 30, 3) m lying exactly in a vertical plane: a bend of constant
+    curvature that grows from 0 to ``curvature`` (1/arm length), 0.1 m long, as a new user
+    writes one first (plane_angle 0: the y-z plane)."""
+    s = np.linspace(0.0, 1.0, 30)
+    frames = []
+    for kappa in np.linspace(0.0, curvature, 60):
+        th = kappa * s
+        side = (1 - np.cos(th)) / kappa if kappa > 0 else np.zeros_like(s)
+        up = np.sin(th) / kappa if kappa > 0 else s
+        frames.append(np.stack([-np.sin(plane_angle) * side, np.cos(plane_angle) * side, up], -1))
+    return 0.1 * np.array(frames)
+
+
+@pytest.mark.parametrize("plane_angle", [0.0, np.pi / 2, 0.5])
+def test_a_recording_in_one_plane_encodes_and_decodes(plane_angle):
+    # in the y-z or x-z plane two surface channels are exactly 0: the scaling used to divide by
+    # their zero spread, and DS-GMR raised 'x has non-finite entries'
+    raw = planar_bend(plane_angle)
+    demo = pipeline.build_demonstration(
+        task.robot_limits(), robot_length=ExperimentConfig().robot_length, raw=raw
+    )
+    assert np.all(np.isfinite(demo.policy)) and np.all(demo.natural_scale > 0)
+    cc = pipeline.policy_to_cc(demo.policy, demo)
+    assert np.all(np.isfinite(cc))
+    # the imitation stays in the demonstration's plane: alpha of every bent module constant,
+    # exactly for the y-z and x-z planes (their other channels are held at 0), to the GMM's
+    # fit of the channels otherwise (measured 1.3e-4 rad at 0.5 rad)
+    bent = cc[..., 2] > 0.05
+    alpha = cc[..., 1][bent]
+    spread = np.ptp(np.angle(np.exp(1j * (alpha - alpha[0]))))
+    assert spread < (1e-9 if plane_angle in (0.0, np.pi / 2) else 1e-3)
+
+
+def test_a_planar_recording_refines(tmp_path):
+    from learning.experiment.runner import reproduce
+    from learning.octopus import save_recording
+
+    save_recording(tmp_path / "planar.npz", planar_bend())
+    config = ExperimentConfig(
+        demo=str(tmp_path / "planar.npz"), runs=1, iterations=5, evaluator="kinematic"
+    )
+    report = reproduce(tmp_path / "out", config, workers=1, video=False, progress=False)
+    summary = report["methods"]["rwr"]["summary"]
+    assert (
+        report["imitation"]["ok"] and summary["final_reward_mean"] > report["imitation"]["reward"]
+    )
+
+
+def test_a_channel_that_does_not_vary_keeps_the_octopus_scaling():
+    # the floor only acts on a channel below 1 urad / 1 nm of spread: the octopus is unchanged
+    demo = task.demonstration()
+    x = demo.x.reshape(-1, 4)
+    np.testing.assert_array_equal(demo.decoder.channel_scale, x.std(axis=0) / pipeline.CHANNEL_STD)
+    assert np.all(x.std(axis=0) > 100 * pipeline.CHANNEL_STD_FLOOR)
