@@ -73,6 +73,8 @@ def _cmd_simulate(args) -> int:
         raise UserInputError(f"--duration {duration} s must be >= 0")
     if settle is not None and not (settle >= 0):
         raise UserInputError(f"--settle {settle} s must be >= 0")
+    if not args.max_tip_shift >= 0:  # checked in the unit given (mm), NaN refused too
+        raise UserInputError(f"--max-tip-shift {args.max_tip_shift} mm; must be >= 0 (inf: any)")
     if args.video:
         _check_video(model, args)
     files = ["run.npz", "summary.json"] + (["video.mp4"] if args.video else [])

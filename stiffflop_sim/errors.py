@@ -9,7 +9,15 @@ Everything else is an internal error and keeps its traceback (``stiffflop_sim.cl
 
 from __future__ import annotations
 
-__all__ = ["InfeasibleTargetError", "SimulationUnstableError", "UserInputError"]
+__all__ = ["InfeasibleTargetError", "SimulationUnstableError", "UserInputError", "shown"]
+
+
+def shown(value) -> str:
+    """``value`` as a message shows it: a numpy scalar or 0-d array as the plain number
+    (``-1.0``, not ``np.float64(-1.0)`` or ``array(-1.)``), anything else as its repr."""
+    if getattr(value, "ndim", None) == 0 and callable(getattr(value, "item", None)):
+        value = value.item()
+    return repr(value)
 
 
 class UserInputError(ValueError):

@@ -39,7 +39,7 @@ except ImportError as exc:  # the optional extra is missing
     ) from exc
 
 from . import suite
-from .errors import UserInputError
+from .errors import UserInputError, shown
 
 __all__ = ["ENV_IDS", "DmEnvAdapter"]
 
@@ -106,7 +106,7 @@ class DmEnvAdapter(gymnasium.Env):
         if seed is not None and not (
             isinstance(seed, (int, np.integer)) and 0 <= seed < _SEED_LIMIT
         ):
-            raise UserInputError(f"seed={seed!r}; allowed: an integer in [0, 2**32)")
+            raise UserInputError(f"seed={shown(seed)}; allowed: an integer in [0, 2**32)")
         super().reset(seed=seed)
         if seed is not None:
             self._env.task.reseed(int(seed))

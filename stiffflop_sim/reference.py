@@ -32,7 +32,7 @@ from scipy.interpolate import PPoly
 
 from . import kinematics_chain
 from .calibration import ChamberMap
-from .errors import UserInputError
+from .errors import UserInputError, shown
 from .reference_numerics import block_diagonal, inverse3, pchip_coefficients, pchip_values
 
 __all__ = ["Reference", "prepare", "ramp_weight", "validate_stiffness", "validate_trajectory"]
@@ -119,7 +119,7 @@ def validate_stiffness(stiffness, n_knots: int, n_modules: int) -> np.ndarray:
     if bad.size:
         index = tuple(int(i) for i in bad[0])
         raise UserInputError(
-            f"stiffness[{index[0]}, {index[1]}] = {stiffness[index]!r} is outside [0, 1] "
+            f"stiffness[{index[0]}, {index[1]}] = {shown(stiffness[index])} is outside [0, 1] "
             "(0: unjammed, 1: full vacuum)"
         )
     return stiffness

@@ -19,7 +19,7 @@ from scipy.interpolate import PchipInterpolator
 
 from . import kinematics
 from .controller import CCController, ControllerGains
-from .errors import InfeasibleTargetError, SimulationUnstableError, UserInputError
+from .errors import InfeasibleTargetError, SimulationUnstableError, UserInputError, shown
 from .record import ControlTrace, RunRecord, derive_record, file_sha256, replay_tips, unstable
 from .stepping import step_at_control_instants, step_recorded
 from .trajectory import (  # re-exported: the run API in one place
@@ -103,7 +103,7 @@ def run_trajectory(
     if duration is not None and not (np.isfinite(duration) and duration >= 0):
         raise UserInputError(f"duration={duration} s must be finite and >= 0")
     if max_tip_shift is not None and not max_tip_shift >= 0:  # NaN fails too
-        raise UserInputError(f"max_tip_shift={max_tip_shift!r} m; must be >= 0 (inf: any)")
+        raise UserInputError(f"max_tip_shift={shown(max_tip_shift)} m; must be >= 0 (inf: any)")
     ctl = controller or CCController(model, gains=gains, strict=strict, feasibility=feasibility)
     ctl.reset()
     layout = ctl.layout

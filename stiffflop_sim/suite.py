@@ -64,7 +64,7 @@ from dm_env import specs
 
 from . import kinematics
 from .controller import CCController
-from .errors import UserInputError
+from .errors import UserInputError, shown
 from .jamming import JamLock
 from .model import ROBOT_XML, scene_path
 from .robot import ArmLayout
@@ -472,7 +472,7 @@ def press(
     except (TypeError, ValueError):
         force = float("nan")
     if not (np.isfinite(force) and force > 0):
-        raise UserInputError(f"target_force={target_force!r} N; allowed: a finite force > 0 N")
+        raise UserInputError(f"target_force={shown(target_force)} N; allowed: a finite force > 0 N")
     top = holdable_force() / (1.0 + FORCE_TOLERANCE)
     if force > top:
         raise UserInputError(

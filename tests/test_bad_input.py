@@ -219,3 +219,28 @@ def test_resume_takes_the_folders_settings_and_refuses_a_conflicting_one(tmp_pat
     assert "seed=4 differs" in err
     err = one_line_refusal(capsys, ["reproduce", "--out", str(tmp_path / "none"), "--resume"])
     assert "holds no experiment" in err
+
+
+def test_the_readmes_suite_calls_work():
+    import re
+
+    from stiffflop_sim import suite
+
+    calls = re.findall(r"`(suite\.load\([^`]*\))`", (REPO / "README.md").read_text())
+    assert calls, "the README shows how to load a task"
+    for call in calls:
+        env = eval(call, {"suite": suite})  # the README's own words
+        assert env.action_spec().shape[0] > 0
+
+
+def test_messages_show_plain_numbers_and_the_unit_given(tmp_path, capsys):
+    import numpy as np
+
+    path = tmp_path / "jam.npz"
+    cc = np.tile([0.06, 0.0, 0.3], (2, 2, 1))
+    np.savez(path, t=np.array([0.0, 1.0]), cc=cc, stiffness=np.full((2, 2), -1.0))
+    err = one_line_refusal(capsys, ["simulate", str(path), "--out", str(tmp_path / "o")])
+    assert "stiffness[0, 0] = -1.0 is outside" in err and "np.float64" not in err
+    argv = ["simulate", "--demo", "static", "--out", str(tmp_path / "o")]
+    err = one_line_refusal(capsys, [*argv, "--max-tip-shift", "-1"])
+    assert "--max-tip-shift -1.0 mm" in err  # not 'max_tip_shift=-0.001 m'
