@@ -10,7 +10,10 @@ Two stages, both per frame, neither touching the model:
   drawn after rendering so nothing in the scene covers them.  Points are projected with the
   scene's own GL camera (``project``: the frustum of ``mjvGLCamera``).  Text is rasterised by
   FreeType through matplotlib's ``ft2font`` (matplotlib is a dependency; a short string costs
-  well under a millisecond) and cached per string.
+  well under a millisecond) and cached per string.  Marker labels are laid out together
+  (``place_labels``, drawn by ``draw_labels``): markers a few pixels apart would otherwise
+  stack their labels on one another, so each label whose preferred place (up and right of its
+  marker) is taken moves to the nearest free one and a thin leader line joins it to its marker.
 """
 
 from __future__ import annotations
@@ -28,13 +31,17 @@ __all__ = [
     "add_drop_line",
     "add_spheres",
     "add_trail",
+    "draw_labels",
+    "draw_line",
     "draw_ring",
     "draw_text",
     "hide_geoms",
     "jam_colours",
     "module_link_geoms",
+    "place_labels",
     "project",
     "see_through",
+    "text_box",
 ]
 
 JAMMED_RGB = (0.16, 0.15, 0.22)  # a jammed module: dark graphite, unlike every module colour
@@ -47,6 +54,8 @@ DROP_LINE_WIDTH = 1.0  # px at 480 rows: a hint of where a marker floats, not a 
 FOOT_RADIUS = 0.004  # m: the disc where a marker's drop line meets the floor
 FOOT_HALF_HEIGHT = 0.0002  # m: a flat disc, just above the floor (no z-fighting)
 _FONT = "DejaVu Sans Mono"  # ships with matplotlib: no system font needed
+LABEL_GAP = 2  # px between two label boxes laid out by place_labels
+LEADER_RGB = (255, 255, 255)  # the line from a marker to its label: white, as the text
 
 
 # ---- scene geoms -----------------------------------------------------------------------
@@ -239,22 +248,39 @@ def _glyphs(text: str, pixels: int) -> np.ndarray:
     return np.asarray(font.get_image(), dtype=np.float32) / 255.0
 
 
-def draw_text(image: np.ndarray, text: str, corner, pixels: int, rgb=(255, 255, 255)) -> None:
+def _pad(pixels: int) -> int:
+    """Margin (px) of a text's dark box round its glyphs."""
+    return max(1, int(pixels) // 5)
+
+
+def text_box(text: str, corner, pixels: int) -> tuple[int, int, int, int]:
+    """(col0, row0, col1, row1), ends excluded, of the dark box ``draw_text`` paints for
+    ``text`` with its top-left at pixel ``corner``, before clipping to the image."""
+    glyphs = _glyphs(text, int(pixels))
+    pad = _pad(pixels)
+    col, row = int(round(corner[0])), int(round(corner[1]))
+    return (col - pad, row - pad, col + glyphs.shape[1] + pad, row + glyphs.shape[0] + pad)
+
+
+def draw_text(
+    image: np.ndarray, text: str, corner, pixels: int, rgb=(255, 255, 255)
+) -> tuple[int, int, int, int] | None:
     """``text`` with its top-left at pixel ``corner`` (column, row), on a dark box, in place.
 
     The box (60 % black) keeps white text legible over the bright arm and the dark sky alike.
+    Returns the box (``text_box``), or None where nothing was drawn (no text, a non-finite
+    corner, a box wholly outside the image).
     """
     if not text or not np.all(np.isfinite(corner)):
-        return
+        return None
     glyphs = _glyphs(text, int(pixels))
-    pad = max(1, int(pixels) // 5)
+    box = text_box(text, corner, pixels)
     height, width = image.shape[:2]
     col, row = int(round(corner[0])), int(round(corner[1]))
-    box_r0, box_c0 = max(0, row - pad), max(0, col - pad)
-    box_r1 = min(height, row + glyphs.shape[0] + pad)
-    box_c1 = min(width, col + glyphs.shape[1] + pad)
+    box_c0, box_r0 = max(0, box[0]), max(0, box[1])
+    box_c1, box_r1 = min(width, box[2]), min(height, box[3])
     if box_r0 >= box_r1 or box_c0 >= box_c1:
-        return
+        return None
     image[box_r0:box_r1, box_c0:box_c1] = (image[box_r0:box_r1, box_c0:box_c1] * 0.4).astype(
         np.uint8
     )
@@ -262,10 +288,162 @@ def draw_text(image: np.ndarray, text: str, corner, pixels: int, rgb=(255, 255, 
     r0, c0 = row + g_r0, col + g_c0
     r1 = min(height, row + glyphs.shape[0])
     c1 = min(width, col + glyphs.shape[1])
-    if r0 >= r1 or c0 >= c1:
+    if r0 < r1 and c0 < c1:
+        alpha = glyphs[g_r0 : g_r0 + r1 - r0, g_c0 : g_c0 + c1 - c0, None]
+        patch = image[r0:r1, c0:c1].astype(np.float32)
+        image[r0:r1, c0:c1] = (patch * (1 - alpha) + np.asarray(rgb, np.float32) * alpha).astype(
+            np.uint8
+        )
+    return box
+
+
+def _overlaps(box, others, gap: int) -> bool:
+    """Whether ``box`` comes within ``gap`` px of any of the boxes ``others``."""
+    c0, r0, c1, r1 = box
+    return any(
+        c0 < o[2] + gap and o[0] < c1 + gap and r0 < o[3] + gap and o[1] < r1 + gap for o in others
+    )
+
+
+def place_labels(
+    sizes,
+    anchors,
+    width: int,
+    height: int,
+    *,
+    offset: float,
+    keep_clear=(),
+    anchor_clearance: float = 0.0,
+    gap: int = LABEL_GAP,
+) -> list[tuple[int, int, int, int] | None]:
+    """Boxes (col0, row0, col1, row1), ends excluded, for labels of ``sizes`` (M, 2) px
+    (columns, rows of each box) at the pixel ``anchors`` (M, 2) (column, row) in a ``width``
+    x ``height`` image; None for an anchor that is not finite (behind the camera).
+
+    A label's preferred box has its bottom-left corner ``offset`` px up and right of its
+    anchor.  Labels are placed in the order of their anchors' rows (top first); each takes
+    the free box nearest its preferred one (least |shift in columns| + |shift in rows|):
+    on the anchor's right or left side, at the preferred height or just clear of a box
+    already there, moved into the image where it would leave it.  Free means no closer than
+    ``gap`` px to a label placed before it, to a box of ``keep_clear`` (e.g. the clock's) or
+    to a square of half-side ``anchor_clearance`` px round any other anchor (no label hides
+    another marker; its own lies ``offset`` px beside it, whichever side and height it takes,
+    unless moved into the image).  Only where no candidate is free (more labels than room)
+    does a label keep its preferred box, overlapping.
+    """
+    sizes = np.asarray(sizes, dtype=float).reshape(-1, 2)
+    anchors = np.asarray(anchors, dtype=float).reshape(-1, 2)
+    if len(sizes) != len(anchors):
+        raise ValueError(f"{len(sizes)} label sizes for {len(anchors)} anchors")
+    boxes: list[tuple[int, int, int, int] | None] = [None] * len(anchors)
+    finite = [k for k in range(len(anchors)) if np.all(np.isfinite(anchors[k]))]
+    placed = [tuple(int(v) for v in box) for box in keep_clear]
+    markers = {}
+    for k in finite:
+        c0, r0 = np.floor(anchors[k] - anchor_clearance).astype(int)
+        c1, r1 = np.ceil(anchors[k] + anchor_clearance).astype(int)
+        markers[k] = (int(c0), int(r0), int(c1), int(r1))
+    for k in sorted(finite, key=lambda k: (anchors[k][1], k)):
+        obstacles = placed + [box for j, box in markers.items() if j != k]
+        box_w, box_h = (int(round(v)) for v in sizes[k])
+        col, row = anchors[k]
+        right, left = int(round(col + offset)), int(round(col - offset)) - box_w
+        top = int(round(row - offset)) - box_h
+        rows = {top}
+        for other in obstacles:
+            rows.update((other[3] + gap, other[1] - gap - box_h))
+        candidates = set()
+        for c0 in (right, left):
+            for r0 in rows:
+                c0_in = min(max(c0, 0), max(width - box_w, 0))
+                r0_in = min(max(r0, 0), max(height - box_h, 0))
+                candidates.add((c0_in, r0_in, c0_in + box_w, r0_in + box_h))
+        free = [box for box in candidates if not _overlaps(box, obstacles, gap)]
+        if free:
+            best = min(free, key=lambda b: (abs(b[0] - right) + abs(b[1] - top), b[1], b[0]))
+        else:
+            best = (right, top, right + box_w, top + box_h)
+        boxes[k] = best
+        placed.append(best)
+    return boxes
+
+
+def draw_line(image: np.ndarray, start, end, thickness: float, rgb) -> None:
+    """An anti-aliased line between the pixels ``start`` and ``end`` (column, row), in place."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    if not (np.all(np.isfinite(start)) and np.all(np.isfinite(end))):
         return
-    alpha = glyphs[g_r0 : g_r0 + r1 - r0, g_c0 : g_c0 + c1 - c0, None]
+    reach = 0.5 * thickness + 1.0
+    height, width = image.shape[:2]
+    c0 = int(max(0, min(start[0], end[0]) - reach))
+    r0 = int(max(0, min(start[1], end[1]) - reach))
+    c1 = int(min(width, max(start[0], end[0]) + reach + 1))
+    r1 = int(min(height, max(start[1], end[1]) + reach + 1))
+    if c0 >= c1 or r0 >= r1:
+        return
+    rows, cols = np.mgrid[r0:r1, c0:c1]
+    points = np.stack([cols + 0.5, rows + 0.5], axis=-1)
+    along = end - start
+    length2 = float(along @ along)
+    share = np.clip(((points - start) @ along) / length2, 0.0, 1.0) if length2 > 0 else 0.0
+    distance = np.linalg.norm(points - (start + np.asarray(share)[..., None] * along), axis=-1)
+    alpha = np.clip(0.5 * thickness + 0.5 - distance, 0.0, 1.0)[..., None]
     patch = image[r0:r1, c0:c1].astype(np.float32)
     image[r0:r1, c0:c1] = (patch * (1 - alpha) + np.asarray(rgb, np.float32) * alpha).astype(
         np.uint8
     )
+
+
+def draw_labels(
+    image: np.ndarray,
+    labels,
+    anchors,
+    pixels: int,
+    *,
+    offset: float,
+    keep_clear=(),
+    anchor_clearance: float = 0.0,
+    line_width: float = 1.0,
+    rgb=(255, 255, 255),
+) -> list[tuple[int, int, int, int] | None]:
+    """``labels`` (M strings) of the pixel ``anchors`` (M, 2), ``pixels`` high, in place.
+
+    Laid out by ``place_labels`` (no two overlap, none covers a ``keep_clear`` box or comes
+    within ``anchor_clearance`` px of an anchor; ``offset`` as there) and drawn
+    by ``draw_text``; a leader line ``line_width`` px wide (``LEADER_RGB``) joins each anchor
+    to the nearest point of its label's box.  Returns each label's box (None: not drawn: an
+    empty label or an anchor that is not finite).
+    """
+    labels = [str(label) for label in labels]
+    anchors = np.asarray(anchors, dtype=float).reshape(-1, 2)
+    if len(labels) != len(anchors):
+        raise ValueError(f"{len(labels)} labels for {len(anchors)} anchors")
+    shown = [k for k, label in enumerate(labels) if label]
+    sizes = []
+    for k in shown:
+        c0, r0, c1, r1 = text_box(labels[k], (0, 0), pixels)
+        sizes.append((c1 - c0, r1 - r0))
+    height, width = image.shape[:2]
+    placed = place_labels(
+        sizes,
+        anchors[shown],
+        width,
+        height,
+        offset=offset,
+        keep_clear=keep_clear,
+        anchor_clearance=anchor_clearance,
+    )
+    boxes: list[tuple[int, int, int, int] | None] = [None] * len(labels)
+    pad = _pad(pixels)
+    for k, box in zip(shown, placed, strict=True):
+        if box is None:
+            continue
+        anchor = anchors[k]
+        nearest = (
+            np.clip(anchor[0], box[0], box[2] - 1),
+            np.clip(anchor[1], box[1], box[3] - 1),
+        )
+        if np.hypot(nearest[0] - anchor[0], nearest[1] - anchor[1]) > 1.0:
+            draw_line(image, anchor, nearest, line_width, LEADER_RGB)
+        boxes[k] = draw_text(image, labels[k], (box[0] + pad, box[1] + pad), pixels, rgb)
+    return boxes

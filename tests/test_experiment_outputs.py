@@ -153,7 +153,12 @@ def tips_figure(tmp_path_factory):
     demo = task.demonstration(config)
     imitation = evaluate_policy(demo.policy, demo.decoder, make_evaluator(config, demo.goal))
     return figures.plot_tips(
-        tmp_path_factory.mktemp("tips") / "tips.png", demo, imitation, imitation, "kinematic"
+        tmp_path_factory.mktemp("tips") / "tips.png",
+        demo,
+        imitation,
+        imitation,
+        "kinematic",
+        demo_name=config.demo,
     )
 
 

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
+import types
+
 import numpy as np
 import pytest
 
-from learning.experiment import ExperimentConfig
+from learning.experiment import ExperimentConfig, variability
 from learning.experiment.task import demonstration
-from learning.experiment.variability import _run, schedules, tip_load
+from learning.experiment.variability import DISTURBANCES, WINDOW_AFTER, _run, schedules, tip_load
 from learning.gmm import GMM
 from learning.stiffness import module_variance, schedule_from_variance
 from stiffflop_sim.params import DEFAULT
@@ -90,3 +93,80 @@ def test_a_jammed_arm_deflects_less_under_a_tip_pulse_than_a_soft_one():
     # measured 4.0 mm soft, 1.3 mm stiff (3.1x, closed loop); the open-loop static study finds
     # 2.35-2.82x at k_max (docs/physics.md, section 1); a jamming that did nothing gives 1x
     assert deflection["stiff"] < deflection["soft"] / 2.0
+
+
+# ---- what report.json and the console say ------------------------------------------------
+def _record(time, error_mm):
+    """A record whose tip is ``error_mm`` (T,) off its target along x."""
+    target = np.zeros((time.size, 3))
+    tip = target + np.stack([1e-3 * error_mm, 0 * time, 0 * time], -1)
+    return types.SimpleNamespace(time=time, tip=tip, tip_target=target)
+
+
+def test_every_schedule_is_measured_in_each_disturbances_window_undisturbed_too():
+    time = np.linspace(0.0, 2.01, 2011)
+    # undisturbed: 1 mm, then 20 mm from 1.7 s (a jammed module that cannot follow)
+    calm_error = np.where(time < 1.7, 1.0, 20.0)
+    pushed = {label: _record(time, calm_error + 2.0) for label in DISTURBANCES}
+    row = variability.tip_error_rows(_record(time, calm_error), pushed, 2.0)
+    windows = variability.disturbance_windows(2.0)
+    assert set(row["undisturbed"]["windows"]) == set(DISTURBANCES) == set(windows)
+    movement = time <= 2.0
+    assert row["undisturbed"]["rms_mm"] == pytest.approx(
+        np.sqrt(np.mean(calm_error[movement] ** 2))
+    )
+    for label, (start, end) in DISTURBANCES.items():
+        window = windows[label]
+        stop = min((2.0 if end is None else end) + WINDOW_AFTER, 2.0)
+        assert window[0] == start and window[1] == pytest.approx(stop)
+        inside = (time >= window[0]) & (time <= window[1])
+        calm_rms = np.sqrt(np.mean(calm_error[inside] ** 2))
+        entry, calm = row[label], row["undisturbed"]["windows"][label]
+        assert entry["window_s"] == calm["window_s"] == window
+        assert calm["rms_mm"] == pytest.approx(calm_rms)
+        assert entry["undisturbed_window_rms_mm"] == calm["rms_mm"]
+        assert entry["window_rms_mm"] == pytest.approx(
+            np.sqrt(np.mean((calm_error[inside] + 2) ** 2))
+        )
+        assert entry["deflection_max_mm"] == pytest.approx(2.0)
+
+
+def _report(rows: dict) -> dict:
+    """A report.json's fields the summary reads, for schedules with the given window RMS
+    values: name -> (whole movement undisturbed, [(undisturbed, disturbed) per window])."""
+    windows = {
+        label: [start, min((2.0 if end is None else end) + WINDOW_AFTER, 2.0)]
+        for label, (start, end) in DISTURBANCES.items()
+    }
+    results = {}
+    for name, (whole, pairs) in rows.items():
+        calm = {"rms_mm": whole, "windows": {}}
+        row = {"undisturbed": calm}
+        for (label, window), (before, after) in zip(windows.items(), pairs, strict=True):
+            calm["windows"][label] = {"window_s": window, "rms_mm": before}
+            row[label] = {"window_s": window, "window_rms_mm": after, "rms_mm": whole + after}
+        results[name] = row
+    return {"windows_s": windows, "disturbances_s": DISTURBANCES, "results": results}
+
+
+def test_the_console_compares_each_window_with_the_same_window_undisturbed(monkeypatch, capsys):
+    # the failing schedule: 9.9 mm over the whole movement, 1-2 mm in the early windows
+    rows = {
+        "variability": (9.9, [(1.1, 1.8), (1.0, 1.3), (15.0, 17.0), (12.0, 15.0)]),
+        "soft": (0.35, [(0.2, 1.4), (0.25, 2.4), (0.3, 4.2), (0.3, 1.2)]),
+    }
+    report = _report(rows)
+    monkeypatch.setattr(variability, "measure_variability", lambda *args, **kwargs: report)
+    args = variability.add_arguments(argparse.ArgumentParser()).parse_args(["--out", "unused"])
+    assert variability.main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    windows = lines[1]
+    for label, (start, stop) in report["windows_s"].items():
+        assert f"{label} [{start:g}, {stop:g}]" in windows  # each window named with its span
+    for name, (whole, pairs) in rows.items():
+        (line,) = [line for line in lines if line.startswith(f"{name}: ")]
+        for label, (before, after) in zip(report["windows_s"], pairs, strict=True):
+            assert f"{label} {before:.2f} -> {after:.2f}" in line
+        # the whole movement's RMS is there once, said to be that, not beside a window
+        assert line.endswith(f"; whole movement, undisturbed {whole:.2f}")
+        assert line.count(f"{whole:.2f}") == 1

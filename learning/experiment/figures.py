@@ -1,8 +1,11 @@
 """The experiment's figures (matplotlib, Agg backend: headless).
 
 - ``plot_convergence`` (paper Fig. 13): the best-so-far reward per iteration across runs.
-- ``plot_tips`` (paper Fig. 11): octopus arm and tip path, robot tip before and after
-  refinement, the three goal points, in the y-z (reach) plane and the x-z plane, mm.
+- ``plot_tips`` (paper Fig. 11): the demonstration's arm and tip path (the octopus for the
+  built-in motion, else the recording by its file name: ``demonstration_name``), robot tip
+  before and after refinement, the three goal points, in the y-z (reach) plane and the x-z
+  plane, mm.  Its tip curves take Okabe and Ito's colour-blind-safe colours and each its own
+  line style (``TIP_STYLES``): they stay apart in every colour vision and in greyscale.
 - ``plot_sample_efficiency``: best-so-far reward vs rollouts, RWR vs CMA-ES.
 
 Across runs the figures draw the median curve and the ``BAND_PERCENTILES`` band
@@ -16,6 +19,8 @@ models/stiffflop/README.md, "Frames"), so ``plot_tips`` draws +z downwards: down
 
 from __future__ import annotations
 
+import pathlib
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -24,7 +29,14 @@ import numpy as np  # noqa: E402
 
 from learning import pipeline  # noqa: E402
 
-__all__ = ["percentile_band", "plot_convergence", "plot_sample_efficiency", "plot_tips"]
+__all__ = [
+    "TIP_STYLES",
+    "demonstration_name",
+    "percentile_band",
+    "plot_convergence",
+    "plot_sample_efficiency",
+    "plot_tips",
+]
 
 METHOD_LABELS = {"rwr": "RWR (paper, eq. 5)", "cma": "CMA-ES"}
 METHOD_COLOURS = {"rwr": "tab:blue", "cma": "tab:orange"}
@@ -47,6 +59,24 @@ BOTTOM_IN = 1.2  # the x tick labels, the x axis labels and the four-row legend
 GOAL_LABEL_OFFSET_PT = 11  # from the goal's centre: clear of its 10 pt circle (s = 90 pt^2)
 GOAL_LABEL_PT = 36  # a goal label's reach from its goal: the offset plus "t = 0.5" at 8 pt
 MIN_WIDTH_IN = 6.5  # the title's longest line and the legend's two columns fit
+# (a recording's long name widens the figure to what its title and legend measure)
+TEXT_MARGIN_IN = 0.1  # between the title or the legend and the figure's edges
+# tips.png's tip curves: Okabe & Ito's colour-blind-safe palette (black, orange, blue; at least
+# 57 CIELAB units apart for normal, protan, deutan and tritan vision) and a line style each
+TIP_STYLES = {
+    "demonstration": {"color": "black", "linestyle": "-", "linewidth": 2.0, "zorder": 2},
+    "refined": {
+        "color": "#0072B2",
+        "linestyle": "-",
+        "linewidth": 1.0,
+        "marker": "o",
+        "markersize": 3.0,
+        "zorder": 3,
+    },
+    # dashed, over the refined tip: where the two coincide both stay visible
+    "imitation": {"color": "#E69F00", "linestyle": "--", "linewidth": 1.8, "zorder": 4},
+}
+GOAL_COLOUR = "#009E73"  # Okabe & Ito's bluish green: the goals' open circles
 
 
 def percentile_band(curves) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -145,12 +175,41 @@ def _span(values: np.ndarray) -> float:
     return float(np.nanmax(values) - np.nanmin(values))
 
 
-def plot_tips(path, demo, imitation, refined, evaluator_name: str):
+def demonstration_name(demo: str | None) -> str:
+    """What tips.png calls the demonstration ``demo`` (``ExperimentConfig.demo``): a built-in
+    motion by its name ("octopus"), a recording file by its file name ("recording my.npz"),
+    and "demonstration" where ``demo`` is None (not given)."""
+    if demo is None:
+        return "demonstration"
+    if demo in pipeline.BUILTIN_MOTIONS:
+        return str(demo)
+    return f"recording {pathlib.PurePath(demo).name}"
+
+
+def plot_tips(path, demo, imitation, refined, evaluator_name: str, *, demo_name=None):
     """tips.png: the y-z and x-z planes of the base frame, mm; returns the (closed) figure.
 
     The panels share the z axis, drawn downwards (+z points down in the world), and their
     widths follow their data so that both keep an equal aspect without a gap between them.
+    ``demo_name`` names the demonstration in the title and the legend
+    (``demonstration_name``: pass ``ExperimentConfig.demo``; None says "demonstration").
+    Where the title or the legend would be wider than the figure (a long recording name),
+    the figure is drawn again, as wide as they need.
     """
+    name = demonstration_name(demo_name)
+    fig, texts = _tips_figure(demo, imitation, refined, evaluator_name, name, MIN_WIDTH_IN)
+    fig.canvas.draw()
+    widest = max(t.get_window_extent().width for t in texts) / fig.dpi + 2 * TEXT_MARGIN_IN
+    if widest > fig.get_figwidth():
+        plt.close(fig)
+        fig, _ = _tips_figure(demo, imitation, refined, evaluator_name, name, widest)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return fig
+
+
+def _tips_figure(demo, imitation, refined, evaluator_name: str, name: str, min_width_in: float):
+    """The figure of ``plot_tips``, at least ``min_width_in`` wide, and its legend and title."""
     planes = (((1, 2), "y-z (reach) plane"), ((0, 2), "x-z plane"))
     arm_times = pipeline.GOAL_TIMES  # the arm's shape where the goals are taken
     arm_frames = [int(round(k * (demo.t.size - 1))) for k in arm_times]
@@ -166,7 +225,7 @@ def plot_tips(path, demo, imitation, refined, evaluator_name: str):
     label_mm = GOAL_LABEL_PT / 72 / scale
     widths = np.array([_span(everything[:, i]) + 2 * (pad + label_mm) for (i, _), _ in planes])
     margins_in = LEFT_IN + GAP_IN + RIGHT_IN
-    short_mm = (MIN_WIDTH_IN - margins_in) / scale - widths.sum()
+    short_mm = (min_width_in - margins_in) / scale - widths.sum()
     widths = widths + max(short_mm, 0.0) * widths / widths.sum()
     middles = [
         0.5 * (np.nanmin(everything[:, i]) + np.nanmax(everything[:, i])) for (i, _), _ in planes
@@ -180,30 +239,30 @@ def plot_tips(path, demo, imitation, refined, evaluator_name: str):
         axes.append(fig.add_axes(box, sharey=axes[0] if axes else None))
         left += width * scale + GAP_IN
     axes[1].tick_params(labelleft=False)
-    octopus_tip = 1e3 * demo.tip_path
+    demo_tip = 1e3 * demo.tip_path
     goals = 1e3 * demo.goal.reshape(3, 3)
     times_text = ", ".join(f"{k:g}" for k in arm_times)
     for ax, width, middle, ((i, j), plane) in zip(axes, widths, middles, planes, strict=True):
         for n_frame, frame in enumerate(arm_frames):
             arm = 1e3 * demo.points[frame]
-            label = f"octopus arm at t = {times_text}" if n_frame == 0 else None
+            label = f"{name} arm at t = {times_text}" if n_frame == 0 else None
             ax.plot(arm[:, i], arm[:, j], color="0.8", linewidth=3, label=label, zorder=1)
-        ax.plot(octopus_tip[:, i], octopus_tip[:, j], color="0.2", linewidth=2, label="octopus tip")
-        for rollout, colour, label in (
-            (imitation, "tab:red", "robot tip, imitation only"),
-            (refined, "black", "robot tip, after refinement"),
+        ax.plot(demo_tip[:, i], demo_tip[:, j], label=f"{name} tip", **TIP_STYLES["demonstration"])
+        for rollout, style, label in (
+            (imitation, "imitation", "robot tip, imitation only"),
+            (refined, "refined", "robot tip, after refinement"),
         ):
             if rollout.ok:
                 tip = 1e3 * rollout.tip_path
-                ax.plot(tip[:, i], tip[:, j], ".", color=colour, markersize=4, label=label)
+                ax.plot(tip[:, i], tip[:, j], label=label, **TIP_STYLES[style])
         ax.scatter(
             goals[:, i],
             goals[:, j],
             s=90,
             facecolor="none",
-            edgecolor="tab:green",
+            edgecolor=GOAL_COLOUR,
             linewidth=2,
-            label=f"goals, octopus tip at t = {times_text}",
+            label=f"goals, {name} tip at t = {times_text}",
             zorder=5,
         )
         centre = np.nanmean(everything[:, i])
@@ -231,7 +290,7 @@ def plot_tips(path, demo, imitation, refined, evaluator_name: str):
     top = np.nanmin(everything[:, 2]) - pad
     axes[0].set_ylim(top + height, top)  # inverted: +z (down in the world) points down
     axes[0].set_ylabel(Z_DOWN_LABEL)
-    fig.legend(
+    legend = fig.legend(
         *axes[0].get_legend_handles_labels(),
         loc="lower center",
         bbox_to_anchor=(0.5, 0.0),
@@ -240,8 +299,8 @@ def plot_tips(path, demo, imitation, refined, evaluator_name: str):
         frameon=False,
     )
     dist = ", ".join(f"{1e3 * d:.1f}" for d in refined.distances)
-    fig.suptitle(
-        f"Octopus vs STIFF-FLOP tip, {evaluator_name} rollouts\n"
+    title = fig.suptitle(
+        f"{name[:1].upper() + name[1:]} vs STIFF-FLOP tip, {evaluator_name} rollouts\n"
         f"reward: imitation {imitation.reward:.3f}, refined {refined.reward:.3f} "
         f"(tip distances {dist} mm)\n"
         "the arm hangs from its mount: +z points down in the world and is drawn down",
@@ -249,6 +308,4 @@ def plot_tips(path, demo, imitation, refined, evaluator_name: str):
         y=1 - 0.08 / fig_h,  # just below the top edge
         va="top",
     )
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return fig
+    return fig, [legend, title]

@@ -7,8 +7,14 @@ black slices at three instants; then the robot in its y-z plane at those instant
 continuum arm, the CC target of the retargeted modules and the physics, with the tip's path.
 The base frame's z axis points down in the world, so +z is drawn downwards.
 
+A 3-D axis puts its label a fixed distance from the axis, whatever the width of its tick
+labels, so long ones (-0.005) would run into it: ``plot_primitives`` moves each such label out
+(``_clear_axis_labels``) until it clears them.
+
 ``write_video``: the three physics runs back to back (``stiffflop_sim.render``), each with its
-CC target tips at the three instants as labelled markers.
+CC target tips at the three instants as markers, labelled with the primitive and the instant in
+seconds of the movement ("bend t = 1.00 s"): the unit of the video's clock ("t = 1.00 s"), which
+counts each run's seconds from the start of its movement.
 """
 
 from __future__ import annotations
@@ -24,7 +30,14 @@ import numpy as np  # noqa: E402
 from learning import primitives as prim  # noqa: E402
 from learning import surfaces  # noqa: E402
 
-__all__ = ["INSTANTS", "physics_backbone", "plot_primitives", "write_video"]
+__all__ = [
+    "INSTANTS",
+    "marker_labels",
+    "marker_times",
+    "physics_backbone",
+    "plot_primitives",
+    "write_video",
+]
 
 INSTANTS = (0.0, 0.5, 1.0)  # normalised times of the slices and shapes (paper: 3 instants)
 INSTANT_COLOURS = ("tab:blue", "tab:orange", "tab:green")
@@ -34,6 +47,9 @@ ROW_HEIGHT_IN, WIDTH_IN = 4.0, 15.0
 SHAPE_MIN_HALF_WIDTH_MM = 30.0
 MIN_THETA_RANGE = 0.02  # rad: the smallest theta_x axis drawn
 MIN_DL_RANGE = 0.1  # of Delta L0: the smallest Delta L axis drawn
+LABEL_PAD_STEP_PT = 3.0  # a 3-D axis label that touches its tick labels moves out by this
+MAX_LABEL_PAD_PT = 40.0  # and no further (a label that far out has other trouble)
+LABEL_CLEARANCE_PT = 3.0  # the least room between a 3-D axis label and its tick labels
 
 
 def physics_backbone(model, layout, qpos: np.ndarray) -> np.ndarray:
@@ -133,15 +149,48 @@ def _shape_panel(ax, model, played, t, backbones) -> None:
     ax.grid(alpha=0.3)
 
 
+def _drawn_tick_labels(axis) -> list:
+    """The tick labels ``axis`` draws: those of its major ticks inside its view interval."""
+    low, high = sorted(axis.get_view_interval())
+    slack = 1e-9 * (high - low)
+    return [
+        tick.label1
+        for tick in axis.get_major_ticks()
+        if low - slack <= tick.get_loc() <= high + slack
+        and tick.label1.get_visible()
+        and tick.label1.get_text()
+    ]
+
+
+def _clear_axis_labels(fig) -> None:
+    """Move out (``labelpad``) every axis label of the 3-D panels of ``fig`` that comes within
+    ``LABEL_CLEARANCE_PT`` of a tick label of its axis, ``LABEL_PAD_STEP_PT`` at a time, up to
+    ``MAX_LABEL_PAD_PT``."""
+    fig.canvas.draw()  # places every panel's ticks and labels
+    renderer = fig.canvas.get_renderer()
+    clearance = LABEL_CLEARANCE_PT * fig.dpi / 72.0  # px
+    for ax in fig.axes:
+        if ax.name != "3d":
+            continue
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            while axis.labelpad < MAX_LABEL_PAD_PT:
+                label = axis.label.get_window_extent(renderer).padded(clearance)
+                ticks = [tick.get_window_extent(renderer) for tick in _drawn_tick_labels(axis)]
+                if not any(label.overlaps(tick) for tick in ticks):
+                    break
+                axis.labelpad += LABEL_PAD_STEP_PT
+                axis.draw(renderer)  # places this axis's label again (the panel is unchanged)
+
+
 def plot_primitives(path, models: dict, played: dict, t: np.ndarray, mj_model):
     """Write the figure (module docstring) to ``path`` atomically; ``mj_model`` is the
-    MuJoCo model the runs were played on."""
+    MuJoCo model the runs were played on.  Returns the (closed) figure."""
     from stiffflop_sim.atomic import atomic_write
     from stiffflop_sim.robot import ArmLayout
 
     layout = ArmLayout(mj_model)
     rows = len(played)
-    fig = plt.figure(figsize=(WIDTH_IN, ROW_HEIGHT_IN * rows))
+    fig = plt.figure(figsize=(WIDTH_IN, ROW_HEIGHT_IN * rows), dpi=DPI)  # laid out as saved
     for r, (name, entry) in enumerate(played.items()):
         model, record = models[name], entry["record"]
         times = model.arm.duration * np.asarray(INSTANTS)
@@ -158,9 +207,22 @@ def plot_primitives(path, models: dict, played: dict, t: np.ndarray, mj_model):
         tip = entry["report"]["cc_vs_physics"]["tip_error_mm"]
         ax3.set_title(f"{name}: robot at t = 0, 0.5, 1\nCC vs physics tip {tip['rms']:.2f} mm RMS")
     fig.tight_layout()
+    _clear_axis_labels(fig)
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
     plt.close(fig)
-    return path
+    return fig
+
+
+def marker_times(entry: dict) -> np.ndarray:
+    """The ``INSTANTS`` of one played primitive in s from the start of its movement (as its
+    record's time): the fractions of its duration, the last of its report's ``t_s``."""
+    return np.asarray(INSTANTS) * float(entry["report"]["tip_path_mm"]["t_s"][-1])
+
+
+def marker_labels(name: str, times_s) -> list[str]:
+    """The video's labels of a primitive's markers at ``times_s``: "bend t = 1.00 s", in the
+    unit and format of the video's clock ("t = 1.00 s")."""
+    return [f"{name} t = {time:.2f} s" for time in times_s]
 
 
 def write_video(path, mj_model, played: dict, settings) -> dict:
@@ -170,11 +232,9 @@ def write_video(path, mj_model, played: dict, settings) -> dict:
     segments = []
     for name, entry in played.items():
         record = entry["record"]
-        duration = record.time[-1] - record.time[0]
-        indices = np.clip(
-            np.searchsorted(record.time, record.time[0] + np.asarray(INSTANTS) * duration),
-            0,
-            record.time.size - 1,
+        times = marker_times(entry)
+        markers = np.stack(
+            [np.interp(times, record.time, record.tip_target[:, i]) for i in range(3)], -1
         )
         segments.append(
             render.render_frames(
@@ -184,8 +244,8 @@ def write_video(path, mj_model, played: dict, settings) -> dict:
                 fps=settings.fps,
                 tip=record.tip,
                 tip_target=record.tip_target,
-                markers=record.tip_target[indices],
-                marker_labels=[f"{name} t = {instant:g}" for instant in INSTANTS],
+                markers=markers,
+                marker_labels=marker_labels(name, times),
                 stiffness=record.stiffness,
                 width=settings.width,
                 height=settings.height,

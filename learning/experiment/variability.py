@@ -14,12 +14,16 @@ the movement and as a step from 1.0 s to its end.  The load is given on the traj
 knots (40 ms apart) and interpolated like them (PCHIP), so a pulse rises and falls within one
 knot interval.
 
-Measured, per schedule and disturbance, on the movement's record (time 0 to 2 s):
-``tip_error``: |tip - tip_target| (the target tip by CC kinematics of the commanded
-modules), RMS and max over the movement and over the disturbance's window (its start to 0.3 s
-after its end); ``deflection``: |tip - tip of the same schedule without the load|, max;
-and, undisturbed, the tip distances to the octopus goal at t = 0.2, 0.5, 1 and the fraction
-of steps with a chamber command at its bound (a jammed module that must move saturates them).
+Measured, per schedule and disturbance, on the movement's record (time 0 to 2 s): the tip
+error |tip - tip_target| (the target tip by CC kinematics of the commanded modules), RMS and
+max over the movement and over each disturbance's window (``disturbance_windows``: its start
+to 0.3 s after its end, the step's to the movement's end).  Every schedule is measured in the
+same windows, undisturbed too (``undisturbed.windows``), so that a window's error under its
+load is read against the same window without it (``tip_error_rows``); ``deflection``: |tip -
+tip of the same schedule without the load|, max; and, undisturbed, the tip distances to the
+octopus goal at t = 0.2, 0.5, 1 and the fraction of steps with a chamber command at its bound
+(a jammed module that must move saturates them).  The console summary (``summary_lines``)
+prints those window RMS values, undisturbed -> disturbed, from report.json.
 """
 
 from __future__ import annotations
@@ -41,9 +45,12 @@ __all__ = [
     "DISTURBANCES",
     "FORCE",
     "add_arguments",
+    "disturbance_windows",
     "main",
     "measure_variability",
     "schedules",
+    "summary_lines",
+    "tip_error_rows",
     "tip_load",
 ]
 
@@ -90,15 +97,80 @@ def _run(model, controller, config, times, cc, stiffness, load):
     )
 
 
-def _errors(record, window) -> dict:
+def disturbance_windows(motion_duration: float) -> dict[str, list[float]]:
+    """Each disturbance's window [start, stop] s in a ``motion_duration`` s movement: from its
+    start to ``WINDOW_AFTER`` after its end (the step's: to the movement's end)."""
+    windows = {}
+    for label, (start, end) in DISTURBANCES.items():
+        stop = motion_duration if end is None else min(end + WINDOW_AFTER, motion_duration)
+        windows[label] = [round(start, 9), round(stop, 9)]
+    return windows
+
+
+def _rms_max(record, window) -> tuple[float, float]:
+    """RMS and max (mm) of |tip - tip_target| over the steps of ``record`` in ``window`` s."""
     error = np.linalg.norm(record.tip - record.tip_target, axis=-1)
     inside = (record.time >= window[0]) & (record.time <= window[1])
-    return {
-        "rms_mm": float(1e3 * np.sqrt(np.mean(error**2))),
-        "max_mm": float(1e3 * error.max()),
-        "window_rms_mm": float(1e3 * np.sqrt(np.mean(error[inside] ** 2))),
-        "window_max_mm": float(1e3 * error[inside].max()),
-    }
+    return float(1e3 * np.sqrt(np.mean(error[inside] ** 2))), float(1e3 * error[inside].max())
+
+
+def tip_error_rows(calm, pushed: dict, motion_duration: float) -> dict:
+    """One schedule's tip errors: "undisturbed" (the record ``calm``) and one entry per
+    disturbance (``pushed``: label -> its record).
+
+    undisturbed: ``rms_mm``, ``max_mm`` over the movement (0 to ``motion_duration`` s) and
+    ``windows``: per disturbance, its ``window_s`` (``disturbance_windows``) and the RMS and
+    max there.  A disturbance: the same over the movement, ``window_s``, ``window_rms_mm`` and
+    ``window_max_mm`` in that window, ``undisturbed_window_rms_mm`` (the same window of
+    ``calm``) and ``deflection_max_mm`` (max |tip - calm tip|).
+    """
+    windows = disturbance_windows(motion_duration)
+    movement = (0.0, motion_duration)
+    rms, peak = _rms_max(calm, movement)
+    calm_windows = {}
+    for label, window in windows.items():
+        w_rms, w_max = _rms_max(calm, window)
+        calm_windows[label] = {"window_s": window, "rms_mm": w_rms, "max_mm": w_max}
+    row = {"undisturbed": {"rms_mm": rms, "max_mm": peak, "windows": calm_windows}}
+    for label, record in pushed.items():
+        rms, peak = _rms_max(record, movement)
+        w_rms, w_max = _rms_max(record, windows[label])
+        n = min(len(record.tip), len(calm.tip))
+        row[label] = {
+            "rms_mm": rms,
+            "max_mm": peak,
+            "window_s": windows[label],
+            "window_rms_mm": w_rms,
+            "window_max_mm": w_max,
+            "undisturbed_window_rms_mm": calm_windows[label]["rms_mm"],
+            "deflection_max_mm": float(
+                1e3 * np.linalg.norm(record.tip[:n] - calm.tip[:n], axis=-1).max()
+            ),
+        }
+    return row
+
+
+def summary_lines(report: dict) -> list[str]:
+    """The console summary of a report.json: the windows, then per schedule the tip error RMS
+    in each disturbance's window, undisturbed -> disturbed (the same window for every
+    schedule), and over the whole movement undisturbed."""
+    windows = report["windows_s"]
+    spans = ", ".join(f"{label} [{a:g}, {b:g}]" for label, (a, b) in windows.items())
+    lines = [
+        "tip error RMS (mm) in each disturbance's window, undisturbed -> disturbed; the same"
+        " windows for every schedule",
+        f"windows (s): {spans}",
+    ]
+    for name, row in report["results"].items():
+        calm = row["undisturbed"]
+        cells = [
+            f"{label} {calm['windows'][label]['rms_mm']:.2f} -> {row[label]['window_rms_mm']:.2f}"
+            for label in windows
+        ]
+        lines.append(
+            f"{name}: " + ", ".join(cells) + f"; whole movement, undisturbed {calm['rms_mm']:.2f}"
+        )
+    return lines
 
 
 def measure_variability(
@@ -133,33 +205,26 @@ def measure_variability(
     for name, stiffness in plans.items():
         calm = _run(model, controller, config, times, cc, stiffness, None)
         tips = np.stack([np.interp(times, calm.time, calm.tip[:, i]) for i in range(3)], -1)
-        row = {"undisturbed": _errors(calm, (0.0, config.motion_duration))}
+        pushed = {
+            label_d: _run(
+                model, controller, config, times, cc, stiffness, tip_load(times, start, end, force)
+            )
+            for label_d, (start, end) in DISTURBANCES.items()
+        }
+        row = tip_error_rows(calm, pushed, config.motion_duration)
         row["undisturbed"]["chamber_at_limit_fraction"] = _at_limit(model, controller, calm)
         error = 1e3 * np.linalg.norm(calm.tip - calm.tip_target, axis=-1)
         row["undisturbed"]["tip_error_mm_every_0.2_s"] = [
             float(np.interp(at, calm.time, error)) for at in np.arange(0.0, 2.01, 0.2)
         ]
         row["undisturbed"]["goal_distances_mm"] = _goal_distances(demo, tips)
-        for label_d, (start, end) in DISTURBANCES.items():
-            pushed = _run(
-                model, controller, config, times, cc, stiffness, tip_load(times, start, end, force)
-            )
-            stop = (
-                config.motion_duration
-                if end is None
-                else min(end + WINDOW_AFTER, config.motion_duration)
-            )
-            entry = _errors(pushed, (start, stop))
-            n = min(len(pushed.tip), len(calm.tip))
-            entry["deflection_max_mm"] = float(
-                1e3 * np.linalg.norm(pushed.tip[:n] - calm.tip[:n], axis=-1).max()
-            )
-            row[label_d] = entry
         results[name] = row
     report = {
         "policy": label,
         "force_n": force,
         "disturbances_s": {k: [s, e] for k, (s, e) in DISTURBANCES.items()},
+        "window_after_s": WINDOW_AFTER,
+        "windows_s": disturbance_windows(config.motion_duration),
         "k_max": DEFAULT.jamming.k_max,
         "t": demo.t.tolist(),
         "variance": variance.tolist(),
@@ -208,14 +273,13 @@ def add_arguments(parser):
 
 
 def main(args) -> int:
-    """Run from parsed arguments and print one line per schedule."""
+    """Run from parsed arguments and print ``summary_lines``: the windows, then one line per
+    schedule."""
     report = measure_variability(
         args.out, source=args.source, force=args.force_n, overwrite=args.force
     )
-    for name, row in report["results"].items():
-        cells = [f"undisturbed {row['undisturbed']['rms_mm']:.2f}"]
-        cells += [f"{k} {v['window_rms_mm']:.2f}" for k, v in row.items() if k != "undisturbed"]
-        print(f"{name}: tip error RMS (mm) " + ", ".join(cells))
+    for line in summary_lines(report):
+        print(line)
     return 0
 
 

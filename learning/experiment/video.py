@@ -1,7 +1,10 @@
-"""reach.mp4: the refined policy's physics rollout, with the octopus goal tips as markers.
+"""reach.mp4: the refined policy's physics rollout, with the demonstration's goal tips as markers.
 
 The video renders the ``RunRecord`` that the search's rollout produced (saved as
 ``reach_run/``, re-renderable with ``stiffflop render``); the rollout is not simulated again.
+Each goal is labelled with its instant in seconds of the movement ("goal t = 0.40 s": the goal
+time t = 0.2 of a 2 s movement), the unit and origin of the video's clock ("t = 0.40 s", the
+record's time, 0 where the movement starts).
 """
 
 from __future__ import annotations
@@ -14,7 +17,12 @@ from learning.pipeline import GOAL_TIMES
 
 from .config import ExperimentConfig, VideoSettings
 
-__all__ = ["write_video"]
+__all__ = ["goal_labels", "write_video"]
+
+
+def goal_labels(motion_duration: float) -> list[str]:
+    """The markers' labels: each of ``GOAL_TIMES`` in s of a ``motion_duration`` s movement."""
+    return [f"goal t = {t * motion_duration:.2f} s" for t in GOAL_TIMES]
 
 
 def write_video(
@@ -41,7 +49,7 @@ def write_video(
         height=settings.height,
         camera=settings.camera,
         markers=markers,
-        marker_labels=[f"goal t = {t:g}" for t in GOAL_TIMES],
+        marker_labels=goal_labels(config.motion_duration),
         progress=progress,
         model_path=config.model_path,
     )
