@@ -36,6 +36,7 @@ from learning.policy import gmm_from_policy
 from learning.stiffness import module_variance, schedule_from_variance
 from stiffflop_sim.atomic import atomic_write_json
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.output import out_folder
 
 from . import task
 from .config import ExperimentConfig, read_config
@@ -184,8 +185,7 @@ def measure_variability(
     if not (np.isfinite(force) and 0.0 < force <= 1.0):
         raise UserInputError(f"--force-n {force!r} N; allowed: 0 < F <= 1 N")
     out_dir = pathlib.Path(out_dir)
-    if (out_dir / "report.json").exists() and not overwrite:
-        raise UserInputError(f"{out_dir / 'report.json'} exists; pass --force to replace it")
+    out_folder(out_dir, ["report.json"], overwrite)
     config = ExperimentConfig() if source is None else read_config(source)
     if config is None:
         raise UserInputError(f"{source} holds no config.json: not a reproduce output folder")
