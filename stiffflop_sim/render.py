@@ -76,6 +76,7 @@ TARGET_TRAIL_WIDTH = 2.0  # px at 480 rows
 TIP_RING_RADIUS = 7.0  # px at 480 rows: just wider than the arm's 16 mm tip in a framed view
 TIP_RING_WIDTH = 1.5  # px at 480 rows
 LABEL_OFFSET = 6.0  # px at 480 rows: a label sits up and right of its marker
+LABEL_MARKER_CLEARANCE = 4.0  # px at 480 rows: no label comes this near another's marker
 TEXT_HEIGHT = 0.035  # of the image height: 17 px at 480 rows, legible, a small corner
 TEXT_MARGIN = 0.015  # of the image height, between the time and the frame's corner
 MIN_TEXT_PX = 7  # smallest legible glyphs (DejaVu Sans Mono), for thumbnails
@@ -395,12 +396,19 @@ def _decorate(scene, run: _Run, idx: int, view: _View, px, origin, rot, floor_z)
 def _annotate(image, scene, run: _Run, idx, view: _View, px, text_px, origin, rot, tip_world):
     """Time (top left), marker labels and the tip ring, drawn on the rendered ``image``."""
     margin = round(TEXT_MARGIN * view.height)
-    overlay.draw_text(image, f"t = {run.times[idx]:.2f} s", (margin, margin), text_px)
+    clock = overlay.draw_text(image, f"t = {run.times[idx]:.2f} s", (margin, margin), text_px)
     if run.labels is not None:
         pixels = overlay.project(scene, origin + run.markers @ rot.T, view.width, view.height)
-        for label, (col, row) in zip(run.labels, pixels, strict=True):
-            offset = LABEL_OFFSET * px
-            overlay.draw_text(image, label, (col + offset, row - offset - text_px), text_px)
+        overlay.draw_labels(  # laid out together: none on another, on a marker or the clock
+            image,
+            run.labels,
+            pixels,
+            text_px,
+            offset=LABEL_OFFSET * px,
+            keep_clear=[] if clock is None else [clock],
+            anchor_clearance=LABEL_MARKER_CLEARANCE * px,
+            line_width=max(1.0, px),
+        )
     centre = overlay.project(scene, tip_world, view.width, view.height)[0]
     overlay.draw_ring(image, centre, TIP_RING_RADIUS * px, TIP_RING_WIDTH * px, TIP_RING_RGB)
 

@@ -366,3 +366,20 @@ def test_the_last_video_frame_has_no_dark_bottom_band(gl, run_dir, tmp_path):
     # the bottom rows look like the rows just above them (floor), not black
     assert last[-2:].mean() > 0.7 * last[-12:-2].mean()
     assert (last[-1] < 10).mean() < 0.05
+
+
+def test_marker_labels_close_together_are_laid_out_apart(gl, scene, monkeypatch):
+    """Three markers 4 mm apart (a few pixels in the default view): their labels overlapped."""
+    boxes = []
+    draw = render.overlay.draw_labels
+    monkeypatch.setattr(
+        render.overlay, "draw_labels", lambda *args, **kwargs: boxes.extend(draw(*args, **kwargs))
+    )
+    markers = [[0.04, 0.0, 0.100], [0.04, 0.0, 0.104], [0.04, 0.0, 0.108]]
+    labels = [f"goal t = {t:.2f} s" for t in (0.4, 1.0, 2.0)]
+    size = dict(width=640, height=480)  # the videos' default
+    frame(scene, straight_pose(scene), markers=markers, marker_labels=labels, overlay=True, **size)
+    assert len(boxes) == 3 and all(box is not None for box in boxes)
+    for a, b in [(0, 1), (0, 2), (1, 2)]:
+        (a0, a1, a2, a3), (b0, b1, b2, b3) = boxes[a], boxes[b]
+        assert not (a0 < b2 and b0 < a2 and a1 < b3 and b1 < a3)

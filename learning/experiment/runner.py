@@ -310,7 +310,9 @@ def reproduce(
     summary["worker_restarts"] = restarts
     reporting.write_policy(out_dir / "policy.npz", config, demo, best_policy, best_cc, refined)
     figures.plot_convergence(out_dir / "convergence.png", summary)
-    figures.plot_tips(out_dir / "tips.png", demo, imitation, refined, config.evaluator)
+    figures.plot_tips(
+        out_dir / "tips.png", demo, imitation, refined, config.evaluator, demo_name=config.demo
+    )
     if config.method == "both":
         figures.plot_sample_efficiency(out_dir / "sample_efficiency.png", summary)
     if video:
