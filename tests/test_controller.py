@@ -150,13 +150,14 @@ def test_after_a_jump_the_tip_projection_starts_afresh(controller):
     np.testing.assert_array_equal(both[1], controller.make_feasible(second[None])[0][0])
 
 
-def test_a_failed_tip_projection_falls_back_to_the_module_one(
-    controller, module_controller, monkeypatch
-):
+def test_a_failed_tip_projection_falls_back_to_the_module_one(scene, module_controller):
     def no_feasible_iterate(target, clipped, start):
         return np.full_like(clipped, np.nan), np.zeros(len(clipped), dtype=bool)
 
-    monkeypatch.setattr(controller.projector, "_keep_tip", no_feasible_iterate)
+    # a controller of its own: it keeps its last answer (CCController.make_feasible), so the
+    # shared one would hand this fallback to the tests after it, whatever order they run in
+    controller = CCController(scene)
+    controller.projector._keep_tip = no_feasible_iterate
     np.testing.assert_array_equal(
         controller.make_feasible(INFEASIBLE_CC)[0],
         module_controller.make_feasible(INFEASIBLE_CC)[0],

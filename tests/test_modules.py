@@ -17,8 +17,8 @@ from learning.experiment.config import ROBOT_LENGTH_PER_MODULE, ExperimentConfig
 from learning.experiment.runner import reproduce
 from stiffflop_sim import calibration, cli, resources
 from stiffflop_sim import model as model_lib
-from stiffflop_sim.model import arm_params
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.model import arm_params
 from stiffflop_sim.robot import ArmLayout, model_fingerprint
 
 K3 = ExperimentConfig(
@@ -31,8 +31,10 @@ def test_the_model_folders_are_named_by_module_count():
     assert resources.model_dir(3) == resources.MODEL_DIR.parent / "stiffflop_k3"
     assert resources.shipped_module_counts() == [2, 3]
     assert resources.scene_xml(3).is_file() and resources.calibration_json(3).is_file()
-    with pytest.raises(UserInputError, match="stiffflop model --modules 4"):
-        resources.scene_xml(4)
+    with pytest.raises(UserInputError, match="stiffflop model --modules 1"):
+        resources.scene_xml(1)  # not shipped, but an arm that can be made
+    with pytest.raises(UserInputError, match="allowed: --modules 1 to 3"):
+        resources.scene_xml(4)  # its straight, elongated arm would reach the floor
 
 
 @pytest.mark.parametrize("name", ["stiffflop.xml", "scene.xml", "tissue.xml"])

@@ -97,7 +97,7 @@ def test_a_bad_max_tip_shift_is_refused(tmp_path, capsys):
     code, out = _simulate(
         tmp_path, capsys, np.tile([0.06, 0.0, 0.3], (2, 2, 1)), "--max-tip-shift", "nan"
     )
-    assert code == 2 and "max_tip_shift=nan" in out.err
+    assert code == 2 and "--max-tip-shift nan mm" in out.err
 
 
 def test_a_video_size_the_scene_cannot_render_is_refused_before_simulating(tmp_path, capsys):
