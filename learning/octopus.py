@@ -43,7 +43,8 @@ degree 7, rescale globally to the robot. See ``preprocess`` for the choices made
 from __future__ import annotations
 
 import csv
-import zipfile
+import io
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,8 @@ from learning.surfaces import (
     to_surfaces,
     validate_points,
 )
+from stiffflop_sim.atomic import atomic_write, read_npz
+from stiffflop_sim.errors import UserInputError
 
 __all__ = [
     "CSV_COLUMNS",
@@ -172,52 +175,79 @@ def save_recording(path, points) -> Path:
     """Write ``points`` (T, N, 3) to ``path``: ``.npz`` (key ``points``) or ``.csv``.
 
     The CSV has the header ``frame,index,x,y,z`` and one row per point (frame-major),
-    coordinates in metres. Returns the path.
+    coordinates in metres (``repr``: they read back bit for bit).  Written atomically
+    (``stiffflop_sim.atomic``): a kill leaves the old file or the new one.  Returns the path.
     """
     path = Path(path)
     points = validate_points(points, min_frames=MIN_FRAMES, min_points=MIN_POINTS)
     if path.suffix == ".npz":
-        np.savez(path, points=points)
+        atomic_write(path, lambda tmp: _write_npz(tmp, points))
     elif path.suffix == ".csv":
-        frames, indices = np.meshgrid(
-            np.arange(points.shape[0]), np.arange(points.shape[1]), indexing="ij"
-        )
-        with path.open("w", newline="") as stream:
-            writer = csv.writer(stream)
-            writer.writerow(CSV_COLUMNS)
-            for f, i, (x, y, z) in zip(
-                frames.ravel(), indices.ravel(), points.reshape(-1, 3), strict=True
-            ):
-                writer.writerow([int(f), int(i), repr(float(x)), repr(float(y)), repr(float(z))])
+        text = _csv_text(points)  # csv's own "\r\n" line ends, written untranslated
+        atomic_write(path, lambda tmp: Path(tmp).write_text(text, newline=""))
     else:
-        raise ValueError(f"{path}: unsupported extension {path.suffix!r}; use .npz or .csv")
+        raise UserInputError(f"{path}: unsupported extension {path.suffix!r}; use .npz or .csv")
     return path
 
 
+def _write_npz(tmp: str, points: np.ndarray) -> None:
+    with open(tmp, "wb") as handle:
+        np.savez(handle, points=points)
+
+
+def _csv_text(points: np.ndarray) -> str:
+    stream = io.StringIO(newline="")
+    writer = csv.writer(stream)
+    writer.writerow(CSV_COLUMNS)
+    frames, indices = np.meshgrid(
+        np.arange(points.shape[0]), np.arange(points.shape[1]), indexing="ij"
+    )
+    for f, i, (x, y, z) in zip(frames.ravel(), indices.ravel(), points.reshape(-1, 3), strict=True):
+        writer.writerow([int(f), int(i), repr(float(x)), repr(float(y)), repr(float(z))])
+    return stream.getvalue()
+
+
 def _read_csv(path: Path) -> np.ndarray:
-    with path.open(newline="") as stream:
-        header = stream.readline().strip().replace(" ", "").split(",")
-        if tuple(header) != CSV_COLUMNS:
-            raise ValueError(
-                f"{path}: the CSV header must be {','.join(CSV_COLUMNS)}, got {','.join(header)!r}"
-            )
-        try:
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise UserInputError(
+            f"{path}: not UTF-8 text at byte {error.start}; a CSV recording is UTF-8 rows "
+            f"{','.join(CSV_COLUMNS)}"
+        ) from None
+    stream = io.StringIO(text, newline=None)
+    header = stream.readline().strip().replace(" ", "").split(",")
+    if tuple(header) != CSV_COLUMNS:
+        raise UserInputError(
+            f"{path}: the CSV header must be {','.join(CSV_COLUMNS)}, got {','.join(header)!r}"
+        )
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": below
             table = np.loadtxt(stream, delimiter=",", ndmin=2)
-        except ValueError as error:
-            raise ValueError(f"{path}: malformed CSV row ({error})") from None
+    except ValueError as error:
+        raise UserInputError(f"{path}: malformed CSV row ({_one_line(error)})") from None
     if table.shape[0] == 0 or table.shape[1] != len(CSV_COLUMNS):
-        raise ValueError(f"{path}: expected rows of {len(CSV_COLUMNS)} numbers, got {table.shape}")
+        raise UserInputError(
+            f"{path}: expected rows of {len(CSV_COLUMNS)} numbers, got {table.shape}"
+        )
     frame, index = table[:, 0], table[:, 1]
-    if (
-        np.any(frame != np.round(frame))
-        or np.any(index != np.round(index))
-        or np.any(table[:, :2] < 0)
+    if not (
+        np.all(np.isfinite(table[:, :2]))
+        and np.all(frame == np.round(frame))
+        and np.all(index == np.round(index))
+        and np.all(table[:, :2] >= 0)
     ):
-        raise ValueError(f"{path}: the frame and index columns must hold integers >= 0")
+        raise UserInputError(f"{path}: the frame and index columns must hold integers >= 0")
     n_frames, n_points = int(frame.max()) + 1, int(index.max()) + 1
-    flat = frame.astype(np.int64) * n_points + index.astype(np.int64)
-    if table.shape[0] != n_frames * n_points or np.unique(flat).size != flat.size:
-        raise ValueError(
+    if table.shape[0] != n_frames * n_points:
+        raise UserInputError(
+            f"{path}: rows must cover every (frame, index) pair of {n_frames} frames x "
+            f"{n_points} points exactly once, got {table.shape[0]} rows"
+        )
+    flat = frame.astype(np.int64) * n_points + index.astype(np.int64)  # < rows: no overflow
+    if np.unique(flat).size != flat.size:
+        raise UserInputError(
             f"{path}: rows must cover every (frame, index) pair of {n_frames} frames x "
             f"{n_points} points exactly once, got {table.shape[0]} rows"
         )
@@ -226,36 +256,42 @@ def _read_csv(path: Path) -> np.ndarray:
     return points.reshape(n_frames, n_points, 3)
 
 
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split())
+
+
 def load_recording(path) -> np.ndarray:
     """Backbone recording (T, N, 3) from ``.npz`` (key ``points``) or ``.csv`` (frame,index,x,y,z).
 
-    Raises FileNotFoundError for a missing file and ValueError, naming the file, for an
-    unreadable file, a wrong shape, non-finite values or fewer than 2 frames / 3 points.
+    Raises FileNotFoundError for a missing file and ``UserInputError`` (a ValueError), one
+    line naming the file, for anything else wrong: an unreadable file (not an archive of
+    arrays: an object array is never unpickled; not UTF-8), a wrong shape or dtype (integer or
+    float), non-finite values or fewer than 2 frames / 3 points.
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such recording file")
     if path.suffix == ".npz":
-        try:
-            with np.load(path, allow_pickle=False) as archive:
-                arrays = {key: archive[key] for key in archive.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise ValueError(f"{path}: not a readable .npz archive ({error})") from None
+        arrays = read_npz(path, f"{path}: ")
         if "points" not in arrays:
-            raise ValueError(f"{path}: no array 'points' in the archive (found {sorted(arrays)})")
+            raise UserInputError(
+                f"{path}: no array 'points' in the archive (found {sorted(arrays)})"
+            )
         points = arrays["points"]
+        if points.dtype.kind not in "iuf":
+            raise UserInputError(
+                f"{path}: 'points' must be an integer or float array, got dtype {points.dtype}"
+            )
     elif path.suffix == ".csv":
         points = _read_csv(path)
     else:
-        raise ValueError(f"{path}: unsupported extension {path.suffix!r}; use .npz or .csv")
-    if not np.issubdtype(np.asarray(points).dtype, np.number):
-        raise ValueError(f"{path}: 'points' must be numeric, got dtype {points.dtype}")
+        raise UserInputError(f"{path}: unsupported extension {path.suffix!r}; use .npz or .csv")
     try:
         return validate_points(
             points, name=f"{path}: points", min_frames=MIN_FRAMES, min_points=MIN_POINTS
         )
     except ValueError as error:
-        raise ValueError(str(error)) from None
+        raise UserInputError(str(error)) from None
 
 
 # ----------------------------------------------------------------------------- checks

@@ -31,9 +31,9 @@ is identified again.
 
 This module is the map alone (``ChamberMap``: the closed form, the pressures, the Jacobians).
 The identification and the files import ``ChamberMap`` from here; their names (``identify``,
-``load_or_identify``, ``write_calibration``, ``COMMITTED_CALIBRATION``, ...) stay importable
-from this module as before, resolved on first use (``__getattr__``) so that the imports do not
-go round in a circle.
+``load_or_identify``, ``read_calibration``, ``write_calibration``, ``COMMITTED_CALIBRATION``,
+...) stay importable from this module as before, resolved on first use (``__getattr__``) so
+that the imports do not go round in a circle.
 """
 
 from __future__ import annotations
@@ -52,7 +52,15 @@ _MOVED = {
         ("identify", "SETTLE_TIME", "LONG_ARM_SETTLE_TIME", "_settle"), "calibration_identify"
     ),
     **dict.fromkeys(
-        ("COMMITTED_CALIBRATION", "load_or_identify", "write_calibration", "_read", "_cache_dir"),
+        (
+            "COMMITTED_CALIBRATION",
+            "load_or_identify",
+            "read_calibration",
+            "same_map",
+            "write_calibration",
+            "_read",
+            "_cache_dir",
+        ),
         "calibration_store",
     ),
 }
@@ -185,13 +193,101 @@ class ChamberMap:
 
     @classmethod
     def from_json(cls, blob: dict) -> ChamberMap:
-        kwargs = {}
-        for field in dataclasses.fields(cls):
-            if field.name not in blob:
-                raise ValueError(f"calibration is missing the field {field.name!r}")
-            value = blob[field.name]
-            kwargs[field.name] = np.asarray(value, float) if isinstance(value, list) else value
-        return cls(**kwargs)
+        """The map ``to_json`` wrote; ValueError naming the field for anything else: another
+        set of fields, a fingerprint that is not 64 hex digits, arrays of other JSON types or
+        shapes ((K,) per module, (K, 3) per chamber, K >= 1), non-finite values, stiffnesses,
+        lengths, areas, offsets or pressures that are not > 0, or chambers whose map cannot be
+        inverted."""
+        if not isinstance(blob, dict):
+            raise ValueError(f"calibration is a JSON {type(blob).__name__}, not an object")
+        names = [field.name for field in dataclasses.fields(cls)]
+        for name in names:
+            if name not in blob:
+                raise ValueError(f"calibration is missing the field {name!r}")
+        unknown = sorted(set(blob) - set(names))
+        if unknown:
+            raise ValueError(f"calibration has unknown fields {unknown}")
+        fingerprint = blob["fingerprint"]
+        if not (
+            isinstance(fingerprint, str)
+            and len(fingerprint) == 64
+            and all(c in "0123456789abcdef" for c in fingerprint)
+        ):
+            raise ValueError(f"'fingerprint' is {_short(fingerprint)}; expected 64 hex digits")
+        kwargs = {"fingerprint": fingerprint}
+        n_modules = None
+        for name in (name for name in names if name not in ("fingerprint", "fit_rms")):
+            array = _json_array(blob[name], name)
+            shape = (array.shape[0],) if name in PER_MODULE else (array.shape[0], 3)
+            if array.ndim != len(shape) or array.shape != shape or array.shape[0] < 1:
+                expected = "(K,)" if name in PER_MODULE else "(K, 3)"
+                raise ValueError(f"{name!r} has shape {array.shape}; expected {expected}, K >= 1")
+            n_modules = array.shape[0] if n_modules is None else n_modules
+            if array.shape[0] != n_modules:
+                raise ValueError(f"{name!r} has {array.shape[0]} modules; the others {n_modules}")
+            if name in POSITIVE and not np.all(array > 0):
+                raise ValueError(f"{name!r} holds a value <= 0: {_short(array.tolist())}")
+            kwargs[name] = array
+        fit_rms = blob["fit_rms"]
+        if not (
+            isinstance(fit_rms, dict)
+            and all(
+                isinstance(v, list) and len(v) == n_modules and all(_is_finite(x) for x in v)
+                for v in fit_rms.values()
+            )
+        ):
+            raise ValueError(f"'fit_rms' must map names to lists of {n_modules} finite numbers")
+        kwargs["fit_rms"] = fit_rms
+        try:
+            return cls(**kwargs)
+        except np.linalg.LinAlgError as error:  # a ValueError: chambers that cannot be inverted
+            raise ValueError(f"its chambers give a singular map ({error})") from None
+
+
+# the fields of one value per module, (K,); the others but the fingerprint and fit_rms are per
+# chamber, (K, 3); which must be > 0 (all but the cubic bend term and the chamber angles)
+PER_MODULE = ("rest_length", "axial_stiffness", "bend_stiffness", "bend_stiffness3", "max_bend")
+POSITIVE = (
+    "rest_length",
+    "axial_stiffness",
+    "bend_stiffness",
+    "max_bend",
+    "chamber_area",
+    "chamber_offset",
+    "max_pressure",
+)
+
+
+def _is_finite(value) -> bool:
+    """A JSON number (not a bool) that is a finite float."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return bool(np.isfinite(float(value)))
+    except OverflowError:  # an integer beyond any float
+        return False
+
+
+def _json_array(value, name: str) -> np.ndarray:
+    """A JSON list (of lists) of finite numbers as a float array; ValueError naming ``name``."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list):
+            stack.extend(item)
+        elif not _is_finite(item):
+            raise ValueError(f"{name!r} holds {_short(item)}; expected finite numbers")
+    if not isinstance(value, list):
+        raise ValueError(f"{name!r} is {_short(value)}; expected a list")
+    try:
+        return np.array(value, dtype=float)
+    except ValueError:  # ragged
+        raise ValueError(f"{name!r} is not a rectangular list of numbers") from None
+
+
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def __getattr__(name: str):

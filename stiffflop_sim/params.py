@@ -328,6 +328,13 @@ class RobotParams:
         """rho A_m L0 (kg)."""
         return self.material.density * self.module.matrix_area * self.module.rest_length
 
+    @property
+    def max_tip_force(self) -> float:
+        """The largest external tip load |F| (N) the arm can carry, 3 A p_max (34 N for the
+        default module): why, ``MAX_TIP_FORCE_SOURCE``.  A trajectory's ``tip_force`` above it
+        is refused as a unit slip (``trajectory.validate_tip_force``)."""
+        return 3.0 * self.module.chamber_area * self.module.max_pressure
+
     def replace(self, **changes) -> RobotParams:
         """Copy with fields changed; nested fields by ``module__max_pressure=...``."""
         top, nested = {}, {}
@@ -343,6 +350,20 @@ class RobotParams:
 
 
 DEFAULT = RobotParams()
+
+# Why ``RobotParams.max_tip_force`` is 3 A p_max (shown by ``describe``, so by
+# ``stiffflop model --describe``).
+MAX_TIP_FORCE_SOURCE = (
+    "the largest tip load any chamber pressures in [0, p_max] balance, in any direction: a "
+    "module's three chambers push with at most 3 A p_max in all, and a pull of that size alone "
+    "stretches every module to its maximum length (1 + max_elongation) L0 (3 A p_max = "
+    "max_elongation E A_m: the choice of chamber_bore_radius).  A lateral load is balanced "
+    "only up to A p_max d / arm length (0.62 N at the two-module arm's full 0.18 m), but a "
+    "larger one still bends the silicone, which a disturbance study may want, so the bound is "
+    "the axial one.  Safety factor 1: the physical limit itself, so no load the arm can carry "
+    "is refused; what it refuses is a unit slip (millinewtons or grams given as newtons: "
+    "200 N ran and stretched a module to 5.8 L0)"
+)
 
 
 def describe(params: RobotParams = DEFAULT) -> dict:
@@ -385,10 +406,15 @@ def describe(params: RobotParams = DEFAULT) -> dict:
             params.tissue.contact_stiffness(params.module.outer_radius),
             "N/m",
         ),
+        "max_tip_force": (params.max_tip_force, "N", MAX_TIP_FORCE_SOURCE),
     }
     out["derived"] = {
-        name: {"value": value, "unit": unit, "source": "computed from the parameters above"}
-        for name, (value, unit) in derived.items()
+        name: {
+            "value": value,
+            "unit": unit,
+            "source": source[0] if source else "computed from the parameters above",
+        }
+        for name, (value, unit, *source) in derived.items()
     }
     return out
 

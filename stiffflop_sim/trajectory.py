@@ -2,20 +2,21 @@
 
 A trajectory is knots ``t`` (T,) s and module targets ``cc`` (T, K, 3) [L, alpha, beta]; a file
 may also carry the jamming schedule ``stiffness`` (T, K) in [0, 1], an external tip load
-``tip_force`` (T, 3) N in the robot base frame, and the ``settle`` and ``duration`` (s) of the run
-that produced it (``policy.npz``).  Every key is checked on reading: a bad file ends with one
-line naming the key, the value and what is allowed.
+``tip_force`` (T, 3) N in the robot base frame (|F| at most ``RobotParams.max_tip_force``, 34 N:
+a larger one is a unit slip), and the ``settle`` and ``duration`` (s) of the run that produced
+it (``policy.npz``).  Every key is checked on reading: a bad file ends with one line naming the
+file, the key, the value and what is allowed; the archive is read without unpickling anything
+(``atomic.read_npz``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import pathlib
-import zipfile
 
 import numpy as np
 
-from .atomic import atomic_write_npz
+from .atomic import atomic_write_npz, read_npz
 from .errors import UserInputError
 from .params import DEFAULT
 from .reference import validate_stiffness
@@ -37,6 +38,7 @@ DEMOS = ("static", "circle", "sweep", "press")
 OPTIONAL_KEYS = ("settle", "duration", "stiffness", "tip_force", "initial", "feasibility")
 TEXT_KEYS = {"initial": ("home", "static"), "feasibility": ("tip", "module")}
 INITIAL_STATES = ("home", "static")  # where a run starts: simulate.run_trajectory
+NUMBER_KINDS = "iuf"  # the dtypes of a number key: signed and unsigned integers, floats
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,29 +73,27 @@ def save_trajectory(path: str | pathlib.Path, t: np.ndarray, cc: np.ndarray, **o
 
 
 def read_trajectory(path: str | pathlib.Path, n_modules: int | None = None) -> Trajectory:
-    """Read a trajectory file (.npz), validating everything; see ``Trajectory``."""
+    """Read a trajectory file (.npz), validating everything; see ``Trajectory``.
+
+    Every refusal is one ``UserInputError`` line naming the file, the key, the value and what
+    is allowed: a file that is no .npz of arrays (``atomic.read_npz``: never unpickled), a
+    missing key, a key of another dtype (numbers: integer or float arrays; ``initial`` and
+    ``feasibility``: text), shape or range.  Keys other than ``t``, ``cc`` and
+    ``OPTIONAL_KEYS`` are ignored (``policy.npz`` also holds the policy and its goals)."""
     path = pathlib.Path(path)
     if not path.is_file():
         raise UserInputError(f"trajectory file {path} does not exist")
-    try:
-        with np.load(path, allow_pickle=False) as blob:
-            keys = set(blob.files)
-            names = ("t", "cc", *OPTIONAL_KEYS)
-            arrays = {
-                key: np.asarray(blob[key], str if key in TEXT_KEYS else float)
-                for key in names
-                if key in keys
-            }
-    except (OSError, EOFError, TypeError, ValueError, zipfile.BadZipFile) as exc:
-        raise UserInputError(
-            f"trajectory file {path} is not a readable .npz of float arrays ({exc})"
-        ) from exc
+    blob = read_npz(path, f"trajectory file {path} is ")
+    keys = set(blob)
     missing = {"t", "cc"} - keys
     if missing:
         raise UserInputError(
             f"trajectory file {path} lacks key(s) {sorted(missing)}; it has {sorted(keys)} and "
             "needs 't' (T,) and 'cc' (T, K, 3)"
         )
+    arrays = {
+        key: _typed(path, key, blob[key]) for key in ("t", "cc", *OPTIONAL_KEYS) if key in keys
+    }
     t, cc = arrays["t"], arrays["cc"]
     if t.ndim != 1 or t.size < 1:
         raise UserInputError(f"'t' in {path} has shape {t.shape}; expected (T,) with T >= 1")
@@ -121,22 +121,47 @@ def read_trajectory(path: str | pathlib.Path, n_modules: int | None = None) -> T
             value = arrays[name]
             if value.shape != () or not (np.isfinite(value) and value >= 0):
                 raise UserInputError(
-                    f"'{name}' in {path} is {value!r}; it must be a scalar >= 0 (seconds)"
+                    f"'{name}' in {path} is {_show(value)}; it must be a scalar >= 0 (seconds)"
                 )
             timing[name] = float(value)
     for key, allowed in TEXT_KEYS.items():
         if key in arrays:
-            value = str(arrays[key])
+            value = str(arrays[key]) if arrays[key].shape == () else _show(arrays[key])
             if arrays[key].shape != () or value not in allowed:
                 raise UserInputError(
                     f"'{key}' in {path} is {value!r}; allowed: {', '.join(allowed)}"
                 )
             timing[key] = value
-    if "stiffness" in arrays:
-        timing["stiffness"] = validate_stiffness(arrays["stiffness"], t.size, cc.shape[1])
-    if "tip_force" in arrays:
-        timing["tip_force"] = validate_tip_force(arrays["tip_force"], t.size)
+    try:
+        if "stiffness" in arrays:
+            timing["stiffness"] = validate_stiffness(arrays["stiffness"], t.size, cc.shape[1])
+        if "tip_force" in arrays:
+            timing["tip_force"] = validate_tip_force(arrays["tip_force"], t.size)
+    except UserInputError as error:
+        raise UserInputError(f"trajectory file {path}: {error}") from error
     return Trajectory(t, cc, **timing)
+
+
+def _typed(path: pathlib.Path, key: str, array: np.ndarray) -> np.ndarray:
+    """``array`` as float (a number key: integer or float dtype) or str (``TEXT_KEYS``)."""
+    if key in TEXT_KEYS:
+        if array.dtype.kind != "U":
+            raise UserInputError(
+                f"'{key}' in {path} has dtype {array.dtype}; expected text, one of "
+                f"{', '.join(TEXT_KEYS[key])}"
+            )
+        return array.astype(str)
+    if array.dtype.kind not in NUMBER_KINDS:
+        raise UserInputError(
+            f"'{key}' in {path} has dtype {array.dtype}; expected an integer or float array"
+        )
+    return array.astype(float)
+
+
+def _show(array: np.ndarray) -> str:
+    """A value for a message: a small array in full, a large one by its shape, on one line."""
+    text = np.array2string(array, threshold=6, max_line_width=10**6) if array.size else "[]"
+    return f"{text} (shape {array.shape})" if array.shape != () else text
 
 
 # Relative slack on the rest length: the XML keeps 6 significant digits, so the calibrated
@@ -174,8 +199,13 @@ def check_units(cc: np.ndarray, rest_length) -> None:
         )
 
 
-def validate_tip_force(tip_force, n_knots: int) -> np.ndarray:
-    """The external tip load (T, 3) N as floats; ``UserInputError`` for bad input."""
+def validate_tip_force(tip_force, n_knots: int, limit: float | None = None) -> np.ndarray:
+    """The external tip load (T, 3) N as floats; ``UserInputError`` for bad input.
+
+    Every knot's |F| must be at most ``limit`` N (default ``DEFAULT.max_tip_force``, 3 A p_max
+    = 34 N: the largest load the arm can carry, ``params.MAX_TIP_FORCE_SOURCE``); a larger one
+    is refused as a unit slip, the way ``check_units`` refuses lengths in mm."""
+    limit = DEFAULT.max_tip_force if limit is None else float(limit)
     tip_force = np.asarray(tip_force, dtype=float)
     if tip_force.shape != (n_knots, 3):
         raise UserInputError(
@@ -186,6 +216,17 @@ def validate_tip_force(tip_force, n_knots: int) -> np.ndarray:
         index = tuple(int(i) for i in bad[0])
         raise UserInputError(
             f"tip_force[{index[0]}, {index[1]}] = {tip_force[index]!r}; every force must be finite"
+        )
+    with np.errstate(over="ignore"):  # 1e300 N is inf N here: refused all the same
+        magnitude = np.linalg.norm(tip_force, axis=1)
+    heavy = np.flatnonzero(magnitude > limit)
+    if heavy.size:
+        n = int(heavy[0])
+        raise UserInputError(
+            f"tip_force[{n}] has |F| = {magnitude[n]:.6g} N, above the {limit:.4g} N the arm can "
+            "carry at most (3 A p_max, the chambers' total thrust: params.RobotParams."
+            "max_tip_force): forces are in newtons (millinewtons or grams?) "
+            f"({heavy.size} such knots)"
         )
     return tip_force
 

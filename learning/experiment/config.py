@@ -123,9 +123,15 @@ class ExperimentConfig:
 
     def __post_init__(self):
         _check_int("n_modules", self.n_modules, 1)
+        if not _finite(self.n_modules):  # an integer beyond any float (JSON holds them)
+            raise UserInputError(f"n_modules={_short(self.n_modules)}; no arm is that long")
+        if self.model_path is not None and not isinstance(self.model_path, str):
+            raise UserInputError(f"model_path={_short(self.model_path)}; must be a path or None")
         if self.robot_length is None:
             object.__setattr__(self, "robot_length", ROBOT_LENGTH_PER_MODULE * self.n_modules)
         if self.model_path is None and self.n_modules != resources.DEFAULT_MODULES:
+            # a K no model can have is refused as such, before its folder name is looked up
+            resources.check_module_count(self.n_modules)
             # the evaluators load ``model_path or`` the two-module scene
             object.__setattr__(self, "model_path", str(resources.scene_xml(self.n_modules)))
         self._check_demo()
@@ -144,9 +150,15 @@ class ExperimentConfig:
             _check_positive(name, getattr(self, name))
         for name in ("settle", "tail"):
             value = getattr(self, name)
-            if not (_is_real(value) and math.isfinite(value) and value >= 0):
+            if not (_is_real(value) and _finite(value) and value >= 0):
                 raise UserInputError(f"{name}={value!r} s; must be finite and >= 0")
-        if not (0 < self.rwr_backtrack <= 1 and self.rwr_recovery >= 1):
+        backtrack, recovery = self.rwr_backtrack, self.rwr_recovery
+        if not (
+            _is_real(backtrack)
+            and _is_real(recovery)
+            and _finite(recovery)
+            and 0 < backtrack <= 1 <= recovery
+        ):
             raise UserInputError(
                 f"rwr_backtrack={self.rwr_backtrack!r}, rwr_recovery={self.rwr_recovery!r}; "
                 "allowed: 0 < backtrack <= 1 <= recovery"
@@ -160,6 +172,10 @@ class ExperimentConfig:
         """A built-in name, or a recording file that encodes: read it, check it, hash it."""
         if not isinstance(self.demo, str) or not self.demo:
             raise UserInputError(f"demo={self.demo!r}; must be a built-in motion or a file")
+        if self.demo_sha256 is not None and not _is_sha256(self.demo_sha256):
+            raise UserInputError(
+                f"demo_sha256={self.demo_sha256!r}; must be 64 hexadecimal digits or None"
+            )
         if self.demo in pipeline.BUILTIN_MOTIONS:
             if self.demo_sha256 is not None:
                 raise UserInputError(f"demo_sha256 is for a recording file, not demo={self.demo!r}")
@@ -288,34 +304,63 @@ def demo_check(path: pathlib.Path, robot_length: float):
 
 
 def read_config(out_dir: pathlib.Path) -> ExperimentConfig | None:
-    """The config stored in ``out_dir``, or None if there is none."""
+    """The config stored in ``out_dir``, or None if there is none.  A file that is not such a
+    config (unreadable, not UTF-8 JSON, another format or version, a setting of the wrong type
+    or outside what is allowed) is one UserInputError line naming the file."""
     path = pathlib.Path(out_dir) / CONFIG_FILE
     if not path.is_file():
         return None
-    return ExperimentConfig.from_json(read_json(path), str(path))
+    try:
+        return ExperimentConfig.from_json(read_json(path), str(path))
+    except UserInputError as error:
+        if str(path) in str(error):
+            raise
+        raise UserInputError(f"{path}: {error}") from error
 
 
 def read_json(path: pathlib.Path):
     """The JSON in ``path``; an unreadable file is the user's (one line), not a bug."""
     try:
-        return json.loads(pathlib.Path(path).read_text())
-    except (OSError, ValueError) as error:
-        raise UserInputError(f"{path} is not readable JSON ({error})") from error
+        return json.loads(pathlib.Path(path).read_bytes().decode("utf-8"))
+    except (OSError, ValueError) as error:  # JSONDecodeError, UnicodeDecodeError: ValueErrors
+        text = " ".join(str(error).split())
+        raise UserInputError(f"{path} is not readable JSON ({text})") from error
 
 
 def check_format(blob, name: str, version: int, source: str) -> None:
     """Refuse a file of another format, or of another version of this one."""
     if not isinstance(blob, dict) or blob.get("format") != name:
         raise UserInputError(f"{source} is not a {name!r} file")
-    if blob.get("version") != version:
+    stored = blob.get("version")
+    if isinstance(stored, bool) or not isinstance(stored, int) or stored != version:
         raise UserInputError(
-            f"{source} has format version {blob.get('version')!r}; this version reads "
+            f"{source} has format version {_short(stored)}; this version reads "
             f"{version}: start a new output folder"
         )
 
 
+def _short(value, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for a message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _is_real(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _finite(value) -> bool:
+    """math.isfinite that says False for an integer too large for a float (JSON has them)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _is_sha256(value) -> bool:
+    return (
+        isinstance(value, str) and len(value) == 64 and all(c in "0123456789abcdef" for c in value)
+    )
 
 
 def _check_int(name: str, value, low: int) -> None:
@@ -324,7 +369,7 @@ def _check_int(name: str, value, low: int) -> None:
 
 
 def _check_positive(name: str, value) -> None:
-    if not (_is_real(value) and math.isfinite(value) and value > 0):
+    if not (_is_real(value) and _finite(value) and value > 0):
         raise UserInputError(f"{name}={value!r}; must be finite and > 0")
 
 
