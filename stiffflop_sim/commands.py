@@ -256,8 +256,10 @@ def _cmd_calibrate(args) -> int:
                 f"--write only applies to a shipped models/stiffflop*/scene.xml, not {path}"
             )
         _check_source_checkout(target.parent)
-        calibration.write_calibration(cmap, target)
-        print(f"wrote {target}")
+        if calibration.write_calibration(cmap, target):
+            print(f"wrote {target}")
+        else:
+            print(f"{target} already holds this map (to the identification's round-off): kept")
     return 0
 
 

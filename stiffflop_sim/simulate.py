@@ -120,7 +120,10 @@ def run_trajectory(
     _check_memory(model, ctl, n_steps, duration, record)
     check_units(cc, layout.rest_length)
     if tip_force is not None:
-        tip_force = validate_tip_force(tip_force, t.size)
+        # the most this arm's chambers can push together (params.MAX_TIP_FORCE_SOURCE's rule
+        # applied to the loaded model's weakest module)
+        thrust = (ctl.map.chamber_area * ctl.map.max_pressure).sum(axis=-1).min()
+        tip_force = validate_tip_force(tip_force, t.size, limit=float(thrust))
         if layout.tip_force_ctrl is None:
             raise UserInputError("this model has no tip_force_{x,y,z} actuators for a tip load")
     if stiffness is not None and np.any(np.asarray(stiffness) > 0) and not layout.has_jamming:

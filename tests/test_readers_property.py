@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, example, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as nps
 
@@ -402,18 +402,6 @@ def test_a_malformed_trajectory_is_refused_in_one_line(folder, content, n_module
         check_trajectory(result, n_modules)
 
 
-# new_goals.read_goals lets zipfile's and numpy's own errors through (NotImplementedError,
-# RuntimeError, EOFError, TypeError, zlib.error ...) and converts text and bools to numbers:
-# learning/experiment/new_goals.py is not this change's to fix (the fix: read the file with
-# stiffflop_sim.atomic.read_npz and refuse a 'goals' dtype other than integer or float).
-# The property stays, failing as expected; once the reader is fixed, strict xfail makes it
-# fail until the mark is removed.  No shrinking for it: a known failure need not be minimal.
-GOALS_READER_BUG = pytest.mark.xfail(
-    strict=True, reason="new_goals.read_goals lets non-UserInputError exceptions through"
-)
-KNOWN_FAILURE = settings(FAST, phases=[Phase.explicit, Phase.reuse, Phase.generate])
-
-
 def _odd_archive_refused(folder, data, read) -> None:
     marker = folder / "unpickled.txt"
     path = folder / "odd.npz"
@@ -431,8 +419,7 @@ def test_an_odd_archive_is_refused_and_never_unpickled(folder, read, data):
     _odd_archive_refused(folder, data, read)
 
 
-@GOALS_READER_BUG
-@KNOWN_FAILURE
+@FAST
 @given(st.data())
 def test_an_odd_goals_archive_is_refused_and_never_unpickled(folder, data):
     _odd_archive_refused(folder, data, _read_goals)
@@ -993,8 +980,7 @@ def test_a_goals_file_round_trips(folder, goals, named):
     assert got_names == (names or [f"goal {i}" for i in range(len(goals))])
 
 
-@GOALS_READER_BUG
-@KNOWN_FAILURE
+@FAST
 @given(st.data())
 def test_a_malformed_goals_file_is_refused_in_one_line(folder, data):
     goals = data.draw(GOALS)

@@ -41,7 +41,7 @@ import shutil
 import numpy as np
 
 from learning.rwr import reward_from_distances
-from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz
+from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, read_npz
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import check_writable, out_file
 from stiffflop_sim.params import DEFAULT
@@ -105,16 +105,16 @@ def read_goals(path, max_reach: float) -> tuple[list[str], np.ndarray]:
     a goal in mm lands here)."""
     path = pathlib.Path(path)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: np.array(data[key]) for key in data.files}
-    except (OSError, ValueError) as error:
-        raise UserInputError(f"--goals {path} is not a readable .npz ({error})") from error
+        arrays = read_npz(path, f"--goals {path} is ")
+    except FileNotFoundError:
+        raise UserInputError(f"--goals {path} does not exist") from None
     if "goals" not in arrays:
         raise UserInputError(f"--goals {path} has no array 'goals' (has {sorted(arrays)})")
-    try:
-        goals = arrays["goals"].astype(float)
-    except (TypeError, ValueError) as error:
-        raise UserInputError(f"--goals {path}: 'goals' is not numeric ({error})") from error
+    if arrays["goals"].dtype.kind not in "iuf":  # text, bools, complex: not a position in m
+        raise UserInputError(
+            f"--goals {path}: 'goals' holds {arrays['goals'].dtype} values; allowed: numbers (m)"
+        )
+    goals = arrays["goals"].astype(float)
     names = [str(n) for n in np.ravel(arrays["names"])] if "names" in arrays else None
     if goals.ndim == 1 and goals.size == 9:
         goals = goals[None]
