@@ -44,6 +44,7 @@ DEMO_SCENES = {"press": "tissue"}
 
 def _cmd_simulate(args) -> int:
     from . import simulate
+    from .record import locate_model
     from .robot import ArmLayout
 
     needed = DEMO_SCENES.get(args.demo)
@@ -53,7 +54,12 @@ def _cmd_simulate(args) -> int:
             f"--demo {args.demo} presses into the {needed} scene; --scene {scene} has none "
             f"(leave --scene out, or pass --scene {needed})"
         )
-    model, model_path = _load(args.model, scene)
+    from_file = None if args.demo else simulate.read_trajectory(args.trajectory)
+    model_file = args.model
+    if model_file is None and args.scene is None and from_file and from_file.model:
+        # the model the trajectory was made for (policy.npz of a K-module arm names it)
+        model_file = locate_model(from_file.model, f"the model of {args.trajectory}")
+    model, model_path = _load(model_file, scene)
     layout = ArmLayout(model)
     if needed == "tissue" and layout.contact_sensor is None:
         raise UserInputError(
@@ -66,7 +72,12 @@ def _cmd_simulate(args) -> int:
         )
         trajectory = simulate.Trajectory(t, cc)
     else:
-        trajectory = simulate.read_trajectory(args.trajectory, n_modules=layout.n_modules)
+        trajectory = from_file
+        if trajectory.cc.shape[1] != layout.n_modules:
+            raise UserInputError(
+                f"'cc' in {args.trajectory} has K={trajectory.cc.shape[1]} modules; the model "
+                f"{model_path} has {layout.n_modules}"
+            )
     duration = trajectory.duration if args.duration is None else args.duration
     settle = trajectory.settle if args.settle is None else args.settle
     if duration is not None and not (duration >= 0):

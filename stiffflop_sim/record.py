@@ -24,7 +24,10 @@ import numpy as np
 
 from . import kinematics
 from .atomic import atomic_write_npz, atomic_write_text
+from .errors import UserInputError
+from .resources import model_dir, shipped_module_counts
 from .robot import ArmLayout
+from .scenes import SCENES
 
 __all__ = [
     "ControlTrace",
@@ -105,6 +108,52 @@ def site_frames(model, layout: ArmLayout, qpos: np.ndarray) -> tuple[np.ndarray,
 
 def file_sha256(path: str | pathlib.Path) -> str:
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
+
+
+def model_names(model_file) -> dict:
+    """How a record names its model so that it is found from any folder (``locate_model``):
+    the scene file's absolute path and the sha256 of its bytes and of the robot file beside it
+    (``stiffflop.xml``, which the scene includes); all None without a file."""
+    if not model_file:
+        return {"model_file": None, "model_sha256": None, "robot_file_sha256": None}
+    path = pathlib.Path(model_file).resolve()
+    scene_sha, robot_sha = _digests_of(path)
+    return {"model_file": str(path), "model_sha256": scene_sha, "robot_file_sha256": robot_sha}
+
+
+def locate_model(names: dict, what: str, beside: pathlib.Path | None = None) -> pathlib.Path:
+    """The scene file that ``names`` (``model_names``' keys) names: its path when the file
+    there still has the recorded bytes (a relative path of an older record is tried
+    ``beside`` the record too); else the shipped scene with those bytes, wherever this package
+    is installed; else a ``UserInputError`` that starts with ``what``."""
+    named = names.get("model_file")
+    digests = None
+    if names.get("model_sha256"):
+        digests = (names["model_sha256"], names.get("robot_file_sha256"))
+    if named:
+        path = pathlib.Path(named)
+        if not path.is_absolute() and beside is not None and (beside / path).is_file():
+            path = beside / path
+        if path.is_file() and (digests is None or _digests_of(path) == digests):
+            return path
+    if digests is not None:
+        for shipped in _shipped_scenes():
+            if _digests_of(shipped) == digests:
+                return shipped
+    state = "has changed since" if named and pathlib.Path(named).is_file() else "does not exist"
+    raise UserInputError(
+        f"{what}, {named or 'unnamed'}, {state}, and no shipped model has its bytes; pass "
+        "--model with the scene file it was made with"
+    )
+
+
+def _digests_of(path: pathlib.Path) -> tuple:
+    robot = path.with_name("stiffflop.xml")
+    return file_sha256(path), file_sha256(robot) if robot.is_file() else None
+
+
+def _shipped_scenes() -> list[pathlib.Path]:
+    return [model_dir(k) / name for k in shipped_module_counts() for name in SCENES.values()]
 
 
 def derive_record(

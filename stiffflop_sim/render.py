@@ -41,9 +41,8 @@ from .framing import (
     workspace_points,
 )
 from .model import load_model, scene_path
-from .record import file_sha256
+from .record import locate_model
 from .robot import ArmLayout
-from .scenes import SCENES
 
 __all__ = [
     "GLUnavailableError",
@@ -484,50 +483,15 @@ def load_run(run_dir: str | pathlib.Path) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def run_model_path(run_dir: pathlib.Path, summary: dict, model_path) -> pathlib.Path:
-    """The model file of a run: ``model_path``; else summary.json's ``model_file`` (absolute
-    since records name it so; a relative name of an older record is tried beside the run) when
-    its bytes are still the run's (``model_sha256``, ``robot_file_sha256``); else the shipped
-    scene with those bytes, wherever this package is installed; else, for a record that names
-    no file, the shipped scene it names (``scene``)."""
+    """The model file of a run: ``model_path``, else the one its summary.json names
+    (``record.locate_model``: found from any folder, by path or by its bytes), else the shipped
+    scene it names (``scene``)."""
     if model_path is not None:
         return pathlib.Path(model_path)
     summary = summary if isinstance(summary, dict) else {}
-    named, digests = summary.get("model_file"), _model_digests(summary)
-    if named:
-        path = pathlib.Path(named)
-        if not path.is_absolute() and (run_dir / path).is_file():
-            path = run_dir / path
-        if path.is_file() and (digests is None or _digests_of(path) == digests):
-            return path
-    if digests is not None:
-        for shipped in _shipped_scenes():
-            if _digests_of(shipped) == digests:
-                return shipped
-    if not named:
+    if not summary.get("model_file") and not summary.get("model_sha256"):
         return scene_path(summary.get("scene") or "default")  # an unknown name: UserInputError
-    state = "has changed since the run" if pathlib.Path(named).is_file() else "does not exist"
-    raise UserInputError(
-        f"the model of {run_dir}, {named}, {state}, and no shipped model has its bytes; pass "
-        "--model with the scene file the run was made with"
-    )
-
-
-def _model_digests(summary: dict) -> tuple | None:
-    scene = summary.get("model_sha256")
-    return None if not scene else (scene, summary.get("robot_file_sha256"))
-
-
-def _digests_of(path: pathlib.Path) -> tuple:
-    robot = path.with_name("stiffflop.xml")
-    return file_sha256(path), file_sha256(robot) if robot.is_file() else None
-
-
-def _shipped_scenes() -> list[pathlib.Path]:
-    from .resources import model_dir, shipped_module_counts
-
-    return [
-        model_dir(k) / name for k in shipped_module_counts() for name in SCENES.values()
-    ]
+    return locate_model(summary, f"the model of {run_dir}", beside=run_dir)
 
 
 def render_run(

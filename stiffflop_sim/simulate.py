@@ -20,7 +20,7 @@ from scipy.interpolate import PchipInterpolator
 from . import kinematics
 from .controller import CCController, ControllerGains
 from .errors import InfeasibleTargetError, SimulationUnstableError, UserInputError, shown
-from .record import ControlTrace, RunRecord, derive_record, file_sha256, replay_tips, unstable
+from .record import ControlTrace, RunRecord, derive_record, model_names, replay_tips, unstable
 from .stepping import step_at_control_instants, step_recorded
 from .trajectory import (  # re-exported: the run API in one place
     DEMOS,
@@ -193,14 +193,7 @@ def run_trajectory(
         "timestep_s": float(model.opt.timestep),
         "control_period_s": float(ctl.control_period),
         "duration_s": duration,
-        # absolute, so that the record finds its model from any folder (``render``)
-        "model_file": str(pathlib.Path(model_file).resolve()) if model_file else None,
-        "model_sha256": file_sha256(model_file) if model_file else None,
-        "robot_file_sha256": (
-            file_sha256(pathlib.Path(model_file).with_name("stiffflop.xml"))
-            if model_file and pathlib.Path(model_file).with_name("stiffflop.xml").is_file()
-            else None
-        ),
+        **model_names(model_file),  # found from any folder (``record.locate_model``)
         "stable": failed_at is None,
         "scene": "tissue" if layout.contact_sensor is not None else "default",
         "initial": initial,

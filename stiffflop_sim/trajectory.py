@@ -17,7 +17,8 @@ import pathlib
 import numpy as np
 
 from .atomic import atomic_write_npz, read_npz
-from .errors import UserInputError
+from .choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
+from .errors import UserInputError, shown
 from .params import DEFAULT
 from .reference import validate_stiffness
 
@@ -34,10 +35,12 @@ __all__ = [
     "validate_tip_force",
 ]
 
-DEMOS = ("static", "circle", "sweep", "press")
-OPTIONAL_KEYS = ("settle", "duration", "stiffness", "tip_force", "initial", "feasibility")
-TEXT_KEYS = {"initial": ("home", "static"), "feasibility": ("tip", "module")}
-INITIAL_STATES = ("home", "static")  # where a run starts: simulate.run_trajectory
+# the model a trajectory was made for (``record.model_names``: path and sha256 digests), text
+MODEL_KEYS = ("model_file", "model_sha256", "robot_file_sha256")
+OPTIONAL_KEYS = (
+    "settle", "duration", "stiffness", "tip_force", "initial", "feasibility", *MODEL_KEYS,
+)  # fmt: skip
+TEXT_KEYS = {"initial": INITIAL_STATES, "feasibility": FEASIBILITY_MODES}
 NUMBER_KINDS = "iuf"  # the dtypes of a number key: signed and unsigned integers, floats
 
 
@@ -57,6 +60,7 @@ class Trajectory:
     tip_force: np.ndarray | None = None
     initial: str | None = None  # where the run starts (``INITIAL_STATES``)
     feasibility: str | None = None  # how its infeasible targets were moved (``TEXT_KEYS``)
+    model: dict | None = None  # the model it was made for (``MODEL_KEYS``: locate_model's)
 
 
 def save_trajectory(path: str | pathlib.Path, t: np.ndarray, cc: np.ndarray, **optional) -> None:
@@ -65,7 +69,7 @@ def save_trajectory(path: str | pathlib.Path, t: np.ndarray, cc: np.ndarray, **o
     if unknown:
         raise UserInputError(f"unknown trajectory keys {sorted(unknown)}; allowed: {OPTIONAL_KEYS}")
     arrays = {
-        k: np.asarray(v, str if k in TEXT_KEYS else float)
+        k: np.asarray(v, str if k in TEXT_KEYS or k in MODEL_KEYS else float)
         for k, v in optional.items()
         if v is not None
     }
@@ -124,6 +128,14 @@ def read_trajectory(path: str | pathlib.Path, n_modules: int | None = None) -> T
                     f"'{name}' in {path} is {_show(value)}; it must be a scalar >= 0 (seconds)"
                 )
             timing[name] = float(value)
+    names = {}
+    for key in MODEL_KEYS:
+        if key in arrays:
+            if arrays[key].shape != ():
+                raise UserInputError(f"'{key}' in {path} is {_show(arrays[key])}; expected text")
+            names[key] = str(arrays[key])
+    if names:
+        timing["model"] = names
     for key, allowed in TEXT_KEYS.items():
         if key in arrays:
             value = str(arrays[key]) if arrays[key].shape == () else _show(arrays[key])
@@ -144,11 +156,11 @@ def read_trajectory(path: str | pathlib.Path, n_modules: int | None = None) -> T
 
 def _typed(path: pathlib.Path, key: str, array: np.ndarray) -> np.ndarray:
     """``array`` as float (a number key: integer or float dtype) or str (``TEXT_KEYS``)."""
-    if key in TEXT_KEYS:
+    if key in TEXT_KEYS or key in MODEL_KEYS:
         if array.dtype.kind != "U":
+            allowed = f", one of {', '.join(TEXT_KEYS[key])}" if key in TEXT_KEYS else ""
             raise UserInputError(
-                f"'{key}' in {path} has dtype {array.dtype}; expected text, one of "
-                f"{', '.join(TEXT_KEYS[key])}"
+                f"'{key}' in {path} has dtype {array.dtype}; expected text{allowed}"
             )
         return array.astype(str)
     if array.dtype.kind not in NUMBER_KINDS:
@@ -215,7 +227,8 @@ def validate_tip_force(tip_force, n_knots: int, limit: float | None = None) -> n
     if bad.size:
         index = tuple(int(i) for i in bad[0])
         raise UserInputError(
-            f"tip_force[{index[0]}, {index[1]}] = {tip_force[index]!r}; every force must be finite"
+            f"tip_force[{index[0]}, {index[1]}] = {shown(tip_force[index])}; every force must be "
+            "finite"
         )
     with np.errstate(over="ignore"):  # 1e300 N is inf N here: refused all the same
         magnitude = np.linalg.norm(tip_force, axis=1)

@@ -191,7 +191,7 @@ def test_a_run_finds_a_shipped_model_by_its_bytes_wherever_it_was_made(run_dir, 
     theirs["robot_file_sha256"] = None  # no stiffflop.xml beside it
     assert render.run_model_path(tmp_path, theirs, None) == mine
     mine.write_text(mine.read_text().replace("<mujoco ", "<mujoco  ", 1))
-    with pytest.raises(UserInputError, match="has changed since the run"):
+    with pytest.raises(UserInputError, match="has changed since"):
         render.run_model_path(tmp_path, theirs, None)
     assert render.run_model_path(tmp_path, theirs, mine) == mine  # --model decides
 
@@ -244,3 +244,13 @@ def test_messages_show_plain_numbers_and_the_unit_given(tmp_path, capsys):
     argv = ["simulate", "--demo", "static", "--out", str(tmp_path / "o")]
     err = one_line_refusal(capsys, [*argv, "--max-tip-shift", "-1"])
     assert "--max-tip-shift -1.0 mm" in err  # not 'max_tip_shift=-0.001 m'
+
+
+def test_a_three_module_policy_replays_from_any_folder_without_model(tmp_path, monkeypatch):
+    out = tmp_path / "k3"
+    argv = ["reproduce", "--out", str(out), "--modules", "3", "--runs", "1", "--iterations", "0"]
+    assert cli.main([*argv, "--evaluator", "kinematic", "--no-video", "--quiet"]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["simulate", str(out / "policy.npz"), "--out", "replay"]) == 0
+    summary = json.loads((tmp_path / "replay" / "summary.json").read_text())
+    assert summary["model_file"] == str(resources.scene_xml(3))  # the policy named its arm

@@ -40,7 +40,7 @@ from learning.experiment import history as history_mod
 from learning.experiment import new_goals
 from learning.experiment.config import ExperimentConfig
 from learning.experiment.evaluators import Rollout
-from stiffflop_sim import calibration_store, trajectory
+from stiffflop_sim import calibration_store, resources, trajectory
 from stiffflop_sim.calibration import ChamberMap
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.params import DEFAULT
@@ -480,6 +480,7 @@ def _write_policy(path, drawn) -> dict:
         initial=initial,
         feasibility=feasibility,
         tail=tail,
+        model_path=None,  # the shipped two-module scene
     )
     demo = types.SimpleNamespace(t=t / duration, goal=np.arange(9.0))
     refined = types.SimpleNamespace(goal=np.arange(9.0) + 0.5)
@@ -514,6 +515,7 @@ def test_policy_npz_round_trips_as_a_trajectory(folder, drawn):
     _t, _cc, settle, duration, tail, initial, feasibility = drawn
     assert (back.settle, back.duration) == (settle, duration + tail)
     assert (back.initial, back.feasibility) == (initial, feasibility)
+    assert back.model["model_file"] == str(resources.SCENE_XML)  # it names its arm
 
 
 @FAST

@@ -7,12 +7,12 @@ import pathlib
 import sys
 from argparse import SUPPRESS
 
+from stiffflop_sim.choices import FEASIBILITY_MODES
 from stiffflop_sim.errors import UserInputError
 
 from .config import (
     CONFIG_FILE,
     EVALUATORS,
-    FEASIBILITY_MODES,
     METHODS,
     ExperimentConfig,
     VideoSettings,

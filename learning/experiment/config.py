@@ -59,13 +59,13 @@ import pathlib
 
 from learning import octopus, pipeline, rwr
 from stiffflop_sim import resources
+from stiffflop_sim.choices import FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.errors import UserInputError
 
-__all__ = ["EVALUATORS", "FEASIBILITY_MODES", "METHODS", "ExperimentConfig", "VideoSettings"]
+__all__ = ["EVALUATORS", "METHODS", "ExperimentConfig", "VideoSettings"]
 
 METHODS = ("rwr", "cma", "both")
 EVALUATORS = ("physics", "kinematic")
-FEASIBILITY_MODES = ("tip", "module")  # stiffflop_sim.feasibility; checked again there
 CONFIG_FILE = "config.json"
 CONFIG_FORMAT = "stiffflop-experiment-config"
 CONFIG_VERSION = 1
@@ -143,7 +143,7 @@ class ExperimentConfig:
         _check_choice("method", self.method, METHODS)
         _check_choice("evaluator", self.evaluator, EVALUATORS)
         _check_choice("feasibility", self.feasibility, FEASIBILITY_MODES)
-        _check_choice("initial", self.initial, ("home", "static"))
+        _check_choice("initial", self.initial, INITIAL_STATES)
         for name in ("initial_spread", "sigma0", "robot_length", "delta", "motion_duration"):
             _check_positive(name, getattr(self, name))
         for name in ("dsgmr_kp", "channel_std"):

@@ -19,6 +19,8 @@ import numpy as np
 
 from learning import pipeline
 from stiffflop_sim.atomic import atomic_write_npz, atomic_write_text
+from stiffflop_sim.record import model_names
+from stiffflop_sim.resources import SCENE_XML
 
 from . import task
 from .config import ExperimentConfig
@@ -260,9 +262,11 @@ def _fmt_mm(values) -> str:
 
 def write_policy(path, config: ExperimentConfig, demo, policy, cc, refined: Rollout) -> None:
     """policy.npz: t (T,) s and cc (T, K, 3) as ``simulate.load_trajectory`` reads them, with
-    their start and timing (``initial``, ``settle`` and ``duration`` s: ``stiffflop simulate
-    policy.npz`` replays the rollout exactly with no extra flags), the policy (36,), the
-    octopus goal (9,) m and the goal the refined policy achieved (9,) m."""
+    their start and timing (``initial``, ``settle`` and ``duration`` s) and the model they were
+    refined on (``model_file``, ``model_sha256``, ``robot_file_sha256``): ``stiffflop simulate
+    policy.npz`` replays the rollout exactly with no extra flags, for any module count, from
+    any folder; then the policy (36,), the octopus goal (9,) m and the goal the refined policy
+    achieved (9,) m."""
     atomic_write_npz(
         pathlib.Path(path),
         t=config.motion_duration * demo.t,
@@ -274,4 +278,6 @@ def write_policy(path, config: ExperimentConfig, demo, policy, cc, refined: Roll
         policy=policy,
         goal=demo.goal,
         achieved_goal=refined.goal,
+        # the arm it was refined on, found from any folder (``record.locate_model``)
+        **{k: np.str_(v) for k, v in model_names(config.model_path or SCENE_XML).items() if v},
     )
