@@ -8,14 +8,16 @@ import pathlib
 import signal
 import subprocess
 import sys
+import threading
 import time
+import traceback
 
 import numpy as np
 import pytest
 
 from learning.experiment import task
 from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import KinematicEvaluator
+from learning.experiment.evaluators import KinematicEvaluator, make_evaluator
 from learning.experiment.pool import RolloutPool, WorkersKeepDying
 from learning.experiment.report import numbers
 from learning.experiment.runner import reproduce
@@ -98,7 +100,7 @@ def test_a_signal_to_the_process_group_stops_the_run_on_one_line(tmp_path, sig, 
     sent = time.monotonic()
     os.killpg(process.pid, sig)
     stdout, stderr = process.communicate(timeout=30)
-    assert time.monotonic() - sent < 5.0  # measured: well under a second
+    assert time.monotonic() - sent < 1.0  # measured: 0.04-0.07 s
     assert process.returncode == code, stderr
     assert "Traceback" not in stderr, stderr
     lines = stderr.strip().splitlines()
@@ -119,6 +121,41 @@ def test_resume_after_ctrl_c_gives_the_numbers_of_an_uninterrupted_run(tmp_path)
     fresh = reproduce(tmp_path / "fresh", config, **options)
     for name in ("methods", "imitation", "best"):
         assert resumed[name] == fresh[name]
+
+
+def test_a_signal_while_the_pool_waits_is_raised_out_of_the_executor_and_kills_the_workers():
+    """The handler (here raising ``Stop``, as the runner's raises) runs after the executor's
+    wait, not inside it (``concurrent.futures``, ``threading``): the wait returns every
+    ``POLL_S`` and lets the signal through; the pool then kills its workers."""
+
+    class Stop(KeyboardInterrupt):
+        pass
+
+    def stop(signum, frame):
+        raise Stop
+
+    demo = task.demonstration()
+    physics = make_evaluator(ExperimentConfig(), demo.goal)  # ~0.2 s a rollout: the pool waits
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        with RolloutPool(demo.decoder, physics, workers=2, keep_records=False) as pool:
+            for index, policy in enumerate(_policies(40)):
+                pool.submit(index, policy)
+            pool.next_done()  # the workers are set up and at work
+            workers = pool.worker_pids()
+            threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+            with pytest.raises(Stop) as raised:
+                while pool.pending:
+                    pool.next_done()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    files = [frame.f_code.co_filename for frame, _ in traceback.walk_tb(raised.tb)]
+    inside = [f for f in files if f"concurrent{os.sep}futures" in f or f.endswith("threading.py")]
+    assert inside == [], files
+    assert len(workers) == 2
+    for pid in workers:  # killed and reaped
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
 
 
 class _StopsAfter(RolloutPool):

@@ -1,5 +1,5 @@
 """``stiffflop reproduce --backend ray``: the numbers of the process pool (rollouts or whole runs
-as Ray tasks), resume, clear refusals, Ctrl-C.
+as Ray tasks), resume, clear refusals, Ctrl-C and SIGTERM.
 
 One local Ray (2 CPUs, as on CI) serves every test of this module: a start costs seconds.
 The interrupted run joins it through ``--address``, as it would join a cluster.
@@ -8,6 +8,7 @@ The interrupted run joins it through ``--address``, as it would join a cluster.
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import os
 import pathlib
@@ -148,36 +149,109 @@ def test_without_ray_installed_the_error_says_how_to_install_it(tmp_path):
 
 
 LONG = ExperimentConfig(runs=2, iterations=200, evaluator="kinematic")
+# three in a row, to show it holds (one in a full suite under load had aborted Ray's core
+# worker: exit 1, its C++ check on stderr); the middle one a SIGTERM
+SIGNALS = [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGINT, 130)]
 
 
 @pytest.mark.parametrize("tasks", ["rollouts", "runs"])
-def test_ctrl_c_under_ray_stops_on_one_line_and_resume_gives_the_same_numbers(
+def test_signals_under_ray_stop_on_one_line_every_time_and_resume_gives_the_same_numbers(
     local_ray, tmp_path, tasks
 ):
-    out = tmp_path / "run"
     options = ["--evaluator", "kinematic", "--runs", "2", "--iterations", "200", "--no-video"]
-    process = _cli(
-        "--out", str(out), *options, "--backend", "ray", "--address", local_ray,
-        "--ray-tasks", tasks,
-        start_new_session=True,  # its own process group, as a terminal's foreground job
-    )  # fmt: skip
-    deadline = time.monotonic() + 120
-    while len(list((out / CHECKPOINT_DIR).glob("*_run*.json"))) < 2:
-        assert process.poll() is None, process.communicate()
-        assert time.monotonic() < deadline, "no checkpoint within 120 s"
-        time.sleep(0.1)
-    # both initial batches are on disk: 360 rollouts to go, seconds of work
-    assert process.poll() is None, "the run ended before it could be interrupted"
-    os.killpg(process.pid, signal.SIGINT)
-    _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].endswith("continue with --resume"), stderr
-    assert "interrupted (SIGINT) after" in lines[0]
+    for attempt, (sig, code) in enumerate(SIGNALS):
+        out = tmp_path / f"run{attempt}"
+        process = _cli(
+            "--out", str(out), *options, "--backend", "ray", "--address", local_ray,
+            "--ray-tasks", tasks,
+            start_new_session=True,  # its own process group, as a terminal's foreground job
+        )  # fmt: skip
+        deadline = time.monotonic() + 120
+        while len(list((out / CHECKPOINT_DIR).glob("*_run*.json"))) < 2:
+            assert process.poll() is None, process.communicate()
+            assert time.monotonic() < deadline, "no checkpoint within 120 s"
+            time.sleep(0.1)
+        # both initial batches are on disk: 360 rollouts to go, seconds of work
+        assert process.poll() is None, "the run ended before it could be interrupted"
+        sent = time.monotonic()
+        os.killpg(process.pid, sig)
+        _, stderr = process.communicate(timeout=60)
+        elapsed = time.monotonic() - sent
+        assert process.returncode == code, (attempt, stderr)
+        lines = stderr.strip().splitlines()  # one line: no trace of Ray's
+        assert len(lines) == 1 and lines[0].endswith("continue with --resume"), (attempt, stderr)
+        assert f"interrupted ({signal.Signals(sig).name}) after" in lines[0]
+        assert elapsed < 1.0, f"attempt {attempt}: {elapsed:.2f} s to exit"  # measured 0.2-0.5 s
     resumed = _run(out, LONG, resume=True, backend="ray", ray_tasks=tasks)
     fresh = _run(tmp_path / "fresh", LONG, workers=2)
     assert numbers(resumed) == numbers(fresh)
     assert _checkpoints(out) == _checkpoints(tmp_path / "fresh")
+
+
+# An interrupt while rollouts run, in a driver of its own (argv[1]: the cluster's address):
+# ray.cancel is counted (and not done); prints what was raised, where, and what is left.
+INTERRUPTED_DRIVER = """
+import json, os, signal, sys, threading, traceback
+import numpy as np
+import ray
+from learning.experiment import task
+from learning.experiment.config import ExperimentConfig
+from learning.experiment.evaluators import make_evaluator
+from learning.experiment.ray_backend import RayPool, RaySession
+
+cancels = []
+ray.cancel = lambda *args, **kwargs: cancels.append(args)
+config = ExperimentConfig()  # physics: ~0.2 s a rollout, 200 of them on 2 CPUs
+demo = task.demonstration(config)
+session = RaySession(sys.argv[1], None)
+pool = RayPool(demo.decoder, make_evaluator(config, demo.goal), session)
+rng = np.random.default_rng(0)
+for i in range(200):
+    pool.submit(i, demo.policy + 0.01 * demo.natural_scale * rng.standard_normal(36))
+
+class Stop(KeyboardInterrupt):
+    pass
+
+def stop(signum, frame):  # as the runner's handler does
+    raise Stop
+
+signal.signal(signal.SIGINT, stop)
+pool.next_done()  # the workers are set up and at work
+threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+try:
+    while pool.pending:
+        pool.next_done()
+    outcome = {"raised": None}
+except KeyboardInterrupt as interrupt:
+    files = [frame.f_code.co_filename for frame, _ in traceback.walk_tb(interrupt.__traceback__)]
+    outcome = {
+        "raised": type(interrupt).__name__,
+        "ray_frames": [f for f in files if f"{os.sep}ray{os.sep}" in f],
+        "cancels": len(cancels),
+        "connected": ray.is_initialized(),
+    }
+print(json.dumps(outcome))
+"""
+
+
+def test_an_interrupt_is_raised_outside_ray_and_ends_the_tasks_without_ray_cancel(local_ray):
+    """The cause of the abort: the handler's exception raised inside ``ray.wait`` (Ray's C++
+    core checks for signals and raises a plain KeyboardInterrupt there), then a
+    ``ray.cancel`` of every task, which races the completion of those finishing (Ray 2.61:
+    ``Check failed: it != submissible_tasks_.end() Tried to complete task that was not
+    pending``).  Now the handler runs after the Ray call, its own exception intact, and the
+    driver, which joined the cluster, shuts its connection down (its job ends; Ray stops the
+    job's tasks) instead of cancelling them."""
+    result = subprocess.run(
+        [sys.executable, "-c", INTERRUPTED_DRIVER, local_ray],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    outcome = json.loads(result.stdout.strip().splitlines()[-1])
+    assert outcome["raised"] == "Stop", outcome  # the handler's own, not Ray's stand-in
+    assert outcome["ray_frames"] == [], outcome  # raised out of every Ray call
+    assert outcome["cancels"] == 0, outcome
+    assert outcome["connected"] is False, outcome  # shut down: the tasks end with the job
 
 
 def _descendants(command: str) -> list[int]:

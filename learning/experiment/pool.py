@@ -22,9 +22,18 @@ What a long run on a shared machine needs from a pool:
   every rollout that had not come back.  They are deterministic, so the numbers are those of
   an uninterrupted run.  A pool that breaks ``MAX_RESTARTS`` times in a row without a single
   rollout coming back is an error (e.g. every worker is killed for memory).
-- **Ctrl-C stops it at once and quietly.** Workers ignore SIGINT (the terminal sends it to the
-  whole process group), so only the main process sees it; it then kills the workers and
-  re-raises, and the caller says how to resume.  SIGTERM ends a worker without a traceback.
+- **Ctrl-C and SIGTERM stop it at once and quietly.** Workers ignore SIGINT (the terminal
+  sends it to the whole process group), so only the main process sees it; SIGTERM ends a
+  worker without a traceback.  In the main process no handler runs inside the executor's
+  own code (a half-done ``submit`` could start a worker the pool does not know of): its
+  calls run under ``interrupts.deferred`` and its wait polls every ``POLL_S``, so the
+  caller's handler raises between them, within ``POLL_S``; the pool then kills the workers
+  (with signals held off again, so a second Ctrl-C cannot cut that short) and re-raises, and
+  the caller says how to resume.
+- **No orphans.** A worker ends within ``interrupts.PARENT_POLL_S`` of its parent's death,
+  whatever killed the parent (``kill -9`` included): Linux's ``PR_SET_PDEATHSIG`` when the
+  worker was started from the main thread (the signal follows the starting *thread*), and a
+  thread that watches ``os.getppid()`` in every worker (``interrupts.die_with_parent``).
 """
 
 from __future__ import annotations
@@ -32,17 +41,22 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import multiprocessing
+import os
 import signal
+import threading
 from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from stiffflop_sim import interrupts
+
 from .evaluators import Rollout, evaluate_policy
 
-__all__ = ["MAX_RESTARTS", "RolloutPool", "WorkersKeepDying"]
+__all__ = ["MAX_RESTARTS", "POLL_S", "RolloutPool", "WorkersKeepDying"]
 
 MAX_RESTARTS = 3  # consecutive broken pools with no rollout back before giving up
+POLL_S = 0.1  # the wait for a rollout returns this often, to let a signal through
 
 
 class WorkersKeepDying(RuntimeError):
@@ -61,8 +75,9 @@ def keep_dying_message(what: str = "rollout workers") -> str:
 _WORKER: dict = {}
 
 
-def _init_worker(decoder, evaluator) -> None:
+def _init_worker(decoder, evaluator, owner: int, deathsig: bool) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
+    interrupts.die_with_parent(owner, deathsig=deathsig)  # no orphans (module docstring)
     threadpool_limits(1)  # see ``RolloutPool``
     evaluator.setup()
     _WORKER.update(decoder=decoder, evaluator=evaluator)
@@ -74,6 +89,18 @@ def _work(theta: np.ndarray) -> Rollout:
 
 def _ready() -> None:
     """A task that only makes the executor start a worker (``RolloutPool.start``)."""
+
+
+class _Executor(concurrent.futures.ProcessPoolExecutor):
+    """Tells each worker it starts whether ``PR_SET_PDEATHSIG`` applies: only when the thread
+    starting it (the one that submits) is the main thread, which lives as long as this
+    process; a worker started from another thread would be killed when that thread ends.
+    Without ``_spawn_process`` (another Python) every worker relies on its watching thread."""
+
+    def _spawn_process(self):
+        main = threading.current_thread() is threading.main_thread()
+        self._initargs = (*self._initargs[:-1], main)
+        super()._spawn_process()
 
 
 class RolloutPool:
@@ -117,11 +144,11 @@ class RolloutPool:
     # ---- the executor -------------------------------------------------------------------
     def _start(self) -> concurrent.futures.ProcessPoolExecutor:
         if self._executor is None:
-            self._executor = concurrent.futures.ProcessPoolExecutor(
+            self._executor = _Executor(
                 self.workers,
                 mp_context=multiprocessing.get_context("spawn"),  # no forked MuJoCo/GL state
                 initializer=_init_worker,
-                initargs=(self.decoder, self.evaluator),
+                initargs=(self.decoder, self.evaluator, os.getpid(), False),
             )
         return self._executor
 
@@ -132,12 +159,13 @@ class RolloutPool:
         so one empty task per worker starts them all.  A no-op with one worker."""
         if self.workers == 1 or self._executor is not None:
             return
-        executor = self._start()
-        try:
-            for _ in range(self.workers):
-                executor.submit(_ready)
-        except BrokenProcessPool:  # ``next_done`` replaces it
-            pass
+        with interrupts.deferred():
+            executor = self._start()
+            try:
+                for _ in range(self.workers):
+                    executor.submit(_ready)
+            except BrokenProcessPool:  # ``next_done`` replaces it
+                pass
 
     def worker_pids(self) -> list[int]:
         """PIDs of the running workers (empty before the first rollout or with one worker)."""
@@ -153,16 +181,14 @@ class RolloutPool:
         self._futures.clear()
         if executor is None:
             return
-        if kill:
-            processes = list((executor._processes or {}).values())  # noqa: SLF001
-            executor.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                if process.is_alive():
-                    process.kill()
-            for process in processes:
-                process.join(timeout=5)
-        else:
-            executor.shutdown(wait=True)
+        if not kill:
+            try:
+                executor.shutdown(wait=True)
+                return
+            except BaseException:  # Ctrl-C while the workers finish: they are killed
+                _kill(executor)
+                raise
+        _kill(executor)
 
     # ---- evaluation ---------------------------------------------------------------------
     @property
@@ -178,10 +204,11 @@ class RolloutPool:
         self._seq += 1
 
     def _submit(self, seq: int, policy: np.ndarray) -> None:
-        try:
-            self._futures[self._start().submit(_work, policy)] = seq
-        except BrokenProcessPool:  # found broken: ``next_done`` replaces it
-            self._futures[_broken_future()] = seq
+        with interrupts.deferred():
+            try:
+                self._futures[self._start().submit(_work, policy)] = seq
+            except BrokenProcessPool:  # found broken: ``next_done`` replaces it
+                self._futures[_broken_future()] = seq
 
     def next_done(self) -> tuple[object, Rollout]:
         """``(key, rollout)`` of a finished rollout; blocks until one is."""
@@ -198,9 +225,12 @@ class RolloutPool:
 
     def _next_from_pool(self) -> tuple[object, Rollout]:
         while True:
-            done, _ = concurrent.futures.wait(
-                self._futures, return_when=concurrent.futures.FIRST_COMPLETED
-            )
+            with interrupts.deferred():  # a signal is raised below, out of the executor
+                done, _ = concurrent.futures.wait(
+                    self._futures, POLL_S, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+            if not done:
+                continue
             future = min(done, key=self._futures.__getitem__)
             try:
                 rollout = future.result()
@@ -221,10 +251,7 @@ class RolloutPool:
         executor, self._executor = self._executor, None
         self._futures.clear()
         if executor is not None:
-            for process in list((executor._processes or {}).values()):  # noqa: SLF001
-                if process.is_alive():
-                    process.kill()
-            executor.shutdown(wait=False, cancel_futures=True)
+            _kill(executor)
         for seq, (_, policy) in queue:
             self._submit(seq, policy)
 
@@ -239,6 +266,18 @@ class RolloutPool:
             index, rollout = self.next_done()
             out[index] = rollout
         return [out[i] for i in range(len(out))]
+
+
+def _kill(executor: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Kill the workers of ``executor`` and wait for them (a second Ctrl-C waits too)."""
+    with interrupts.deferred():
+        processes = list((executor._processes or {}).values())  # noqa: SLF001
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.kill()
+        for process in processes:
+            process.join(timeout=5)
 
 
 def _broken_future() -> concurrent.futures.Future:

@@ -14,29 +14,73 @@ every random number is drawn by the searches in the driver.  Every node must the
 the same versions of this package and its dependencies installed (``pip install .[ray]``).
 
 Failures: Ray re-runs a rollout whose worker or node died (``MAX_RESTARTS`` times, then
-``WorkersKeepDying``); an exception in a rollout is a bug and propagates with its traceback;
-Ctrl-C cancels the queued rollouts (the caller says how to resume).
+``WorkersKeepDying``); an exception in a rollout is a bug and propagates with its traceback.
+
+Ctrl-C and SIGTERM: no signal handler ever runs inside a Ray call.  Every call into Ray runs
+under ``interrupts.deferred`` and every wait polls with a ``POLL_S`` timeout, so the signal is
+raised between two Ray calls (the caller's handler: ``runner`` says how to resume), within
+``POLL_S``.  The tasks still running are then stopped without ``ray.cancel``: in Ray 2.61 a
+cancel that meets the task's completion (its reply is in, not yet recorded) aborts the
+driver's core worker (``task_manager.cc: Check failed: it != submissible_tasks_.end() Tried to
+complete task that was not pending``; a loop cancelling 100 short tasks at a time hit it
+within a minute, with ``force=True`` or without).  A session this process connected
+(``RaySession.started``) is shut down instead: the driver's job ends and Ray stops the job's
+tasks itself.  Only in a Ray this process inherited (a notebook's), which it must not shut
+down, are the unfinished tasks cancelled, and that race remains there.
+
+No orphans: on Linux a local Ray (no ``address``) is started by a watchdog process
+(``interrupts.OwnedTree``) that kills all of it, its raylet's agents and workers included, as
+soon as this process is gone, even after ``kill -9`` (started by ``ray.init`` in this process,
+Ray kills its raylet and GCS with the driver, but the agents and idle workers lived on for
+about a minute); this process then joins it as it would join a cluster.  Elsewhere
+``ray.init`` starts it in this process, as before.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import socket
+import sys
+import time
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from stiffflop_sim import interrupts
 from stiffflop_sim.errors import UserInputError
 
 from .evaluators import Rollout, evaluate_policy
 from .pool import MAX_RESTARTS, WorkersKeepDying
 
-__all__ = ["RayPool", "RaySession", "RayTasks", "check_address", "import_ray", "worker_context"]
+__all__ = [
+    "POLL_S",
+    "RayPool",
+    "RaySession",
+    "RayTasks",
+    "check_address",
+    "import_ray",
+    "worker_context",
+]
 
 INSTALL_HINT = "pip install 'stiffflop-sim[ray]' (in a checkout: .venv/bin/pip install -e '.[ray]')"
 # a head node answers a TCP connect in milliseconds; ray.init itself retries for minutes
 CONNECT_TIMEOUT_S = 5.0
+POLL_S = 0.1  # a wait on Ray returns this often, to let a signal through (module docstring)
+HEAD_START_TIMEOUT_S = 300.0  # a local Ray starts in ~5 s; far more on a loaded machine
+
+# The local Ray's head, run by ``interrupts.OwnedTree``: starts Ray with argv[1] CPUs, prints
+# its address, and waits to be killed.
+_HEAD = """
+import logging, os, sys, threading
+import ray
+ray.init(num_cpus=int(sys.argv[1]), include_dashboard=False, log_to_driver=False,
+         logging_level=logging.ERROR)
+print(ray.get_runtime_context().gcs_address, flush=True)
+os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+threading.Event().wait()
+"""
 
 
 def import_ray():
@@ -77,27 +121,62 @@ class RaySession:
     def __init__(self, address: str | None = None, workers: int | None = None):
         self.ray = ray = import_ray()
         self.started = False
+        self._head: interrupts.OwnedTree | None = None
         if ray.is_initialized():
             self.address = "already initialised"
         else:
             check_address(address)
-            options = {"num_cpus": workers or os.cpu_count() or 1} if address is None else {}
             try:
-                ray.init(
-                    address=address,
-                    include_dashboard=False,
-                    log_to_driver=False,  # rollouts print nothing; errors come back as such
-                    logging_level=logging.ERROR,  # no "Started a local Ray instance."
-                    **options,
-                )
+                self._connect(address, workers or os.cpu_count() or 1)
             except ConnectionError as error:
+                self._stop_head()
                 raise UserInputError(
                     f"--address {address}: {error}; start one with `ray start --head`, or "
                     "leave out --address for a local Ray"
                 ) from None
+            except BaseException:  # Ctrl-C while Ray starts, or it failed: nothing left behind
+                self._stop_head()
+                raise
             self.started = True
             self.address = address or "local"
-        self.cpus = int(ray.cluster_resources().get("CPU", 1))
+        with interrupts.deferred():
+            self.cpus = int(ray.cluster_resources().get("CPU", 1))
+
+    def _connect(self, address: str | None, cpus: int) -> None:
+        options = {}
+        if address is None and _can_own_processes():
+            address = self._start_head(cpus)
+        elif address is None:
+            options = {"num_cpus": cpus}
+        with interrupts.deferred():
+            self.ray.init(
+                address=address,
+                include_dashboard=False,
+                log_to_driver=False,  # rollouts print nothing; errors come back as such
+                logging_level=logging.ERROR,  # no "Started a local Ray instance."
+                **options,
+            )
+
+    def _start_head(self, cpus: int) -> str:
+        """Start a local Ray under a watchdog (module docstring); returns its address."""
+        env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}  # a Ray of its own
+        with interrupts.deferred():
+            self._head = interrupts.OwnedTree([sys.executable, "-c", _HEAD, str(cpus)], env=env)
+        deadline = time.monotonic() + HEAD_START_TIMEOUT_S
+        while True:  # in steps of POLL_S, so that Ctrl-C gets through
+            with interrupts.deferred():
+                line = self._head.readline(POLL_S)
+            if line:
+                return line
+            if self._head.process.poll() is not None or time.monotonic() > deadline:
+                why = self._head.stderr_tail() or "no address within the time allowed"
+                raise RuntimeError(f"the local Ray did not start: {why}")
+
+    def _stop_head(self, wait: bool = True) -> None:
+        head, self._head = self._head, None
+        if head is not None:
+            with interrupts.deferred():
+                head.stop(timeout_s=10.0 if wait else 0.0)
 
     def __enter__(self) -> RaySession:
         return self
@@ -105,11 +184,43 @@ class RaySession:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def close(self) -> None:
-        """Shut down a Ray this session started (a joined or inherited one keeps running)."""
+    def close(self, *, tasks_running: bool = False) -> None:
+        """Shut down a Ray this session started or joined (the cluster of a joined one keeps
+        running; a local one is killed, all of it); an inherited one is left as it is.
+
+        ``tasks_running`` (after an interrupt or error): Ray stops them as the job ends, and
+        its core worker, shutting down meanwhile, may log on stderr that it could not tell
+        this driver a task will be retried ("task_manager.cc: Failed to push error to
+        driver"): those lines are dropped.  A local Ray is then left to its watchdog to kill
+        (a few tenths of a second), not waited for."""
         if self.started:
             self.started = False
-            self.ray.shutdown()
+            with interrupts.deferred(), _stderr_dropped(tasks_running):
+                self.ray.shutdown()
+            self._stop_head(wait=not tasks_running)
+
+
+@contextlib.contextmanager
+def _stderr_dropped(drop: bool = True):
+    """File descriptor 2 on /dev/null for the block (where a C++ library writes)."""
+    if not drop:
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
+def _can_own_processes() -> bool:
+    """Whether ``interrupts.OwnedTree`` works here (Linux: /proc and child subreapers)."""
+    return sys.platform.startswith("linux") and os.path.isdir("/proc/self")
 
 
 _CONTEXTS: dict = {}  # in each Ray worker: object id -> (decoder, evaluator)
@@ -139,13 +250,15 @@ def _rollout(context: list, policy: np.ndarray) -> Rollout:
 class RayTasks:
     """What both Ray schedulers share: the session's CPUs, one-CPU tasks of ``function``
     that Ray re-runs ``MAX_RESTARTS`` times when their worker dies, BLAS on one thread in the
-    driver (as ``RolloutPool`` does), and the tasks still running (``_running``) cancelled on
-    ``close``, at the end or after an interrupt or error."""
+    driver (as ``RolloutPool`` does), the tasks still running (``_running``) stopped on
+    ``close``, at the end or after an interrupt or error, and a wait for the next finished
+    task that lets signals through (module docstring)."""
 
     backend = "ray"
 
     def __init__(self, session: RaySession, function):
         self.ray = session.ray
+        self._session = session
         self.workers = session.cpus
         self.restarts = 0  # Ray re-runs lost tasks itself; not counted here
         self._task = self.ray.remote(num_cpus=1, max_retries=MAX_RESTARTS)(function)
@@ -167,11 +280,35 @@ class RayTasks:
             "checkpoints are kept: continue with --resume"
         )
 
+    def _next_ready(self):
+        """The first of ``_running`` that has a result (or a next one, for a generator)."""
+        while True:
+            with interrupts.deferred():
+                ready, _ = self.ray.wait(list(self._running), num_returns=1, timeout=POLL_S)
+            if ready:
+                return ready[0]
+
+    def _submit(self, *args):
+        with interrupts.deferred():
+            return self._task.remote(*args)
+
+    def _get(self, ref):
+        with interrupts.deferred():
+            return self.ray.get(ref)
+
     def close(self) -> None:
-        """Cancel the tasks not yet returned (their workers end; Ray starts new ones)."""
+        """Stop the tasks not yet returned: shut down a session this process started or
+        joined, or else (an inherited Ray) cancel them (module docstring: why not always)."""
         running, self._running = list(self._running), {}
-        for task in running:  # force: a task stopped midway never leaves its worker's state
-            self.ray.cancel(task, force=True)  # a no-op for a finished one
+        if not running:
+            return
+        if self._session.started:
+            self._session.close(tasks_running=True)
+            return
+        with interrupts.deferred():
+            _, unfinished = self.ray.wait(running, num_returns=len(running), timeout=0)
+            for task in unfinished:  # force: a task stopped midway never leaves its state
+                self.ray.cancel(task, force=True)
 
 
 class RayPool(RayTasks):
@@ -179,7 +316,8 @@ class RayPool(RayTasks):
 
     def __init__(self, decoder, evaluator, session: RaySession, *, keep_records: bool = False):
         super().__init__(session, _rollout)
-        self._context = [self.ray.put((decoder, evaluator.with_records(keep_records)))]
+        with interrupts.deferred():
+            self._context = [self.ray.put((decoder, evaluator.with_records(keep_records)))]
 
     @property
     def pending(self) -> int:
@@ -187,7 +325,7 @@ class RayPool(RayTasks):
 
     def submit(self, key, policy) -> None:
         policy = np.asarray(policy, dtype=float)
-        self._running[self._task.remote(self._context, policy)] = key
+        self._running[self._submit(self._context, policy)] = key
 
     def next_done(self) -> tuple[object, Rollout]:
         """``(key, rollout)`` of a finished rollout; blocks until one is."""
@@ -195,9 +333,9 @@ class RayPool(RayTasks):
             raise RuntimeError("next_done() with no rollout pending")
         exceptions = self.ray.exceptions
         try:
-            [ref], _ = self.ray.wait(list(self._running), num_returns=1)
-            key = self._running.pop(ref)
-            return key, self.ray.get(ref)
+            ref = self._next_ready()
+            rollout = self._get(ref)
+            return self._running.pop(ref), rollout
         except (exceptions.WorkerCrashedError, exceptions.NodeDiedError) as error:
             raise self._died("a rollout", error) from None
         except BaseException:
@@ -208,5 +346,10 @@ class RayPool(RayTasks):
         """Rollouts of ``policies``, in order (nothing else may be pending)."""
         if self._running:
             raise RuntimeError("map() while other rollouts are pending")
-        refs = [self._task.remote(self._context, np.asarray(p, dtype=float)) for p in policies]
-        return self.ray.get(refs)
+        for index, policy in enumerate(policies):
+            self.submit(index, policy)
+        out: dict = {}
+        while self._running:
+            index, rollout = self.next_done()
+            out[index] = rollout
+        return [out[i] for i in range(len(out))]

@@ -24,13 +24,16 @@ Bit-identical to the process pool and to rollout tasks: the run's search, its se
 random number travel with it; its rollouts are deterministic and told in the order asked; BLAS
 runs one thread in the task, as in the pool's workers.  Ray re-runs a task whose worker or
 node died (``pool.MAX_RESTARTS`` times, then ``WorkersKeepDying``); it restarts from the snapshot
-the task was submitted with, and yields the same snapshots again.  Ctrl-C cancels every task.
+the task was submitted with, and yields the same snapshots again.  Ctrl-C and SIGTERM stop
+every task (``ray_backend``'s module docstring: how, and why not with ``ray.cancel``).
 """
 
 from __future__ import annotations
 
 import pickle
 import time
+
+from stiffflop_sim import interrupts
 
 from . import schedule
 from .history import save_checkpoint
@@ -79,21 +82,23 @@ class RayRuns(RayTasks):
     def advance(self, runs, method, budget, imitation, out_dir, bar, progress) -> int:
         """Run every unfinished run in ``runs`` to ``budget`` rollouts as one Ray task each,
         writing their checkpoints as snapshots come back; returns the rollouts told."""
-        if self._context is None:
-            demo = self._demo
-            value = (demo.policy, imitation.without_record(), demo.decoder, self._evaluator)
-            self._context = [self.ray.put(value)]
-        told = 0
-        for run in runs:
-            if run.history.n < budget:
-                self._running[self._task.remote(self._context, pickle.dumps(run), budget)] = run
         exceptions = self.ray.exceptions
+        told = 0
         try:
+            if self._context is None:
+                demo = self._demo
+                value = (demo.policy, imitation.without_record(), demo.decoder, self._evaluator)
+                with interrupts.deferred():
+                    self._context = [self.ray.put(value)]
+            for run in runs:
+                if run.history.n < budget:
+                    self._running[self._submit(self._context, pickle.dumps(run), budget)] = run
             while self._running:
-                [task], _ = self.ray.wait(list(self._running), num_returns=1)
+                task = self._next_ready()
                 run = self._running[task]
                 try:
-                    history, state, simulated = self.ray.get(next(task))
+                    with interrupts.deferred():
+                        history, state, simulated = self.ray.get(next(task))
                 except StopIteration:
                     del self._running[task]
                     continue
