@@ -157,10 +157,9 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     scene = sim.add_mutually_exclusive_group()
     scene.add_argument(
         "--scene",
-        choices=tuple(SCENES),
-        default=None,
-        help="shipped scene: default (the arm alone) or tissue (trocar and soft tissue) "
-        "(default: tissue for --demo press, else default)",
+        default=None,  # an unknown name: model.scene_path's one line
+        help=f"shipped scene: {' or '.join(SCENES)}: the arm alone, or with trocar and soft "
+        "tissue (default: tissue for --demo press, else default)",
     )
     scene.add_argument("--model", default=None, help="a scene file instead of --scene")
     sim.add_argument("--video", action="store_true", help="also render video.mp4 into --out")
@@ -218,9 +217,7 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="number of modules K: 2 is models/stiffflop, any other K models/stiffflop_kK",
     )
     what = mdl.add_mutually_exclusive_group()
-    what.add_argument(
-        "--check", action="store_true", help="only check that the files are current"
-    )
+    what.add_argument("--check", action="store_true", help="only check that the files are current")
     what.add_argument(
         "--describe",
         action="store_true",

@@ -70,9 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="with --backend ray: one Ray task per rollout, or per whole run (its search inside "
         "the task; an interrupted run restarts from its last checkpoint; default: %(default)s)",
     )
-    parser.add_argument(
-        "--method", choices=METHODS, default=SUPPRESS, help="search (default: rwr)"
-    )
+    parser.add_argument("--method", choices=METHODS, default=SUPPRESS, help="search (default: rwr)")
     parser.add_argument(
         "--evaluator",
         choices=EVALUATORS,

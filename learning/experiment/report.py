@@ -239,8 +239,10 @@ def _method_line(summary: dict, n_runs: int) -> str:
 def _rollouts_line(report: dict) -> str:
     """The rollouts on record and how many were simulated, in how long (over every invocation
     on the folder)."""
-    rate, n, simulated = report["rollouts_per_second"], report["rollouts"], report.get(
-        "simulated_rollouts", report["rollouts"]
+    rate, n, simulated = (
+        report["rollouts_per_second"],
+        report["rollouts"],
+        report.get("simulated_rollouts", report["rollouts"]),
     )
     per_second = "" if rate is None or simulated == 0 else f" ({rate:.1f} /s)"
     seconds = f"in {report['wall_time_s']:.1f} s{per_second}"
