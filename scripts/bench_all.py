@@ -15,11 +15,11 @@ other jobs, less disturbed by them.
   the baseline of their own steps: each rollout's recorded steps replayed in C
   (``bench.replay_c``, bitwise) cost ``own_steps_over_bare`` times the bare ones (a moving arm
   costs more per step than the baseline's arm at rest: physics, not overhead);
-- ``search``: ``learning.experiment.runner.reproduce`` with one run, a small iteration count and
-  one worker: efficiency = bare ``mj_step`` time of the search's steps / the search's wall time
-  (and / the whole command's, demonstration, report and figures included);
-  ``efficiency_own_steps`` applies the rollouts' own-steps factor to it (the search's policies
-  are others, drawn from the same distribution);
+- ``search``: ``stiffflop_learning.experiment.runner.reproduce`` with one run, a small iteration
+  count and one worker: efficiency = bare ``mj_step`` time of the search's steps / the search's wall
+  time (and / the whole command's, demonstration, report and figures included);
+  ``efficiency_own_steps`` applies the rollouts' own-steps factor to it (the search's policies are
+  others, drawn from the same distribution);
 - ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included);
 - ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances, and
   means alone, against the ``gmr`` package's means if it is installed.
@@ -41,12 +41,12 @@ import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from learning.experiment import runner, task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import evaluate_policy, make_evaluator
-from learning.gmm import GMM
-from learning.gmr import condition as gmr_condition
-from learning.gmr import gmr as gmr_query
+from stiffflop_learning.experiment import runner, task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evaluator
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.gmr import condition as gmr_condition
+from stiffflop_learning.gmr import gmr as gmr_query
 from stiffflop_sim import bench
 from stiffflop_sim import model as model_module
 from stiffflop_sim.atomic import atomic_write_text

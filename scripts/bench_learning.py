@@ -6,23 +6,23 @@ Figures (one thread: run under ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``):
   experiment's own chain (policy -> DS-GMR -> retargeting -> CC kinematics -> tip -> reward) on
   ``n`` policies drawn around the demonstration's (the search's 0.03 natural-scale spread);
   ``per_cpu_s`` counts this thread's CPU time, ``per_wall_s`` wall time;
-- ``kinematic_batched`` (where the tree has ``learning.experiment.kinematic``): the same
+- ``kinematic_batched`` (where the tree has ``stiffflop_learning.experiment.kinematic``): the same
   policies one at a time and through ``kinematic.evaluate_policies`` in stacks of
   ``BATCH_SIZES`` (20: the search's initial batch, ``ExperimentConfig.n_initial``; 100), the
   three timed in turn in each repeat (side by side under the same load), with the speed-ups
   (batched rollouts/s over one-at-a-time rollouts/s) and the largest differences of cc, tip
   paths, goals and rewards between the two;
-- ``dsgmr_integrate``: ``learning.dsgmr._integrate`` on the experiment's grid (51 times,
+- ``dsgmr_integrate``: ``stiffflop_learning.dsgmr._integrate`` on the experiment's grid (51 times,
   4 substeps, 49 links x 4 channels); the first call apart (where the tree caches the linear
   map of eq. (4), it is cleared first, so the first call builds it);
 - ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances
-  (``learning.gmr.gmr``), and, where the tree has them, conditioned once (``condition``:
+  (``stiffflop_learning.gmr.gmr``), and, where the tree has them, conditioned once (``condition``:
   ``predict`` and ``mean``); the ``gmr`` PyPI package (a benchmark-only dependency, not in
   pyproject) on the same queries: ``GMM.predict`` (means) and, per query,
   ``condition(...).to_mvn()`` (mean and total covariance) on the first 250 queries.
 
 The machine may be shared, so each figure is the best of ``--repeats`` timings, and
-``--baseline REV`` times the tree of a git revision (``git archive`` of ``learning`` and
+``--baseline REV`` times the tree of a git revision (``git archive`` of ``stiffflop_learning`` and
 ``stiffflop_sim`` into a temporary folder) in a child process, alternating with this tree,
 ``--rounds`` times each (``--baseline-tree DIR``: a prepared folder instead, e.g. this tree with
 some files reverted); the JSON keeps every round, the medians, the ratios after / before
@@ -41,6 +41,7 @@ import importlib.util
 import json
 import os
 import pathlib
+import re
 import statistics
 import subprocess
 import sys
@@ -72,8 +73,8 @@ def cpu_and_wall(work, repeats: int) -> tuple[float, float]:
 
 
 def kinematic(n_rollouts: int, repeats: int) -> tuple[dict, dict]:
-    from learning.experiment import evaluators, task
-    from learning.experiment.config import ExperimentConfig
+    from stiffflop_learning.experiment import evaluators, task
+    from stiffflop_learning.experiment.config import ExperimentConfig
 
     config = ExperimentConfig()
     demo = task.demonstration(config)
@@ -105,10 +106,10 @@ def kinematic(n_rollouts: int, repeats: int) -> tuple[dict, dict]:
 
 
 def kinematic_batched(n_rollouts: int, repeats: int) -> dict | None:
-    if importlib.util.find_spec("learning.experiment.kinematic") is None:
+    if importlib.util.find_spec("stiffflop_learning.experiment.kinematic") is None:
         return None  # a tree from before the batched path
-    from learning.experiment import evaluators, kinematic, task
-    from learning.experiment.config import ExperimentConfig
+    from stiffflop_learning.experiment import evaluators, kinematic, task
+    from stiffflop_learning.experiment.config import ExperimentConfig
 
     config = ExperimentConfig()
     demo = task.demonstration(config)
@@ -159,13 +160,13 @@ def kinematic_batched(n_rollouts: int, repeats: int) -> dict | None:
 
 
 def dsgmr_integrate(repeats: int) -> dict:
-    from learning import dsgmr
+    from stiffflop_learning import dsgmr
 
     rng = np.random.default_rng(2)
     t_nodes = dsgmr._fine_nodes(np.linspace(0.0, 1.0, 51), 4)
     y = rng.standard_normal((t_nodes.size, 49, 4))
     x0, xd0 = y[0], np.zeros_like(y[0])
-    kp = 400.0  # learning.pipeline.KP
+    kp = 400.0  # stiffflop_learning.pipeline.KP
 
     def run():
         return dsgmr._integrate(y, t_nodes, 4, x0, xd0, kp, dsgmr.critical_damping(kp), None)
@@ -178,7 +179,7 @@ def dsgmr_integrate(repeats: int) -> dict:
 
 
 def _benchmark_gmm():
-    from learning.gmm import GMM
+    from stiffflop_learning.gmm import GMM
 
     rng = np.random.default_rng(3)
     factors = rng.standard_normal((3, 6, 6))
@@ -187,7 +188,9 @@ def _benchmark_gmm():
 
 
 def gmr_figures(repeats: int) -> dict:
-    ours = importlib.import_module("learning.gmr")  # the module (learning.gmr is the function)
+    ours = importlib.import_module(
+        "stiffflop_learning.gmr"
+    )  # the module (stiffflop_learning.gmr is the function)
 
     gmm = _benchmark_gmm()
     x_in = np.random.default_rng(4).uniform(-2.0, 2.0, (N_QUERIES, 2))
@@ -207,7 +210,9 @@ def gmr_package_figures(repeats: int) -> dict | None:
         import gmr as package
     except ImportError:
         return None
-    ours = importlib.import_module("learning.gmr")  # the module (learning.gmr is the function)
+    ours = importlib.import_module(
+        "stiffflop_learning.gmr"
+    )  # the module (stiffflop_learning.gmr is the function)
 
     gmm = _benchmark_gmm()
     x_in = np.random.default_rng(4).uniform(-2.0, 2.0, (N_QUERIES, 2))
@@ -247,16 +252,34 @@ def measure(n_rollouts: int, repeats: int, arrays_path: str | None) -> dict:
 
 
 def export_tree(revision: str, folder: pathlib.Path) -> str:
-    """``learning`` and ``stiffflop_sim`` of ``revision`` under ``folder``; the full hash."""
+    """``stiffflop_learning`` and ``stiffflop_sim`` of ``revision`` under ``folder``; the full
+    hash.  A revision from before the learning package was renamed has ``learning/``: it is
+    extracted under the new name, its imports of ``learning`` renamed with it."""
     full = subprocess.run(
         ["git", "-C", str(REPO), "rev-parse", revision], check=True, capture_output=True, text=True
     ).stdout.strip()
+    listed = subprocess.run(
+        ["git", "-C", str(REPO), "ls-tree", "--name-only", full],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split()
+    learning = "stiffflop_learning" if "stiffflop_learning" in listed else "learning"
     archive = subprocess.run(
-        ["git", "-C", str(REPO), "archive", full, "learning", "stiffflop_sim"],
+        ["git", "-C", str(REPO), "archive", full, learning, "stiffflop_sim"],
         check=True,
         capture_output=True,
     ).stdout
     subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    if learning == "learning":
+        (folder / "learning").rename(folder / "stiffflop_learning")
+        for path in folder.rglob("*.py"):
+            text = re.sub(
+                r"(?m)^(\s*)from learning\b", r"\1from stiffflop_learning", path.read_text()
+            )
+            path.write_text(
+                re.sub(r"(?m)^(\s*)import learning\b", r"\1import stiffflop_learning", text)
+            )
     return full
 
 
@@ -287,7 +310,7 @@ def compare(args) -> dict:
     rounds = {"before": [], "after": []}
     with tempfile.TemporaryDirectory() as scratch:
         scratch = pathlib.Path(scratch)
-        if args.baseline_tree:  # a prepared folder holding learning/ and stiffflop_sim/
+        if args.baseline_tree:  # a prepared folder holding stiffflop_learning/ and stiffflop_sim/
             revision, tree = str(args.baseline_tree.resolve()), args.baseline_tree.resolve()
         else:
             revision, tree = export_tree(args.baseline, scratch), scratch
@@ -320,7 +343,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=pathlib.Path, help="write the JSON here")
     parser.add_argument("--baseline", help="git revision to time before this tree")
     parser.add_argument(
-        "--baseline-tree", type=pathlib.Path, help="or a folder with learning/ and stiffflop_sim/"
+        "--baseline-tree",
+        type=pathlib.Path,
+        help="or a folder with stiffflop_learning/ and stiffflop_sim/",
     )
     parser.add_argument("--rollouts", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=3)

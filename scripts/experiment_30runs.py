@@ -1,6 +1,6 @@
 """The paper's 30-run experiment on physics rollouts: RWR vs CMA-ES, at 1 and 2 workers.
 
-Runs ``learning.experiment.reproduce`` (method "both", physics rollouts) once per worker
+Runs ``stiffflop_learning.experiment.reproduce`` (method "both", physics rollouts) once per worker
 count into ``OUT/workers{W}/`` and writes ``OUT/summary.json`` with, per method:
 
 - whether the reward rose from imitation to final in every run;
@@ -29,8 +29,8 @@ import sys
 
 import numpy as np
 
-from learning.experiment import ExperimentConfig, reproduce
-from learning.experiment.report import numbers
+from stiffflop_learning.experiment import ExperimentConfig, reproduce
+from stiffflop_learning.experiment.report import numbers
 from stiffflop_sim.errors import UserInputError
 
 

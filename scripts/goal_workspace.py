@@ -1,17 +1,17 @@
 """Octopus-to-robot scaling study: which arm lengths put every octopus goal within reach?
 
 The octopus reach is rescaled so that its arm length at t = 0 is ``robot_length``
-(``learning.octopus.preprocess``).  For each robot length in the scan, the three goal tips
+(``stiffflop_learning.octopus.preprocess``).  For each robot length in the scan, the three goal tips
 (t = 0.2, 0.5, 1) are compared with the pressure-feasible static workspace of the robot
 (``stiffflop_sim.workspace.closest_reachable_tip``: Nelder-Mead over both modules'
 [L, alpha, beta] through the controller's feasibility projection, from the retargeted pose and
 5 more starts).  A distance of 0 mm (below ``workspace.REACHED``, 0.05 mm) means a pose the
 controller holds unchanged reaches the goal.
 
-Too short an arm and the curled t = 0.2 pose needs a bend that only comes with more elongation
-than that length allows; too long and the extended t = 1 pose needs more than the pressure limit's
-elongation.  ``ExperimentConfig().robot_length`` (``learning.experiment.config``) is the middle
-of the interval where all three goals are reachable.
+Too short an arm and the curled t = 0.2 pose needs a bend that only comes with more elongation than
+that length allows; too long and the extended t = 1 pose needs more than the pressure limit's
+elongation.  ``ExperimentConfig().robot_length`` (``stiffflop_learning.experiment.config``) is the
+middle of the interval where all three goals are reachable.
 
 Usage: ``python scripts/goal_workspace.py [--out DIR] [--lengths a,b,...]``.  Writes
 ``goal_workspace.json`` and ``goal_workspace.png`` into ``--out`` (default ``results/studies/``).
@@ -31,9 +31,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from learning import pipeline  # noqa: E402
-from learning.experiment.config import ExperimentConfig  # noqa: E402
-from learning.experiment.goals import goal_reachability  # noqa: E402
+from stiffflop_learning import pipeline  # noqa: E402
+from stiffflop_learning.experiment.config import ExperimentConfig  # noqa: E402
+from stiffflop_learning.experiment.goals import goal_reachability  # noqa: E402
 from stiffflop_sim import model, workspace  # noqa: E402
 from stiffflop_sim.atomic import atomic_write  # noqa: E402
 from stiffflop_sim.controller import CCController  # noqa: E402

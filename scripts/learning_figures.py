@@ -11,7 +11,7 @@ Writes PNGs into ``--out`` (default ``results/figures/``):
   hard limits, and octopus vs robot poses at t = 0.2, 0.5, 1 (cf. paper Figure 11a);
 - ``fig10_attractor_gmm.png``: observed surfaces x (light blue), attractor surfaces y
   (grey) and the ellipsoids of a 3-component GMM (red) (paper Figure 10); skipped with a
-  note when ``learning.dsgmr`` is not importable.
+  note when ``stiffflop_learning.dsgmr`` is not importable.
 
 Usage: ``python scripts/learning_figures.py [--out DIR] [--recording FILE]
 [--noise-std M --seed N]``.
@@ -29,9 +29,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from learning import octopus, retarget  # noqa: E402
-from learning.experiment.config import ExperimentConfig  # noqa: E402
-from learning.experiment.task import robot_limits  # noqa: E402
+from stiffflop_learning import octopus, retarget  # noqa: E402
+from stiffflop_learning.experiment.config import ExperimentConfig  # noqa: E402
+from stiffflop_learning.experiment.task import robot_limits  # noqa: E402
 from stiffflop_sim import kinematics  # noqa: E402
 
 ROBOT = robot_limits()  # the robot's limits, from stiffflop_sim.params
@@ -225,9 +225,9 @@ def _ellipsoid(mean: np.ndarray, cov: np.ndarray, n_std: float = 1.5, n: int = 2
 def figure_attractors(points: np.ndarray, path: Path) -> bool:
     """Paper Figure 10: x, attractor y and the GMM ellipsoids; False when dsgmr is missing."""
     try:
-        from learning import dsgmr
+        from stiffflop_learning import dsgmr
     except ImportError as error:
-        print(f"note: skipping Figure 10, learning.dsgmr is not importable ({error})")
+        print(f"note: skipping Figure 10, stiffflop_learning.dsgmr is not importable ({error})")
         return False
     x = _surfaces(points)
     t, s = _grids(x)

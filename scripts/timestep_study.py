@@ -38,10 +38,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from learning import pipeline
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.rwr import reward_from_distances
+from stiffflop_learning import pipeline
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.rwr import reward_from_distances
 from stiffflop_sim import calibration, model, regression, simulate
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from stiffflop_sim.controller import CCController

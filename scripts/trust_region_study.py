@@ -21,8 +21,8 @@ import sys
 
 import numpy as np
 
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.runner import reproduce
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_text
 from stiffflop_sim.errors import UserInputError
 

@@ -5,7 +5,7 @@ Two errors end with one line on stderr and a non-zero exit: ``UserInputError`` (
 shape, value or option, an infeasible target in ``--strict``), exit 2, and
 ``SimulationUnstableError``, exit 3 (its partial record is still written).  Anything else is
 an internal error and keeps its traceback.  This module is the one place where the simulator
-and the learning package meet: the learning commands dispatch to ``learning.experiment``.
+and the learning package meet: the learning commands dispatch to ``stiffflop_learning.experiment``.
 """
 
 from __future__ import annotations
@@ -231,21 +231,24 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
-# The commands of ``learning.experiment``: name -> (module with add_arguments and main, help).
-# A module is imported only when its command is the one asked for (it costs ~1.6 s of imports
+# The commands of ``stiffflop_learning.experiment``: name -> (module with add_arguments and main,
+# help). A module is imported only when its command is the one asked for (it costs ~1.6 s of imports
 # to build them all, which every other command would pay).
 LEARNING_COMMANDS = {
-    "reproduce": ("learning.experiment.cli", "the paper's experiment: imitation + RWR on physics"),
+    "reproduce": (
+        "stiffflop_learning.experiment.cli",
+        "the paper's experiment: imitation + RWR on physics",
+    ),
     "primitives": (
-        "learning.experiment.primitives",
+        "stiffflop_learning.experiment.primitives",
         "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
     ),
     "new-goals": (
-        "learning.experiment.new_goals",
+        "stiffflop_learning.experiment.new_goals",
         "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
     ),
     "variability": (
-        "learning.experiment.variability",
+        "stiffflop_learning.experiment.variability",
         "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
         "under a tip load",
     ),

@@ -10,8 +10,8 @@ over both modules' variables (Nelder-Mead from several starts), so a distance of
 tip of a feasible target is where the physics puts it (static tip error: median 0.002 mm, see
 the README).
 
-``learning.experiment.goals.goal_reachability`` applies it to the octopus goals, to choose the
-octopus-to-robot scaling (``scripts/goal_workspace.py``).
+``stiffflop_learning.experiment.goals.goal_reachability`` applies it to the octopus goals, to choose
+the octopus-to-robot scaling (``scripts/goal_workspace.py``).
 """
 
 from __future__ import annotations

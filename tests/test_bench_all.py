@@ -6,7 +6,7 @@ import pathlib
 
 import numpy as np
 
-from learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_sim.params import DEFAULT
 
 SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_all.py"

@@ -6,8 +6,8 @@ import runpy
 
 import numpy as np
 
-from learning.experiment import evaluators, task
-from learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment import evaluators, task
+from stiffflop_learning.experiment.config import ExperimentConfig
 
 SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_learning.py"
 

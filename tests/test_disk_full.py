@@ -12,9 +12,9 @@ import uuid
 
 import pytest
 
-from learning.experiment import history
-from learning.experiment.history import checkpoint_path
-from learning.experiment.report import numbers
+from stiffflop_learning.experiment import history
+from stiffflop_learning.experiment.history import checkpoint_path
+from stiffflop_learning.experiment.report import numbers
 from stiffflop_sim import atomic, cli
 from stiffflop_sim.atomic import DiskFullError, atomic_write, atomic_write_text
 from stiffflop_sim.errors import UserInputError

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_triangular
 
-from learning import gmm
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import KinematicEvaluator
-from learning.experiment.pool import RolloutPool
+from stiffflop_learning import gmm
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import KinematicEvaluator
+from stiffflop_learning.experiment.pool import RolloutPool
 
 
 def _reference_densities(X, means, chol):
@@ -92,14 +92,15 @@ def test_started_workers_exist_before_the_first_rollout_and_change_no_number():
 def test_a_rollout_worker_imports_neither_the_runner_nor_matplotlib():
     probe = (
         "import json, sys\n"
-        "import learning.experiment.pool, learning.experiment.evaluators\n"
+        "import stiffflop_learning.experiment.pool, stiffflop_learning.experiment.evaluators\n"
         "print(json.dumps(sorted(m for m in sys.modules if m.startswith(('matplotlib', "
-        "'learning.experiment.runner', 'learning.experiment.figures')))))\n"
-        "from learning.experiment import reproduce, ExperimentConfig\n"  # still importable
+        "'stiffflop_learning.experiment.runner', 'stiffflop_learning.experiment.figures')))))\n"
+        # still importable
+        "from stiffflop_learning.experiment import reproduce, ExperimentConfig\n"
         "print(reproduce.__module__, ExperimentConfig.__module__)\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True
     ).stdout.splitlines()
     assert json.loads(out[0]) == []
-    assert out[1] == "learning.experiment.runner learning.experiment.config"
+    assert out[1] == "stiffflop_learning.experiment.runner stiffflop_learning.experiment.config"

@@ -7,7 +7,7 @@ import pytest
 from scipy.interpolate import CubicSpline
 from scipy.linalg import expm
 
-from learning.dsgmr import (
+from stiffflop_learning.dsgmr import (
     DEFAULT_KP,
     DSGMR,
     attractor_surfaces,

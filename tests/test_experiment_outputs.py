@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from matplotlib.collections import PolyCollection
 
-from learning import pipeline
-from learning.experiment import figures, task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import evaluate_policy, make_evaluator
-from learning.experiment.report import PAPER_CONVERGENCE_ITERATIONS, summary_text
-from learning.experiment.runner import reproduce
+from stiffflop_learning import pipeline
+from stiffflop_learning.experiment import figures, task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evaluator
+from stiffflop_learning.experiment.report import PAPER_CONVERGENCE_ITERATIONS, summary_text
+from stiffflop_learning.experiment.runner import reproduce
 from stiffflop_sim.tip_error_figures import log_bins, write_tip_error_figures
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -16,12 +16,12 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_rgb
 
-from learning import pipeline, retarget
-from learning import primitives as prim
-from learning.experiment import figures, primitive_figures, task, video
-from learning.experiment import primitives as command
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import Rollout
+from stiffflop_learning import pipeline, retarget
+from stiffflop_learning import primitives as prim
+from stiffflop_learning.experiment import figures, primitive_figures, task, video
+from stiffflop_learning.experiment import primitives as command
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import Rollout
 from stiffflop_sim import overlay
 
 VIDEO_W, VIDEO_H = 640, 480  # VideoSettings' default frame

@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import multivariate_normal
 
-from learning.gmm import GMM
+from stiffflop_learning.gmm import GMM
 
 
 def known_mixture(dim: int, seed: int = 0) -> GMM:

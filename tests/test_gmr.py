@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.gmm import GMM
-from learning.gmr import condition, gmr
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.gmr import condition, gmr
 
 
 def random_spd(rng: np.random.Generator, dim: int) -> np.ndarray:

@@ -1,14 +1,14 @@
-"""learning.experiment.kinematic: a stack of policies evaluated in one call gives the rollouts
-of ``evaluate_policy`` one at a time (numbers to 1e-12, failures the same failures)."""
+"""stiffflop_learning.experiment.kinematic: a stack of policies evaluated in one call gives the
+rollouts of ``evaluate_policy`` one at a time (numbers to 1e-12, failures the same failures)."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from learning import retarget
-from learning.experiment import evaluators, kinematic, task
-from learning.experiment.config import ExperimentConfig
+from stiffflop_learning import retarget
+from stiffflop_learning.experiment import evaluators, kinematic, task
+from stiffflop_learning.experiment.config import ExperimentConfig
 
 TOL = 1e-12
 

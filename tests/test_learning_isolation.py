@@ -1,9 +1,9 @@
 """The import graph: learning's numpy core loads no mujoco, and the simulator needs no learning.
 
 Data flows one way (params -> model -> physics -> controller -> record -> learning and video):
-``learning``'s core never loads mujoco; only ``learning.experiment`` runs the simulator; no
-module of ``stiffflop_sim`` imports ``learning`` except the command line, which dispatches to
-both.
+``stiffflop_learning``'s core never loads mujoco; only ``stiffflop_learning.experiment`` runs the
+simulator; no module of ``stiffflop_sim`` imports ``stiffflop_learning`` except the command line,
+which dispatches to both.
 """
 
 from __future__ import annotations
@@ -17,27 +17,33 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE_MODULES = (
-    "learning",
-    "learning.dsgmr",
-    "learning.gmm",
-    "learning.gmr",
-    "learning.octopus",
-    "learning.pipeline",
-    "learning.policy",
-    "learning.primitives",
-    "learning.retarget",
-    "learning.rwr",
-    "learning.rwr_regression",
-    "learning.stiffness",
-    "learning.surfaces",
+    "stiffflop_learning",
+    "stiffflop_learning.dsgmr",
+    "stiffflop_learning.gmm",
+    "stiffflop_learning.gmr",
+    "stiffflop_learning.octopus",
+    "stiffflop_learning.pipeline",
+    "stiffflop_learning.policy",
+    "stiffflop_learning.primitives",
+    "stiffflop_learning.retarget",
+    "stiffflop_learning.rwr",
+    "stiffflop_learning.rwr_regression",
+    "stiffflop_learning.stiffness",
+    "stiffflop_learning.surfaces",
 )
 COMMAND_LINE = "cli.py"  # stiffflop_sim's one module allowed to import learning
 
 
 def test_every_module_of_learning_is_core_or_experiment():
-    found = {f"learning.{p.stem}" for p in (ROOT / "learning").glob("*.py") if p.stem != "__init__"}
-    assert found == set(CORE_MODULES) - {"learning"}, "name a new core module in CORE_MODULES"
-    assert (ROOT / "learning" / "experiment" / "__init__.py").is_file()
+    found = {
+        f"stiffflop_learning.{p.stem}"
+        for p in (ROOT / "stiffflop_learning").glob("*.py")
+        if p.stem != "__init__"
+    }
+    assert found == set(CORE_MODULES) - {"stiffflop_learning"}, (
+        "name a new core module in CORE_MODULES"
+    )
+    assert (ROOT / "stiffflop_learning" / "experiment" / "__init__.py").is_file()
 
 
 def test_learning_core_does_not_import_mujoco():
@@ -45,7 +51,7 @@ def test_learning_core_does_not_import_mujoco():
         f"import sys, {', '.join(CORE_MODULES)}\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mujoco', 'dm_control'))\n"
         "assert not bad, bad\n"
-        "assert 'learning.experiment' not in sys.modules"
+        "assert 'stiffflop_learning.experiment' not in sys.modules"
     )
     result = subprocess.run(
         [sys.executable, "-c", code],
@@ -73,14 +79,14 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
     offenders = [
         path.name
         for path in sorted((ROOT / "stiffflop_sim").glob("*.py"))
-        if path.name != COMMAND_LINE and "learning" in _imported_packages(path)
+        if path.name != COMMAND_LINE and "stiffflop_learning" in _imported_packages(path)
     ]
     assert offenders == []
     # the command line imports each learning command's module when it is asked for
     from stiffflop_sim import cli
 
     modules = [module for module, _ in cli.LEARNING_COMMANDS.values()]
-    assert modules and all(module.startswith("learning.") for module in modules)
+    assert modules and all(module.startswith("stiffflop_learning.") for module in modules)
     assert all(importlib.util.find_spec(module) is not None for module in modules)
     # and is the only simulator module that names a learning module to import at run time
     dynamic = [
@@ -88,12 +94,12 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
         for path in sorted((ROOT / "stiffflop_sim").glob("*.py"))
         if path.name != COMMAND_LINE
         and "import_module(" in path.read_text()
-        and '"learning' in path.read_text()
+        and '"stiffflop_learning' in path.read_text()
     ]
     assert dynamic == []
 
 
 def test_the_check_sees_an_import_of_learning(tmp_path):
     probe = tmp_path / "probe.py"
-    probe.write_text("def f():\n    from learning.experiment import reproduce\n")
-    assert "learning" in _imported_packages(probe)
+    probe.write_text("def f():\n    from stiffflop_learning.experiment import reproduce\n")
+    assert "stiffflop_learning" in _imported_packages(probe)

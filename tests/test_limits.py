@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 
-from learning.experiment import task
+from stiffflop_learning.experiment import task
 from stiffflop_sim import kinematics, suite
 from stiffflop_sim.controller import CCController
 from stiffflop_sim.params import DEFAULT

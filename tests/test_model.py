@@ -145,7 +145,7 @@ def test_every_package_and_model_file_is_in_the_wheel_configuration():
     config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
     found = {
         ".".join(init.parent.relative_to(root).parts)
-        for top in ("stiffflop_sim", "learning")
+        for top in ("stiffflop_sim", "stiffflop_learning")
         for init in (root / top).rglob("__init__.py")
     } | {"stiffflop_sim._models"}
     model_folders = sorted(path for path in (root / "models").glob("stiffflop*") if path.is_dir())

@@ -12,9 +12,9 @@ import json
 import numpy as np
 import pytest
 
-from learning.experiment import task
-from learning.experiment.config import ROBOT_LENGTH_PER_MODULE, ExperimentConfig
-from learning.experiment.runner import reproduce
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ROBOT_LENGTH_PER_MODULE, ExperimentConfig
+from stiffflop_learning.experiment.runner import reproduce
 from stiffflop_sim import calibration, cli, resources
 from stiffflop_sim import model as model_lib
 from stiffflop_sim.errors import UserInputError
@@ -110,7 +110,7 @@ def test_imitation_and_rwr_run_on_three_modules(tmp_path):
 @pytest.fixture(scope="module")
 def physics_imitation():
     """One controlled rollout of the three-module imitation (2.3 s simulated)."""
-    from learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
+    from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
 
     config = K3.replace(evaluator="physics")
     demo = task.demonstration(config)

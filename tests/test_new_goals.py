@@ -7,17 +7,17 @@ import json
 import numpy as np
 import pytest
 
-from learning import rwr
-from learning.experiment import ExperimentConfig, reproduce
-from learning.experiment.history import load_rwr_search
-from learning.experiment.new_goals import (
+from stiffflop_learning import rwr
+from stiffflop_learning.experiment import ExperimentConfig, reproduce
+from stiffflop_learning.experiment.history import load_rwr_search
+from stiffflop_learning.experiment.new_goals import (
     measure_new_goals,
     octopus_goal_variants,
     read_goals,
     write_goals,
 )
-from learning.experiment.search import ConditionedRWR
-from learning.experiment.task import demonstration
+from stiffflop_learning.experiment.search import ConditionedRWR
+from stiffflop_learning.experiment.task import demonstration
 from stiffflop_sim.errors import UserInputError
 
 G, P = 9, 36

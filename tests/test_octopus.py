@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning import octopus, surfaces
-from learning.octopus import (
+from stiffflop_learning import octopus, surfaces
+from stiffflop_learning.octopus import (
     frames_from_surfaces,
     from_surfaces,
     generate_reach,
@@ -24,7 +24,7 @@ def reach() -> np.ndarray:
     return generate_reach()
 
 
-ROBOT_LENGTH = 0.118  # m, the experiment's scaling (learning.experiment.config)
+ROBOT_LENGTH = 0.118  # m, the experiment's scaling (stiffflop_learning.experiment.config)
 
 
 @pytest.fixture(scope="module")

@@ -180,10 +180,10 @@ def test_ctrl_c_under_a_local_ray_stops_at_once_on_one_line_and_leaves_nothing(t
 OWNER = """
 import os, sys, threading, time
 import numpy as np
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import KinematicEvaluator
-from learning.experiment.pool import RolloutPool
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import KinematicEvaluator
+from stiffflop_learning.experiment.pool import RolloutPool
 
 demo = task.demonstration()
 pool = RolloutPool(demo.decoder, KinematicEvaluator(demo.goal, ExperimentConfig()), workers=2)

@@ -1,13 +1,14 @@
-"""learning.pipeline: the octopus demonstration, its 36-D policy, the goal and the decoding."""
+"""stiffflop_learning.pipeline: the octopus demonstration, its 36-D policy, the goal and the
+decoding."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from learning import pipeline
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
+from stiffflop_learning import pipeline
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_sim.params import DEFAULT
 
 ROBOT_LENGTH = ExperimentConfig().robot_length
@@ -86,7 +87,7 @@ def test_policy_model_reproduction_error_is_reported(demo):
 
 def test_decoding_needs_the_robot_limits():
     with pytest.raises(ValueError, match="max_elongation and max_beta"):
-        from learning import retarget
+        from stiffflop_learning import retarget
 
         retarget.to_modules(
             np.zeros((2, 4, 3)), np.full((2, 4), 0.01), 2, rest_length=0.05, clip=True
@@ -133,8 +134,8 @@ def test_a_recording_in_one_plane_encodes_and_decodes(plane_angle):
 
 
 def test_a_planar_recording_refines(tmp_path):
-    from learning.experiment.runner import reproduce
-    from learning.octopus import save_recording
+    from stiffflop_learning.experiment.runner import reproduce
+    from stiffflop_learning.octopus import save_recording
 
     save_recording(tmp_path / "planar.npz", planar_bend())
     config = ExperimentConfig(

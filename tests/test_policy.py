@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.gmm import GMM
-from learning.policy import (
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.policy import (
     DEFAULT_EIG_FLOOR,
     gmm_from_policy,
     policy_from_gmm,

@@ -15,12 +15,12 @@ import traceback
 import numpy as np
 import pytest
 
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import KinematicEvaluator, make_evaluator
-from learning.experiment.pool import RolloutPool, WorkersKeepDying
-from learning.experiment.report import numbers
-from learning.experiment.runner import reproduce
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import KinematicEvaluator, make_evaluator
+from stiffflop_learning.experiment.pool import RolloutPool, WorkersKeepDying
+from stiffflop_learning.experiment.report import numbers
+from stiffflop_learning.experiment.runner import reproduce
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -175,7 +175,7 @@ class _StopsAfter(RolloutPool):
 def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
     tmp_path, monkeypatch, limit
 ):
-    from learning.experiment import schedule
+    from stiffflop_learning.experiment import schedule
 
     config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12)
     options = {"workers": 1, "video": False, "progress": False}

@@ -9,9 +9,9 @@ import json
 import numpy as np
 import pytest
 
-from learning import primitives as prim
-from learning.dsgmr import DSGMR
-from learning.experiment import primitives as command
+from stiffflop_learning import primitives as prim
+from stiffflop_learning.dsgmr import DSGMR
+from stiffflop_learning.experiment import primitives as command
 from stiffflop_sim.errors import UserInputError
 
 ARM = prim.Arm(length=0.132, duration=2.0)  # the command's arm: 2 modules of 66 mm

@@ -22,10 +22,10 @@ import time
 
 import pytest
 
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.history import CHECKPOINT_DIR
-from learning.experiment.report import numbers
-from learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.history import CHECKPOINT_DIR
+from stiffflop_learning.experiment.report import numbers
+from stiffflop_learning.experiment.runner import reproduce
 
 ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
 
@@ -194,10 +194,10 @@ INTERRUPTED_DRIVER = """
 import json, os, signal, sys, threading, traceback
 import numpy as np
 import ray
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import make_evaluator
-from learning.experiment.ray_backend import RayPool, RaySession
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import make_evaluator
+from stiffflop_learning.experiment.ray_backend import RayPool, RaySession
 
 cancels = []
 ray.cancel = lambda *args, **kwargs: cancels.append(args)

@@ -34,12 +34,12 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as nps
 
-from learning import octopus
-from learning.experiment import config as config_mod
-from learning.experiment import history as history_mod
-from learning.experiment import new_goals
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import Rollout
+from stiffflop_learning import octopus
+from stiffflop_learning.experiment import config as config_mod
+from stiffflop_learning.experiment import history as history_mod
+from stiffflop_learning.experiment import new_goals
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import Rollout
 from stiffflop_sim import calibration_store, resources, trajectory
 from stiffflop_sim.calibration import ChamberMap
 from stiffflop_sim.errors import UserInputError
@@ -471,7 +471,7 @@ def test_the_tip_load_limit_is_described_with_its_reason():
 
 # ==== policy.npz ===========================================================================
 def _write_policy(path, drawn) -> dict:
-    from learning.experiment.report import write_policy
+    from stiffflop_learning.experiment.report import write_policy
 
     t, cc, settle, duration, tail, initial, feasibility = drawn
     config = types.SimpleNamespace(
@@ -720,13 +720,13 @@ CHECKPOINT_CONFIG = ExperimentConfig(runs=1, iterations=3, evaluator="kinematic"
 
 @pytest.fixture(scope="module")
 def demo():
-    from learning.experiment import task
+    from stiffflop_learning.experiment import task
 
     return task.demonstration(CHECKPOINT_CONFIG)
 
 
 def _fresh(method, demo):
-    from learning.experiment.search import make_search
+    from stiffflop_learning.experiment.search import make_search
 
     seed = np.random.SeedSequence(CHECKPOINT_CONFIG.seed).spawn(1)[0]
     return make_search(method, demo, CHECKPOINT_CONFIG, seed), history_mod.History(demo.policy.size)

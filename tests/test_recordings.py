@@ -10,10 +10,10 @@ import re
 import numpy as np
 import pytest
 
-from learning import octopus, pipeline
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.runner import reproduce
+from stiffflop_learning import octopus, pipeline
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.runner import reproduce
 from stiffflop_sim.errors import UserInputError
 
 SHORT = {"evaluator": "kinematic", "iterations": 2, "n_initial": 4, "n_best": 3}
@@ -192,7 +192,7 @@ def test_a_malformed_csv_names_the_file(tmp_path):
 
 
 def test_the_summary_warns_of_goals_outside_the_feasible_workspace():
-    from learning.experiment.report import summary_text
+    from stiffflop_learning.experiment.report import summary_text
 
     report = {
         "demonstration": {

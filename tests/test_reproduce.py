@@ -1,4 +1,5 @@
-"""learning.experiment.reproduce: determinism over workers, resume, outputs, failures, errors."""
+"""stiffflop_learning.experiment.reproduce: determinism over workers, resume, outputs, failures,
+errors."""
 
 from __future__ import annotations
 
@@ -7,20 +8,20 @@ import json
 import numpy as np
 import pytest
 
-from learning import pipeline
-from learning.experiment import runner as reproduce_module
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig, VideoSettings
-from learning.experiment.evaluators import (
+from stiffflop_learning import pipeline
+from stiffflop_learning.experiment import runner as reproduce_module
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig, VideoSettings
+from stiffflop_learning.experiment.evaluators import (
     KinematicEvaluator,
     PhysicsEvaluator,
     evaluate_policy,
     failed,
 )
-from learning.experiment.history import checkpoint_path
-from learning.experiment.report import numbers, summary_text
-from learning.experiment.runner import reproduce
-from learning.experiment.search import make_search
+from stiffflop_learning.experiment.history import checkpoint_path
+from stiffflop_learning.experiment.report import numbers, summary_text
+from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.search import make_search
 from stiffflop_sim import simulate
 from stiffflop_sim.errors import UserInputError
 

@@ -4,9 +4,9 @@ with_records(False)`` give the numbers of the full record, bit for bit."""
 import numpy as np
 import pytest
 
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
 from stiffflop_sim import model, simulate
 from stiffflop_sim.controller import CCController
 from stiffflop_sim.feasibility import box_lstsq, box_lstsq_batch

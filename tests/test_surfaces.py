@@ -1,9 +1,9 @@
-"""learning.surfaces rotation helpers: the half-tangent route to the ZYX matrices."""
+"""stiffflop_learning.surfaces rotation helpers: the half-tangent route to the ZYX matrices."""
 
 import numpy as np
 import pytest
 
-from learning.surfaces import euler_zyx_to_matrix
+from stiffflop_learning.surfaces import euler_zyx_to_matrix
 
 
 def _rx(a):

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from learning.experiment import task
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
 from stiffflop_sim import cli, kinematics, model, simulate
 from stiffflop_sim.params import DEFAULT
 
@@ -118,8 +118,8 @@ def test_a_schedule_jammed_from_the_start_locks_at_the_first_target_not_at_home(
 
 
 def test_after_a_resume_the_best_rollout_is_only_one_that_beats_the_record():
-    from learning.experiment.evaluators import failed
-    from learning.experiment.history import History
+    from stiffflop_learning.experiment.evaluators import failed
+    from stiffflop_learning.experiment.history import History
 
     history = History(36)
     good = failed("", 51)

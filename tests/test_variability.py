@@ -8,11 +8,17 @@ import types
 import numpy as np
 import pytest
 
-from learning.experiment import ExperimentConfig, variability
-from learning.experiment.task import demonstration
-from learning.experiment.variability import DISTURBANCES, WINDOW_AFTER, _run, schedules, tip_load
-from learning.gmm import GMM
-from learning.stiffness import module_variance, schedule_from_variance
+from stiffflop_learning.experiment import ExperimentConfig, variability
+from stiffflop_learning.experiment.task import demonstration
+from stiffflop_learning.experiment.variability import (
+    DISTURBANCES,
+    WINDOW_AFTER,
+    _run,
+    schedules,
+    tip_load,
+)
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.stiffness import module_variance, schedule_from_variance
 from stiffflop_sim.params import DEFAULT
 
 K_MAX = DEFAULT.jamming.k_max

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.experiment.config import ExperimentConfig
-from learning.experiment.goals import goal_reachability
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.goals import goal_reachability
 from stiffflop_sim import kinematics, model, workspace
 from stiffflop_sim.controller import CCController
 

@@ -13,7 +13,7 @@ import pathlib
 
 import numpy as np
 
-from learning.pipeline import GOAL_TIMES
+from stiffflop_learning.pipeline import GOAL_TIMES
 
 from .config import ExperimentConfig, VideoSettings
 

@@ -1,7 +1,7 @@
 """Retargeting a continuum-arm movement to a robot of K constant-curvature modules.
 
 Implements "Imitation of octopus motion by the STIFF-FLOP robot" of Malekzadeh,
-Calinon et al. (2014). The n links of the arm (``learning.surfaces``) are split into K
+Calinon et al. (2014). The n links of the arm (``stiffflop_learning.surfaces``) are split into K
 groups of equal size (link boundaries ``b_k = round(k n / K)``); module k is approximated
 from the frames at its base and tip,
 
@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learning.surfaces import euler_zyx_to_matrix, validate_surfaces
+from stiffflop_learning.surfaces import euler_zyx_to_matrix, validate_surfaces
 
 __all__ = [
     "module_boundaries",
@@ -244,7 +244,7 @@ def to_modules(
     """Module variables ``cc`` (T, K, 3), rows ``[L, alpha, beta]``, of an arm's surfaces.
 
     ``angles`` (T, n, 3) ``[theta_z, theta_y, theta_x]`` and ``offsets`` (T, n) as from
-    ``learning.surfaces.to_surfaces``; K = ``n_modules`` <= n. With ``clip=True`` the
+    ``stiffflop_learning.surfaces.to_surfaces``; K = ``n_modules`` <= n. With ``clip=True`` the
     robot's hard limits ``L0 <= L <= (1 + max_elongation) L0`` and ``beta <= max_beta``
     are applied (``rest_length`` = L0 in m, ``max_elongation`` and ``max_beta`` are then
     required: the numerical core states no robot limits of its own; the experiment passes

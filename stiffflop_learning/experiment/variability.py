@@ -1,11 +1,11 @@
 """Stiffness from the demonstration's variability, played on the physics under a tip load.
 
 The schedule v(t) per module comes from the GMR covariance of the demonstration's DS-GMR model
-(``learning.stiffness``: stiffness proportional to precision, within the jamming's 1..k_max).
-It is played with the motion (the imitation, or the best policy of a finished ``stiffflop
+(``stiffflop_learning.stiffness``: stiffness proportional to precision, within the jamming's
+1..k_max). It is played with the motion (the imitation, or the best policy of a finished ``stiffflop
 reproduce`` folder), by ``simulate.run_trajectory(..., stiffness=v, tip_force=F)`` with the
-experiment's settings (start at rest at the first target, 0.3 s settle, 2 s movement), next to
-the constant schedules v = 0 (soft) and v = 1 (stiff, jammed for the whole movement).
+experiment's settings (start at rest at the first target, 0.3 s settle, 2 s movement), next to the
+constant schedules v = 0 (soft) and v = 1 (stiff, jammed for the whole movement).
 
 Disturbances (``DISTURBANCES``): a lateral tip force along the base x axis of ``FORCE`` =
 0.05 N, the top of the range where the arm's compliance is linear within 2 % (bent poses,
@@ -32,8 +32,8 @@ import pathlib
 
 import numpy as np
 
-from learning.policy import gmm_from_policy
-from learning.stiffness import module_variance, schedule_from_variance
+from stiffflop_learning.policy import gmm_from_policy
+from stiffflop_learning.stiffness import module_variance, schedule_from_variance
 from stiffflop_sim.atomic import atomic_write_json
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import out_folder
@@ -246,7 +246,7 @@ def _at_limit(model, controller, record) -> float:
 
 
 def _goal_distances(demo, tips: np.ndarray) -> list[float]:
-    from learning import pipeline
+    from stiffflop_learning import pipeline
 
     goal = pipeline.goal_from_tip_path(tips, demo.t)
     return (1e3 * pipeline.goal_distances(goal, demo.goal)).tolist()
@@ -283,7 +283,9 @@ def main(args) -> int:
     return 0
 
 
-if __name__ == "__main__":  # python -m learning.experiment.variability, until the CLI has it
+if (
+    __name__ == "__main__"
+):  # python -m stiffflop_learning.experiment.variability, until the CLI has it
     from .new_goals import run_as_script
 
     run_as_script(add_arguments, main, __doc__)

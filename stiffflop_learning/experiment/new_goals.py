@@ -40,7 +40,7 @@ import shutil
 
 import numpy as np
 
-from learning.rwr import reward_from_distances
+from stiffflop_learning.rwr import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, read_npz
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import check_writable, out_file
@@ -463,5 +463,7 @@ def run_as_script(add, run, doc: str) -> None:
         sys.exit(2)
 
 
-if __name__ == "__main__":  # python -m learning.experiment.new_goals, until the CLI has it
+if (
+    __name__ == "__main__"
+):  # python -m stiffflop_learning.experiment.new_goals, until the CLI has it
     run_as_script(add_arguments, main, __doc__)

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from learning.gmm import GMM
+from stiffflop_learning.gmm import GMM
 
 _COVARIANCE_MODES = ("total", "paper")
 _LOG_2PI = np.log(2.0 * np.pi)

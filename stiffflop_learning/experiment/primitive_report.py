@@ -9,16 +9,16 @@
 - ``retargeting_tip_difference_mm``: the DS-GMR continuum arm's tip vs the tip of its K-module
   CC retargeting (what the paper's CC approximation changes, before any physics).
 - ``bend_speed_m_per_s``: the bend peak's speed on the reproduced surfaces
-  (``learning.primitives.peak_speed``) and, on the physics, one module length over the time
-  between the first and last modules' largest beta.
+  (``stiffflop_learning.primitives.peak_speed``) and, on the physics, one module length over the
+  time between the first and last modules' largest beta.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from learning import primitives as prim
-from learning import surfaces
+from stiffflop_learning import primitives as prim
+from stiffflop_learning import surfaces
 from stiffflop_sim import kinematics
 
 __all__ = ["primitive_report"]

@@ -1,12 +1,11 @@
 """``stiffflop reproduce``: the paper's octopus experiment, imitation then self-refinement.
 
-Malekzadeh, Calinon et al. 2014, "Imitation of octopus motion by the STIFF-FLOP robot": the
-octopus reach is encoded by DS-GMR (``learning.pipeline``), retargeted to the robot's modules,
-and refined by reward-weighted regression (eq. 5; ``search.RWR``) on rollouts of the robot
-(``evaluators``: MuJoCo physics by default, or the paper's CC kinematics); ``method="cma"``
-runs the CMA-ES baseline on the same budget, ``"both"`` runs both from the same seeds.
-Every setting is in ``ExperimentConfig``; the figures and how the defaults were chosen are in
-``docs/experiment.md``.
+Malekzadeh, Calinon et al. 2014, "Imitation of octopus motion by the STIFF-FLOP robot": the octopus
+reach is encoded by DS-GMR (``stiffflop_learning.pipeline``), retargeted to the robot's modules, and
+refined by reward-weighted regression (eq. 5; ``search.RWR``) on rollouts of the robot
+(``evaluators``: MuJoCo physics by default, or the paper's CC kinematics); ``method="cma"`` runs the
+CMA-ES baseline on the same budget, ``"both"`` runs both from the same seeds. Every setting is in
+``ExperimentConfig``; the figures and how the defaults were chosen are in ``docs/experiment.md``.
 
 Runs are independent: run i of every method draws from ``SeedSequence(seed).spawn(runs)[i]``;
 every random number is drawn in this process, never in the workers.  The runs advance

@@ -1,17 +1,17 @@
 """Hand-built DS-GMR motion primitives: bend propagation, elongation, their weighted sum.
 
-Implements "Emulation of octopus motion primitives" of Malekzadeh, Calinon et al. (2014), Figure
-7: the DS-GMR models are set by hand, not fitted.  A primitive is a GMM over
-xi = [t, s, theta_z, theta_y, theta_x, Delta L] (``learning.dsgmr`` notation: t, s in [0, 1],
-surfaces in rad and m), reproduced by eq. (4).  The movement is planar, in the paper's
-curvature-elongation space (theta_x, Delta L): theta_x bends the arm in its y-z plane,
-theta_z = theta_y = 0.  Pure numpy: the robot enters only through the ``Arm`` the caller gives.
+Implements "Emulation of octopus motion primitives" of Malekzadeh, Calinon et al. (2014), Figure 7:
+the DS-GMR models are set by hand, not fitted.  A primitive is a GMM over xi = [t, s, theta_z,
+theta_y, theta_x, Delta L] (``stiffflop_learning.dsgmr`` notation: t, s in [0, 1], surfaces in rad
+and m), reproduced by eq. (4).  The movement is planar, in the paper's curvature-elongation space
+(theta_x, Delta L): theta_x bends the arm in its y-z plane, theta_z = theta_y = 0.  Pure numpy: the
+robot enters only through the ``Arm`` the caller gives.
 
 Arm and units
 -------------
 ``Arm(length, duration, n_links)``: the continuum arm at rest, ``n_links`` links of
 Delta L0 = length / n_links (m), and the movement's duration (s).  Link j has arm-index
-s_j = j / (n_links - 1) (as ``learning.pipeline``) and its centre at arc position
+s_j = j / (n_links - 1) (as ``stiffflop_learning.pipeline``) and its centre at arc position
 a(s) = Delta L0 (1/2 + s (n_links - 1)) m; a speed v (m/s) is ds/dt = v T / ((n - 1) Delta L0)
 in the normalised units.
 
@@ -58,8 +58,8 @@ import math
 
 import numpy as np
 
-from learning.dsgmr import DSGMR, critical_damping, integrate_attractor
-from learning.gmm import GMM
+from stiffflop_learning.dsgmr import DSGMR, critical_damping, integrate_attractor
+from stiffflop_learning.gmm import GMM
 
 __all__ = [
     "CHANNELS",
@@ -76,8 +76,9 @@ __all__ = [
 
 CHANNELS = ("theta_z", "theta_y", "theta_x", "delta_L")
 THETA_X, DELTA_L = 2, 3  # channel indices: the curvature-elongation space
-KP = 400.0  # DS stiffness per unit movement time, as learning.pipeline.KP (the octopus reach)
-SUBSTEPS = 4  # fine nodes per grid interval (learning.dsgmr.DEFAULT_SUBSTEPS)
+# DS stiffness per unit movement time, as stiffflop_learning.pipeline.KP (the octopus reach)
+KP = 400.0
+SUBSTEPS = 4  # fine nodes per grid interval (stiffflop_learning.dsgmr.DEFAULT_SUBSTEPS)
 # background Gaussians two cross-track stds from the ridge: h_ridge peaks at 1 / (1 + 2 q) =
 # 0.79, so the ridge Gaussian's theta_x lies 1.27x above the surface's peak (at r = 1: 2.2x)
 BACKGROUND_OFFSET = 2.0

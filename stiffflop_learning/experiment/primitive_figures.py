@@ -27,8 +27,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from learning import primitives as prim  # noqa: E402
-from learning import surfaces  # noqa: E402
+from stiffflop_learning import primitives as prim  # noqa: E402
+from stiffflop_learning import surfaces  # noqa: E402
 
 __all__ = [
     "INSTANTS",

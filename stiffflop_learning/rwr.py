@@ -2,7 +2,7 @@
 
 ``RWRSearch`` is the ask/tell search: each ``ask`` sorts all samples told so far by reward,
 keeps the best M, fits eq. (5) and conditions it on the desired goal g* (the maths, with its
-notation, is ``learning.rwr_regression``, re-exported here), then draws the next policy.
+notation, is ``stiffflop_learning.rwr_regression``, re-exported here), then draws the next policy.
 
 Measurements (goal = A p + b + 0.1 sin(p[:G]), r = mean_i exp(-3 |g_i - g*_i|), Sigma0_policy =
 0.02^2 I, 20 initial policies from N(0, I), success = best r > 0.95 within 60 iterations):
@@ -50,7 +50,7 @@ rescores them for g', refits eq. (5) and conditions on g' (``joint_gaussian`` an
 ``condition_on_goal`` are the two steps as functions), so the policy for g' costs no rollout
 and the search can go on from there.  A refined search's kept goals are clustered near the old
 g*, so a g' several mm away lies many of their std outside them: a goal-block ridge
-``sigma0_goal`` limits that extrapolation (``learning.experiment.new_goals``: measured).
+``sigma0_goal`` limits that extrapolation (``stiffflop_learning.experiment.new_goals``: measured).
 """
 
 from __future__ import annotations

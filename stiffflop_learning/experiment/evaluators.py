@@ -1,7 +1,7 @@
 """Evaluators of the octopus-imitation task: policy -> robot tip at t = 0.2, 0.5, 1 -> reward.
 
-A policy theta (36,) is decoded (``learning.pipeline.PolicyDecoder``) into module variables
-cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement lasts
+A policy theta (36,) is decoded (``stiffflop_learning.pipeline.PolicyDecoder``) into module
+variables cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement lasts
 ``motion_duration`` seconds, so module targets are at times ``motion_duration * t``.
 
 - ``PhysicsEvaluator``: a controlled MuJoCo rollout (``stiffflop_sim.simulate.run_trajectory``
@@ -14,7 +14,7 @@ cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement lasts
 - ``KinematicEvaluator``: the paper's own setting, the tip by constant-curvature kinematics of
   cc (``stiffflop_sim.kinematics.tip_pose``), no physics.
 
-Reward (paper): r = 1/3 sum_t exp(-delta |x_r(t) - x_o(t)|) (``learning.rwr``).
+Reward (paper): r = 1/3 sum_t exp(-delta |x_r(t) - x_o(t)|) (``stiffflop_learning.rwr``).
 
 A *failed* rollout (reward 0, ``ok=False``, its message kept) is only one of: an unstable
 simulation, an infeasible target (``InfeasibleTargetError``), a policy whose DS-GMR
@@ -31,8 +31,8 @@ import dataclasses
 
 import numpy as np
 
-from learning import pipeline
-from learning.rwr import reward_from_distances
+from stiffflop_learning import pipeline
+from stiffflop_learning.rwr import reward_from_distances
 from stiffflop_sim import kinematics
 from stiffflop_sim.errors import InfeasibleTargetError, SimulationUnstableError
 

@@ -27,7 +27,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from learning import pipeline  # noqa: E402
+from stiffflop_learning import pipeline  # noqa: E402
 
 __all__ = [
     "TIP_STYLES",
@@ -120,7 +120,7 @@ def _finish_reward_axes(ax, report: dict, xlabel: str, title: str) -> None:
     ax.axhline(report["imitation"]["reward"], color="0.3", linestyle="--", label="imitation only")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("best reward so far (-)")
-    ax.set_ylim(0.0, 1.0)  # the reward's range (learning.rwr: a mean of exponentials)
+    ax.set_ylim(0.0, 1.0)  # the reward's range (stiffflop_learning.rwr: a mean of exponentials)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")

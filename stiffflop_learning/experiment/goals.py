@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learning import pipeline, retarget, surfaces
+from stiffflop_learning import pipeline, retarget, surfaces
 from stiffflop_sim import workspace
 
 __all__ = ["goal_reachability", "goals_to_workspace"]

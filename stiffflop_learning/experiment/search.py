@@ -4,11 +4,10 @@
 reports their outcomes, and ``state_dict``/``load_state_dict`` save and restore the search as
 plain data (JSON-safe: numbers, lists, dicts), so that a checkpoint can never run code.
 
-- ``RWR``: the paper's reward-weighted regression (``learning.rwr.RWRSearch``, eq. 5).  Rollout
-  0 is the demonstration's own policy; rollouts 1 .. n_initial-1 are drawn from
-  N(theta_demo, (initial_spread * scale)^2), then one new policy per iteration from the
-  conditional Gaussian given the desired goal.  A failed rollout (reward 0) is told with the
-  goal it aimed at.
+- ``RWR``: the paper's reward-weighted regression (``stiffflop_learning.rwr.RWRSearch``, eq. 5).
+  Rollout 0 is the demonstration's own policy; rollouts 1 .. n_initial-1 are drawn from
+  N(theta_demo, (initial_spread * scale)^2), then one new policy per iteration from the conditional
+  Gaussian given the desired goal.  A failed rollout (reward 0) is told with the goal it aimed at.
 - ``ConditionedRWR``: RWR for a goal the search was not refined for, from a refined RWR's
   samples: rollout 0 is the refined eq. (5) Gaussian conditioned on the new goal (no new
   rollout went into it), then one regression draw per iteration.
@@ -28,8 +27,8 @@ import abc
 
 import numpy as np
 
-from learning import pipeline
-from learning.rwr import RWRSearch, reward_from_distances
+from stiffflop_learning import pipeline
+from stiffflop_learning.rwr import RWRSearch, reward_from_distances
 
 from .config import ExperimentConfig
 from .evaluators import Rollout

@@ -2,8 +2,8 @@
 
 Implements "Imitation of octopus motion by the STIFF-FLOP robot" of Malekzadeh, Calinon et al.
 (2014) up to the robot: everything here is numpy/scipy (no mujoco); the rollouts that measure a
-policy on the robot live in ``learning.experiment``.  The robot enters only as ``RobotLimits``
-(module count, rest length, workspace limits), which the experiment fills from
+policy on the robot live in ``stiffflop_learning.experiment``.  The robot enters only as
+``RobotLimits`` (module count, rest length, workspace limits), which the experiment fills from
 ``stiffflop_sim.params``: this module states no robot numbers of its own.
 
 Chain (``build_demonstration``)
@@ -11,7 +11,7 @@ Chain (``build_demonstration``)
 1. A raw arm recording (T, N, 3) m: a built-in motion (``BUILTIN_MOTIONS``: the synthetic
    ``octopus.generate_reach``) or the user's own (``octopus.load_recording``) ->
    ``scale_recording``: ``octopus.preprocess(n_s=50, n_t=51, degree=7, robot_length)`` (the
-   experiment's 0.118 m for two modules, ``learning.experiment.config``) and
+   experiment's 0.118 m for two modules, ``stiffflop_learning.experiment.config``) and
    ``octopus.check_backbone``: smoothed, robot-scaled backbone ``points`` (n_t, n_s, 3) m, base
    at 0.  n_t = 51 puts the goal times t = 0.2, 0.5, 1 on grid nodes (10, 25, 50).
 2. ``surfaces.to_surfaces`` -> x (n_t, n_links, 4) = [theta_z, theta_y, theta_x, Delta L]
@@ -58,9 +58,9 @@ import dataclasses
 
 import numpy as np
 
-from learning import octopus, retarget, surfaces
-from learning.dsgmr import DSGMR, attractor_surfaces, critical_damping
-from learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
+from stiffflop_learning import octopus, retarget, surfaces
+from stiffflop_learning.dsgmr import DSGMR, attractor_surfaces, critical_damping
+from stiffflop_learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
 
 __all__ = [
     "CHANNEL_STD",
@@ -114,7 +114,7 @@ class DecodingError(ValueError):
 class RobotLimits:
     """The robot the movement is retargeted to: K modules of rest length L0 (m), each limited
     to L0 <= L <= (1 + max_elongation) L0 and beta <= max_beta (rad).  Given by the caller
-    (``learning.experiment.task.robot_limits`` reads ``stiffflop_sim.params``)."""
+    (``stiffflop_learning.experiment.task.robot_limits`` reads ``stiffflop_sim.params``)."""
 
     n_modules: int
     rest_length: float

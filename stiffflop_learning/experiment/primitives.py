@@ -1,14 +1,13 @@
 """``stiffflop primitives``: the paper's Figure 7 motion primitives played on the physics.
 
-Malekzadeh, Calinon et al. 2014, "Emulation of octopus motion primitives": a bend propagation
-and an elongation of the proximal arm, set by hand as DS-GMR models (``learning.primitives``),
-and their weighted combination.  Each is reproduced by eq. (4), retargeted to the robot's K
-modules (``retarget.to_modules``: the paper's retargeting and hard limits) and played by the
-controller on the MuJoCo physics (``simulate.run_trajectory``), from rest at its first target
-and with the main experiment's settle, tail and feasibility projection.  As ``stiffflop
-simulate``, a primitive whose pressure-infeasible targets would move the tip by more than
-``commands.DEFAULT_MAX_TIP_SHIFT_MM`` (5 mm; large ``--weights``) is refused with one line,
-before anything is written.
+Malekzadeh, Calinon et al. 2014, "Emulation of octopus motion primitives": a bend propagation and an
+elongation of the proximal arm, set by hand as DS-GMR models (``stiffflop_learning.primitives``),
+and their weighted combination.  Each is reproduced by eq. (4), retargeted to the robot's K modules
+(``retarget.to_modules``: the paper's retargeting and hard limits) and played by the controller on
+the MuJoCo physics (``simulate.run_trajectory``), from rest at its first target and with the main
+experiment's settle, tail and feasibility projection.  As ``stiffflop simulate``, a primitive whose
+pressure-infeasible targets would move the tip by more than ``commands.DEFAULT_MAX_TIP_SHIFT_MM`` (5
+mm; large ``--weights``) is refused with one line, before anything is written.
 
 The primitives' arm (choices, each for a reason)
 ------------------------------------------------
@@ -39,8 +38,8 @@ import pathlib
 
 import numpy as np
 
-from learning import pipeline, retarget
-from learning import primitives as prim
+from stiffflop_learning import pipeline, retarget
+from stiffflop_learning import primitives as prim
 from stiffflop_sim.errors import UserInputError
 
 from . import task
@@ -56,7 +55,7 @@ EXTENSION = 0.015  # m, growth of the proximal module
 DEFAULT_WEIGHTS = (0.7, 0.3)  # (bend, elongation)
 N_T = pipeline.N_T  # time samples of a movement: 51, as the octopus demonstration
 # speed fit window (fraction of the movement): after the DS's start-up (~kV/kP = 0.1) and
-# before the bend's front leaves the tip; learning.primitives.peak_speed
+# before the bend's front leaves the tip; stiffflop_learning.primitives.peak_speed
 SPEED_WINDOW = (0.3, 0.8)
 RUN_NAMES = ("bend", "elongation", "combination")
 VIDEO_FILE, FIGURE_FILE, REPORT_FILE = "primitives.mp4", "primitives.png", "report.json"

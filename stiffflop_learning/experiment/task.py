@@ -1,21 +1,21 @@
 """The imitation task for a config: the robot's limits, the demonstration, its goal.
 
 The robot's limits come from ``stiffflop_sim.params`` (the one source of robot numbers) for
-``config.n_modules`` identical modules; the numerical core (``learning.pipeline``) receives them
-as ``RobotLimits``.  The demonstration is ``config.demo`` (a built-in motion or the user's
-recording, ``ExperimentConfig.demo_recording``) scaled to ``config.robot_length``; it depends
-only on that, the module count and the DS-GMR settings, so it is built once per process and
-setting (``demonstration``), as is the 24-Gaussian reproduction figure and the goals' distance
-to the robot's workspace (``goal_workspace``).  The first two are computed with one BLAS thread:
-a GMM fit whose reductions are split over another number of threads rounds differently, and the
-experiment's numbers must not depend on the machine.
+``config.n_modules`` identical modules; the numerical core (``stiffflop_learning.pipeline``)
+receives them as ``RobotLimits``.  The demonstration is ``config.demo`` (a built-in motion or the
+user's recording, ``ExperimentConfig.demo_recording``) scaled to ``config.robot_length``; it depends
+only on that, the module count and the DS-GMR settings, so it is built once per process and setting
+(``demonstration``), as is the 24-Gaussian reproduction figure and the goals' distance to the
+robot's workspace (``goal_workspace``).  The first two are computed with one BLAS thread: a GMM fit
+whose reductions are split over another number of threads rounds differently, and the experiment's
+numbers must not depend on the machine.
 """
 
 from __future__ import annotations
 
 from threadpoolctl import threadpool_limits
 
-from learning import pipeline
+from stiffflop_learning import pipeline
 from stiffflop_sim.params import DEFAULT, RobotParams
 
 from .config import ExperimentConfig

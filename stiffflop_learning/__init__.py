@@ -7,15 +7,20 @@ The numerical core is numpy/scipy only (never mujoco):
 - ``policy_from_gmm`` / ``gmm_from_policy``: the GMM <-> policy vector used for self-refinement.
 - ``RWRSearch`` (eq. 5): reward-weighted regression in the goal-policy space.
 
-The octopus data and retargeting live in ``learning.octopus``, ``learning.surfaces`` and
-``learning.retarget`` (imported by name, not here).
+The octopus data and retargeting live in ``stiffflop_learning.octopus``,
+``stiffflop_learning.surfaces`` and ``stiffflop_learning.retarget`` (imported by name, not here).
 """
 
-from learning.dsgmr import DSGMR, attractor_surfaces, critical_damping, integrate_attractor
-from learning.gmm import GMM
-from learning.gmr import gmr
-from learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
-from learning.rwr import RWRSearch, reward_from_distances
+from stiffflop_learning.dsgmr import (
+    DSGMR,
+    attractor_surfaces,
+    critical_damping,
+    integrate_attractor,
+)
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.gmr import gmr
+from stiffflop_learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
+from stiffflop_learning.rwr import RWRSearch, reward_from_distances
 
 __all__ = [
     "DSGMR",

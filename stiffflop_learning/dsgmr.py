@@ -56,8 +56,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.linalg import expm
 
-from learning.gmm import GMM
-from learning.gmr import condition, gmr
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.gmr import condition, gmr
 
 DEFAULT_KP = 100.0  # PbDlib DS-GMR demo, in a movement of unit duration (see module docstring)
 DEFAULT_SUBSTEPS = 4  # cuts the first-order-hold error ~16x (3.9e-5 -> 2.4e-6, 101-point grid)

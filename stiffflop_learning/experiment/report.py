@@ -17,7 +17,7 @@ import pathlib
 
 import numpy as np
 
-from learning import pipeline
+from stiffflop_learning import pipeline
 from stiffflop_sim.atomic import atomic_write_npz, atomic_write_text
 from stiffflop_sim.record import model_names
 from stiffflop_sim.resources import SCENE_XML

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import legendre
 
-from learning.surfaces import (
+from stiffflop_learning.surfaces import (
     frames_from_surfaces,
     from_surfaces,
     to_surfaces,
@@ -441,7 +441,7 @@ def preprocess(
        (``resample``: linear interpolation only).
     3. rescale globally (one factor for all frames, so elongation is preserved): the arm
        length at t = 0 becomes ``robot_length`` (m; None keeps the recording's units).
-       The experiment's choice, 0.118 m, and why: ``learning.experiment.config``.
+       The experiment's choice, 0.118 m, and why: ``stiffflop_learning.experiment.config``.
 
     Why the Cartesian points are fitted, not the angle/offset surfaces: the paper
     smooths the raw noisy positions, and the Euler angles are differences of tangents,

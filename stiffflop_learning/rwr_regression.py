@@ -1,4 +1,5 @@
-"""Eq. (5) of Malekzadeh, Calinon et al. 2014 and its conditioning: the maths of ``learning.rwr``.
+"""Eq. (5) of Malekzadeh, Calinon et al. 2014 and its conditioning: the maths of
+``stiffflop_learning.rwr``.
 
 Notation
 --------
@@ -20,16 +21,15 @@ and draws the next policy from N(mean_p, cov_p).  The paper's eq. (5) centres Si
 mean (PbDlib's demo_search01 on the previous one); these functions follow the paper.
 
 Goal block.  With M samples the weighted Sigma_gg has rank <= M - 1, singular whenever G >= M.
-Sigma0_goal (default 0) is added to it and it is inverted with a symmetric pseudo-inverse
-(relative eigenvalue cutoff 1e-10), so the regression only uses goal directions that the kept
-samples span.  cov_p >= Sigma0_policy always (Schur complements are monotone), so exploration
-never falls below the minimal noise.  A goal-block ridge Sigma0_goal > 0 damps every direction
-whose goal spread is below it, which slows the search (measured on ``learning.rwr``'s synthetic
-problem: 0.03 std gives a median of 5 iterations instead of 3; 0.1 std fails 59/200 runs), hence
-the default 0.
+Sigma0_goal (default 0) is added to it and it is inverted with a symmetric pseudo-inverse (relative
+eigenvalue cutoff 1e-10), so the regression only uses goal directions that the kept samples span.
+cov_p >= Sigma0_policy always (Schur complements are monotone), so exploration never falls below the
+minimal noise.  A goal-block ridge Sigma0_goal > 0 damps every direction whose goal spread is below
+it, which slows the search (measured on ``stiffflop_learning.rwr``'s synthetic problem: 0.03 std
+gives a median of 5 iterations instead of 3; 0.1 std fails 59/200 runs), hence the default 0.
 
 The search that uses these (ask/tell, the kept set, step size, trust region, checkpoints) is
-``learning.rwr.RWRSearch``; ``learning.rwr`` re-exports the public names here.
+``stiffflop_learning.rwr.RWRSearch``; ``stiffflop_learning.rwr`` re-exports the public names here.
 """
 
 from __future__ import annotations

@@ -87,7 +87,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--demo",
         default=SUPPRESS,
         help="the demonstration: a built-in motion (octopus) or a .npz/.csv arm recording "
-        "(learning.octopus.load_recording: 'points' (T, N, 3) in m, or frame,index,x,y,z rows)",
+        "(stiffflop_learning.octopus.load_recording: 'points' (T, N, 3) in m, or "
+        "frame,index,x,y,z rows)",
     )
     parser.add_argument(
         "--modules",

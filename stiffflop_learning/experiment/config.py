@@ -17,15 +17,15 @@ Where each default comes from (tuning history and figures: ``docs/experiment.md`
 - ``n_best`` = 30: M, the best samples kept by eq. (5)'s importance sampling; a 9-D goal needs
   M well above 9 (M = 10 never left the initial batch in 4 of 4 physics runs).
 - ``rwr_max_step`` = 4: the regression's goal step is shortened to at most 4 std of the kept
-  goals (``learning.rwr`` trust region; the paper's plain step is None).  Without it the first
-  regression steps, taken from 20 initial samples to a goal many of their std away, overshoot
-  and 4 of 30 runs stalled at 0.77-0.85 (30 runs: mean final tip distance 0.44 mm; 3 std
-  0.28 mm, 4 std 0.20 mm, 5 std 0.29 mm: ``docs/experiment.md``).
+  goals (``stiffflop_learning.rwr`` trust region; the paper's plain step is None).  Without it the
+  first regression steps, taken from 20 initial samples to a goal many of their std away, overshoot
+  and 4 of 30 runs stalled at 0.77-0.85 (30 runs: mean final tip distance 0.44 mm; 3 std 0.28 mm, 4
+  std 0.20 mm, 5 std 0.29 mm: ``docs/experiment.md``).
 - ``demo`` = "octopus": the demonstration, a built-in motion (``pipeline.BUILTIN_MOTIONS``; the
-  synthetic octopus reach is the only one) or the path of the user's own ``.npz``/``.csv``
-  recording (``learning.octopus.load_recording``).  A file is read and checked when the config
-  is made, so a bad recording is refused before anything is written (``demo_check``), and its
-  content's SHA-256 is kept in ``demo_sha256``: a resume refuses a file that has changed.
+  synthetic octopus reach is the only one) or the path of the user's own ``.npz``/``.csv`` recording
+  (``stiffflop_learning.octopus.load_recording``).  A file is read and checked when the config is
+  made, so a bad recording is refused before anything is written (``demo_check``), and its content's
+  SHA-256 is kept in ``demo_sha256``: a resume refuses a file that has changed.
 - ``n_modules`` = 2: the arm, the model folder ``resources.model_dir(n_modules)``
   (``stiffflop model --modules K`` makes another); the policy stays 36-D for any K (the GMM
   encodes the arm's surfaces, retargeted to K modules only when decoded).
@@ -47,7 +47,7 @@ Where each default comes from (tuning history and figures: ``docs/experiment.md`
   ``tail`` = 0.01 s: simulated past the movement so that the tip at t = 1 is interpolated,
   not extrapolated (the record holds the state before each step).
 - DS-GMR settings (``n_components``, ``dsgmr_kp``, ``channel_std``, ``gmm_seed``): the paper's
-  three Gaussians, and the gains and scaling of ``learning.pipeline``'s docstring.
+  three Gaussians, and the gains and scaling of ``stiffflop_learning.pipeline``'s docstring.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ import json
 import math
 import pathlib
 
-from learning import octopus, pipeline, rwr
+from stiffflop_learning import octopus, pipeline, rwr
 from stiffflop_sim import resources
 from stiffflop_sim.choices import FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.errors import UserInputError
@@ -72,7 +72,7 @@ CONFIG_VERSION = 1
 # fields that may differ on resume: a longer budget continues the same runs
 RESUMABLE = ("iterations",)
 ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over the two modules (module docstring)
-RECORDING_SUFFIXES = (".npz", ".csv")  # learning.octopus.load_recording
+RECORDING_SUFFIXES = (".npz", ".csv")  # stiffflop_learning.octopus.load_recording
 # settings added after version 1 was written, and their value in a config.json without them:
 # such a file was written by a search that had no trust region
 WRITTEN_BEFORE = {"rwr_max_step": None}
@@ -185,7 +185,7 @@ class ExperimentConfig:
             raise UserInputError(
                 f"demo={self.demo!r}; allowed: a built-in motion "
                 f"({', '.join(pipeline.BUILTIN_MOTIONS)}) or a {'/'.join(RECORDING_SUFFIXES)} "
-                "recording (learning.octopus.load_recording)"
+                "recording (stiffflop_learning.octopus.load_recording)"
             )
         digest, _ = demo_check(path, self.robot_length)
         object.__setattr__(self, "demo", str(path.resolve()))

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from learning.gmm import GMM
+from stiffflop_learning.gmm import GMM
 
 DEFAULT_EIG_FLOOR = 1e-6  # below the GMM's reg (1e-4), so fitted covariances round-trip exactly
 

@@ -302,11 +302,11 @@ PAYLOAD_KEYS = ("format", "version", "method", "run", "history", "search")
 
 
 def load_rwr_search(out_dir, index: int):
-    """The ``learning.rwr.RWRSearch`` of RWR run ``index`` in an experiment folder, as its
+    """The ``stiffflop_learning.rwr.RWRSearch`` of RWR run ``index`` in an experiment folder, as its
     checkpoint left it (every sample told, the rng state); UserInputError if there is none, or
     if the file is not such a checkpoint (its record as ``History.load_json`` checks it, and
     the search's samples the record's policies)."""
-    from learning.rwr import RWRSearch
+    from stiffflop_learning.rwr import RWRSearch
 
     path = checkpoint_path(out_dir, "rwr", index)
     if not path.is_file():

@@ -33,10 +33,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from learning import retarget
-from learning.dsgmr import DEFAULT_SUBSTEPS, _fine_nodes, _response
-from learning.pipeline import GOAL_TIMES, PolicyDecoder
-from learning.rwr import reward_from_distances
+from stiffflop_learning import retarget
+from stiffflop_learning.dsgmr import DEFAULT_SUBSTEPS, _fine_nodes, _response
+from stiffflop_learning.pipeline import GOAL_TIMES, PolicyDecoder
+from stiffflop_learning.rwr import reward_from_distances
 from stiffflop_sim import kinematics
 
 from .evaluators import KinematicEvaluator, Rollout, evaluate_policy

@@ -1,7 +1,8 @@
-"""The paper's experiment on robot rollouts: the part of ``learning`` that uses the simulator.
+"""The paper's experiment on robot rollouts: the part of ``stiffflop_learning`` that uses the
+simulator.
 
-``learning``'s numerical core (GMM, GMR, DS-GMR, retargeting, RWR) is numpy/scipy only; this
-subpackage runs its imitation and self-refinement against ``stiffflop_sim`` rollouts:
+``stiffflop_learning``'s numerical core (GMM, GMR, DS-GMR, retargeting, RWR) is numpy/scipy only;
+this subpackage runs its imitation and self-refinement against ``stiffflop_sim`` rollouts:
 
 - ``config.ExperimentConfig``: every setting, frozen; stored in the output folder;
 - ``task``: the robot limits (from ``stiffflop_sim.params``) and the demonstration;

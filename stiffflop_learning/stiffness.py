@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from learning.gmm import GMM
-from learning.gmr import gmr
+from stiffflop_learning.gmm import GMM
+from stiffflop_learning.gmr import gmr
 
 __all__ = ["module_variance", "schedule_from_variance", "variability_schedule"]
 
