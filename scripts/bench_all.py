@@ -7,7 +7,7 @@ be had, is the same ratio in this process's CPU time (``*_cpu``): on a machine s
 other jobs, less disturbed by them.
 
 - ``bare_mj_step``: steps/s of ``mj_step(model, data, nstep)`` on the default scene;
-- ``controlled``: ``stiffflop_sim.bench.run_benchmark`` (the controlled loop and the whole
+- ``controlled``: ``stiffflop_sim.probes.bench.run_benchmark`` (the controlled loop and the whole
   ``run_trajectory``, record included, against bare ``mj_step``);
 - ``rollouts``: physics rollouts of the experiment as a search's workers run them
   (``PhysicsEvaluator.with_records(False)``), policy decoding included: efficiency = bare
@@ -47,9 +47,9 @@ from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evalu
 from stiffflop_learning.gmm import GMM
 from stiffflop_learning.gmr import condition as gmr_condition
 from stiffflop_learning.gmr import gmr as gmr_query
-from stiffflop_sim import bench
-from stiffflop_sim import model as model_module
 from stiffflop_sim.atomic import atomic_write_text
+from stiffflop_sim.model import generator as model_module
+from stiffflop_sim.probes import bench
 
 SCHEMA = "stiffflop-bench-all"
 SCHEMA_VERSION = 1

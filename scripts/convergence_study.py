@@ -44,10 +44,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from stiffflop_sim import model  # noqa: E402
 from stiffflop_sim.atomic import atomic_write  # noqa: E402
+from stiffflop_sim.model import generator as model  # noqa: E402
 from stiffflop_sim.params import DEFAULT, RobotParams  # noqa: E402
-from stiffflop_sim.robot import ArmLayout  # noqa: E402
+from stiffflop_sim.physics.layout import ArmLayout  # noqa: E402
 
 SEGMENTS = (4, 6, 8, 10, 12, 16)
 REFERENCE_SEGMENTS = 64

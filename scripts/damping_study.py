@@ -35,10 +35,10 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from timestep_study import stability  # noqa: E402  (scripts/, this file's folder)
 
-from stiffflop_sim import model  # noqa: E402
 from stiffflop_sim.atomic import atomic_write  # noqa: E402
+from stiffflop_sim.model import generator as model  # noqa: E402
 from stiffflop_sim.params import DEFAULT, RobotParams  # noqa: E402
-from stiffflop_sim.robot import ArmLayout  # noqa: E402
+from stiffflop_sim.physics.layout import ArmLayout  # noqa: E402
 
 DAMPING_TIMES_MS = (2.5, 5.0, 10.0, 20.0)
 RELEASE_PRESSURE = 20e3  # Pa

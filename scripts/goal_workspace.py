@@ -3,7 +3,7 @@
 The octopus reach is rescaled so that its arm length at t = 0 is ``robot_length``
 (``stiffflop_learning.octopus.preprocess``).  For each robot length in the scan, the three goal tips
 (t = 0.2, 0.5, 1) are compared with the pressure-feasible static workspace of the robot
-(``stiffflop_sim.workspace.closest_reachable_tip``: Nelder-Mead over both modules'
+(``stiffflop_sim.probes.workspace.closest_reachable_tip``: Nelder-Mead over both modules'
 [L, alpha, beta] through the controller's feasibility projection, from the retargeted pose and
 5 more starts).  A distance of 0 mm (below ``workspace.REACHED``, 0.05 mm) means a pose the
 controller holds unchanged reaches the goal.
@@ -34,9 +34,11 @@ import numpy as np  # noqa: E402
 from stiffflop_learning import pipeline  # noqa: E402
 from stiffflop_learning.experiment.config import ExperimentConfig  # noqa: E402
 from stiffflop_learning.experiment.goals import goal_reachability  # noqa: E402
-from stiffflop_sim import model, workspace  # noqa: E402
 from stiffflop_sim.atomic import atomic_write  # noqa: E402
-from stiffflop_sim.controller import CCController  # noqa: E402
+from stiffflop_sim.control.controller import CCController  # noqa: E402
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.model import resources
+from stiffflop_sim.probes import workspace  # noqa: E402
 
 DEFAULT_LENGTHS = (0.105, 0.110, 0.1125, 0.115, 0.118, 0.1225, 0.125, 0.130)
 
@@ -68,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
-    controller = CCController(model.load_model(model.SCENE_XML), feasibility="module")
+    controller = CCController(model.load_model(resources.SCENE_XML), feasibility="module")
     start = time.perf_counter()
     rows = goal_reachability(controller, args.lengths)
     for row in rows:

@@ -30,9 +30,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stiffflop_learning import octopus, retarget  # noqa: E402
+from stiffflop_learning import surfaces as surfaces_module
 from stiffflop_learning.experiment.config import ExperimentConfig  # noqa: E402
 from stiffflop_learning.experiment.task import robot_limits  # noqa: E402
-from stiffflop_sim import kinematics  # noqa: E402
+from stiffflop_sim.kinematics import cc as kinematics  # noqa: E402
 
 ROBOT = robot_limits()  # the robot's limits, from stiffflop_sim.params
 
@@ -43,7 +44,7 @@ MODULE_COLOURS = ("tab:green", "tab:red", "tab:blue")
 
 def _surfaces(points: np.ndarray) -> np.ndarray:
     """x = [theta_z, theta_y, theta_x, Delta L in mm] (n_t, n_links, 4) of points in m."""
-    angles, offsets = octopus.to_surfaces(points)
+    angles, offsets = surfaces_module.to_surfaces(points)
     return np.concatenate([angles, 1e3 * offsets[..., None]], axis=-1)
 
 
@@ -91,7 +92,7 @@ def figure_surfaces(points: np.ndarray, path: Path) -> None:
         ax.plot(*mm[k].T, color=grey, linewidth=3, label=f"t = {t[k]:.1f}")
     ax.scatter(*mm[:, -1].T, color="tab:blue", s=8, label="tip path")
     mid = _slice_indices(len(t))[1]
-    frames = octopus.frames_from_surfaces(octopus.to_surfaces(points)[0])[mid]
+    frames = surfaces_module.frames_from_surfaces(surfaces_module.to_surfaces(points)[0])[mid]
     scale = 0.06 * np.ptp(mm, axis=(0, 1)).max()
     for j in range(0, frames.shape[0], 12):  # a few link frames of the mid pose (Figure 2)
         for axis, colour in zip(range(3), ("tab:red", "tab:green", "tab:blue"), strict=True):
@@ -289,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             raw = octopus.generate_reach(noise_std=args.noise_std, seed=args.seed)
         points = octopus.preprocess(raw, robot_length=ExperimentConfig().robot_length)
-        angles, offsets = octopus.to_surfaces(points)
+        angles, offsets = surfaces_module.to_surfaces(points)
         cc, n_clipped = retarget.to_modules_with_report(
             angles, offsets, ROBOT.n_modules, **ROBOT.clip_options()
         )

@@ -1,6 +1,6 @@
 """Physics study of the STIFF-FLOP model: jamming, shape lock, pneumatic lag, tissue push-back.
 
-The figures of ``docs/physics.md``, measured with the probes of ``stiffflop_sim.probes``:
+The figures of ``docs/physics.md``, measured with the probes of ``stiffflop_sim.probes.arm``:
 
 1. tip deflection under a lateral tip force (base x) at three held poses, the pressures frozen
    at their pre-load values, unjammed and jammed at each v: the deflections, the ratio
@@ -37,12 +37,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from stiffflop_sim import kinematics, model, probes, regression, simulate
 from stiffflop_sim.atomic import atomic_write_text
-from stiffflop_sim.controller import CCController, ControllerGains
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.gains import ControllerGains
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
-from stiffflop_sim.robot import ArmLayout
+from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.probes import arm as probes
+from stiffflop_sim.probes import tip_errors as regression
+from stiffflop_sim.run import simulate, trajectory
 
 # The held poses, per module [L, alpha, beta] (m, rad).  Each must be feasible unclipped.
 POSES = {
@@ -160,7 +165,7 @@ def lag_study(config: StudyConfig) -> dict:
         t, force = probes.chamber_step(lagged(tau), STEP_PRESSURE)
         t63 = float(t[np.argmax(force >= (1.0 - np.exp(-1.0)) * force[-1])])
         steps.append({"tau_s": tau, "t63_s": t63, "timestep_s": DEFAULT.sim.timestep})
-    t, cc = simulate.demo_trajectory("sweep")
+    t, cc = trajectory.demo_trajectory("sweep")
     sweeps = []
     for tau in config.sweep_taus:
         arm = lagged(tau)
@@ -190,7 +195,7 @@ def lag_study(config: StudyConfig) -> dict:
 
 def pushback_study(config: StudyConfig) -> dict:
     tissue = model.load_model(model.scene_path("tissue"))
-    _, cc = simulate.demo_trajectory("press")
+    _, cc = trajectory.demo_trajectory("press")
     pose = probes.hold_pose(tissue, cc[-1])
     target = kinematics.tip_pose(cc[-1])[0]
     data = mujoco.MjData(tissue)

@@ -24,10 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from stiffflop_sim import calibration, model
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_text
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import CHAMBER_TENDONS, DEFAULT
+from stiffflop_sim.physics import identify as identify_module
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import timestep_study as study  # noqa: E402  (the rollouts, paths and timing of the rows)
@@ -43,7 +44,7 @@ def build(tendon: str, timestep: float):
 
 def run(tendon: str, timestep: float) -> tuple[dict, dict]:
     m = build(tendon, timestep)
-    ctl = CCController(m, chamber_map=calibration.identify(m))
+    ctl = CCController(m, chamber_map=identify_module.identify(m))
     results, paths = {}, {}
     for part, rollout in (("imitation", study.imitation), ("sweep", study.sweep)):
         _, result = rollout(m, ctl)

@@ -25,7 +25,8 @@ import time
 import mujoco
 import numpy as np
 
-from stiffflop_sim import model
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.model import scenes
 from stiffflop_sim.params import DEFAULT
 
 __all__ = ["cost_study", "cost_tables"]
@@ -74,7 +75,7 @@ def _no_jamming(_m):
             spec.delete(actuator)
     spec.compile()
     assets = {"stiffflop.xml": spec.to_xml().encode()}
-    return mujoco.MjModel.from_xml_string(model.scene_xml(), assets)
+    return mujoco.MjModel.from_xml_string(scenes.scene_xml(), assets)
 
 
 VARIANTS = {  # name: (kind, build from a copy of the default model)

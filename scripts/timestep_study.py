@@ -8,12 +8,12 @@ Parts (``--part``, default both):
   and checked on the physics: the recorded ctrl of the default's imitation and sweep
   rollouts replayed from their recorded start (``record.replay_tips``), max |tip - tip_default|.
 - ``grid``: for each (integrator, dt, links per module) the model is generated and its chamber
-  map identified in memory (``model.build_model``, ``calibration.identify``; nothing written to
+  map identified in memory (``model.build_model``, ``identify_module.identify``; nothing written to
   ``models/``), then (i) stability from ``home``, 1 s under every chamber at p_max, one chamber
   at p_max, and every module jammed at k_max; (ii) the octopus-imitation rollout, the
   demonstration's own policy run as the experiment's physics evaluator runs it
   (``ExperimentConfig()`` defaults: settle, initial state, duration, reward); (iii) the sweep
-  demo as the tip-error regression runs it (``regression.dynamic_sweep``).  Tip paths on a
+  demo as the tip-error regression runs it (``tip_errors.dynamic_sweep``).  Tip paths on a
   common 10 ms grid, errors against the 0.25 ms, 12-link implicitfast reference and against
   the current default; throughput as bare ``mj_step`` steps/s and simulated seconds per wall
   second, ratios to the default timed in the same process.
@@ -41,14 +41,17 @@ import numpy as np
 from stiffflop_learning import pipeline
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.rwr import reward_from_distances
-from stiffflop_sim import calibration, model, regression, simulate
+from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.errors import SimulationUnstableError
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
-from stiffflop_sim.record import replay_tips
-from stiffflop_sim.robot import ArmLayout
+from stiffflop_sim.physics import identify as identify_module
+from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.probes import tip_errors as regression
+from stiffflop_sim.run import simulate
+from stiffflop_sim.run.record import replay_tips
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import timestep_cost  # noqa: E402  (the cost part)
@@ -218,7 +221,7 @@ def run_row(row: tuple) -> tuple[dict, dict]:
         out["status"] = "unstable"
         return out, paths
     try:
-        ctl = CCController(m, chamber_map=calibration.identify(m))
+        ctl = CCController(m, chamber_map=identify_module.identify(m))
         for name, run in (("imitation", imitation), ("sweep", sweep)):
             _, result = run(m, ctl)
             paths[name] = result.pop("path")

@@ -20,7 +20,8 @@ from stiffflop_learning.dsgmr import (
 from stiffflop_learning.gmm import GMM
 from stiffflop_learning.gmr import gmr
 from stiffflop_learning.policy import PolicyTemplate, gmm_from_policy, policy_from_gmm
-from stiffflop_learning.rwr import RWRSearch, reward_from_distances
+from stiffflop_learning.rwr import RWRSearch
+from stiffflop_learning.rwr_regression import reward_from_distances
 
 __all__ = [
     "DSGMR",

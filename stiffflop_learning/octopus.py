@@ -51,9 +51,7 @@ import numpy as np
 from numpy.polynomial import legendre
 
 from stiffflop_learning.surfaces import (
-    frames_from_surfaces,
     from_surfaces,
-    to_surfaces,
     validate_points,
 )
 from stiffflop_sim.atomic import atomic_write, read_npz
@@ -65,8 +63,6 @@ __all__ = [
     "FOLD_WINDOW",
     "check_arm_length",
     "check_backbone",
-    "frames_from_surfaces",
-    "from_surfaces",
     "generate_reach",
     "load_recording",
     "minimum_jerk",
@@ -74,7 +70,6 @@ __all__ = [
     "resample",
     "save_recording",
     "smooth_surface",
-    "to_surfaces",
 ]
 
 # Synthetic reach (see module docstring). Angles in rad, lengths relative to arm_length.

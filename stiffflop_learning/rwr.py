@@ -2,7 +2,7 @@
 
 ``RWRSearch`` is the ask/tell search: each ``ask`` sorts all samples told so far by reward,
 keeps the best M, fits eq. (5) and conditions it on the desired goal g* (the maths, with its
-notation, is ``stiffflop_learning.rwr_regression``, re-exported here), then draws the next policy.
+notation, is ``stiffflop_learning.rwr_regression``), then draws the next policy.
 
 Measurements (goal = A p + b + 0.1 sin(p[:G]), r = mean_i exp(-3 |g_i - g*_i|), Sigma0_policy =
 0.02^2 I, 20 initial policies from N(0, I), success = best r > 0.95 within 60 iterations):
@@ -60,26 +60,17 @@ from collections.abc import Callable
 import numpy as np
 
 from .rwr_regression import (
-    PBDLIB_N_BEST,
-    PINV_RCOND,
     as_covariance,
     condition_on_goal,
     default_n_best,
     joint_gaussian,
-    reward_from_distances,
 )
 
 __all__ = [
     "DEFAULT_BACKTRACK",
     "DEFAULT_MAX_STEP",
     "DEFAULT_RECOVERY",
-    "PBDLIB_N_BEST",
-    "PINV_RCOND",
     "RWRSearch",
-    "condition_on_goal",
-    "default_n_best",
-    "joint_gaussian",
-    "reward_from_distances",
 ]
 
 DEFAULT_BACKTRACK = 0.5  # regression step factor on a miss (see module docstring)

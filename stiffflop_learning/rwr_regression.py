@@ -29,7 +29,7 @@ it, which slows the search (measured on ``stiffflop_learning.rwr``'s synthetic p
 gives a median of 5 iterations instead of 3; 0.1 std fails 59/200 runs), hence the default 0.
 
 The search that uses these (ask/tell, the kept set, step size, trust region, checkpoints) is
-``stiffflop_learning.rwr.RWRSearch``; ``stiffflop_learning.rwr`` re-exports the public names here.
+``stiffflop_learning.rwr.RWRSearch``, which imports them from here.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserInputError
+from stiffflop_sim.errors import UserInputError
 
 __all__ = [
     "DISK_ERRORS",

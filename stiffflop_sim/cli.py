@@ -14,11 +14,11 @@ import argparse
 import importlib
 import sys
 
-from . import __version__
-from .choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
-from .commands import DEFAULT_MAX_TIP_SHIFT_MM, EXIT_UNSTABLE, HANDLERS
-from .errors import SimulationUnstableError, UserInputError
-from .scenes import SCENES
+from stiffflop_sim import __version__
+from stiffflop_sim.choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
+from stiffflop_sim.commands import DEFAULT_MAX_TIP_SHIFT_MM, EXIT_UNSTABLE, HANDLERS
+from stiffflop_sim.errors import SimulationUnstableError, UserInputError
+from stiffflop_sim.model.scenes import SCENES
 
 __all__ = ["main"]
 

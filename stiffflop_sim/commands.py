@@ -11,8 +11,8 @@ import json
 import pathlib
 import sys
 
-from .errors import SimulationUnstableError, UserInputError
-from .output import out_folder
+from stiffflop_sim.errors import SimulationUnstableError, UserInputError
+from stiffflop_sim.output import out_folder
 
 EXIT_UNSTABLE = 3
 # The largest tip shift (mm) that moving infeasible targets may cause before `simulate` calls it
@@ -24,15 +24,15 @@ DEFAULT_MAX_TIP_SHIFT_MM = 5.0
 
 def _check_video(model, args) -> None:
     """The video options, against the scene: its cameras and its offscreen buffer."""
-    from .framing import check_camera
-    from .render import check_size
+    from stiffflop_sim.video.framing import check_camera
+    from stiffflop_sim.video.render import check_size
 
     check_camera(model, args.camera)
     check_size(model, args.width, args.height)
 
 
 def _load(path, scene: str = "default"):
-    from . import model as model_mod
+    from stiffflop_sim.model import generator as model_mod
 
     path = pathlib.Path(path) if path else model_mod.scene_path(scene)
     return model_mod.load_model(path), path
@@ -43,9 +43,10 @@ DEMO_SCENES = {"press": "tissue"}
 
 
 def _cmd_simulate(args) -> int:
-    from . import simulate
-    from .record import locate_model
-    from .robot import ArmLayout
+    from stiffflop_sim.physics.layout import ArmLayout
+    from stiffflop_sim.run import simulate
+    from stiffflop_sim.run import trajectory as trajectory_module
+    from stiffflop_sim.run.record import locate_model
 
     needed = DEMO_SCENES.get(args.demo)
     scene = args.scene or needed or "default"
@@ -54,7 +55,7 @@ def _cmd_simulate(args) -> int:
             f"--demo {args.demo} presses into the {needed} scene; --scene {scene} has none "
             f"(leave --scene out, or pass --scene {needed})"
         )
-    from_file = None if args.demo else simulate.read_trajectory(args.trajectory)
+    from_file = None if args.demo else trajectory_module.read_trajectory(args.trajectory)
     model_file = args.model
     if model_file is None and args.scene is None and from_file and from_file.model:
         # the model the trajectory was made for (policy.npz of a K-module arm names it)
@@ -67,10 +68,10 @@ def _cmd_simulate(args) -> int:
             "(use --scene tissue, or a tissue scene file)"
         )
     if args.demo:
-        t, cc = simulate.demo_trajectory(
+        t, cc = trajectory_module.demo_trajectory(
             args.demo, n_modules=layout.n_modules, rest_length=float(layout.rest_length[0])
         )
-        trajectory = simulate.Trajectory(t, cc)
+        trajectory = trajectory_module.Trajectory(t, cc)
     else:
         trajectory = from_file
         if trajectory.cc.shape[1] != layout.n_modules:
@@ -127,7 +128,7 @@ def _cmd_simulate(args) -> int:
 
 
 def _render(run_dir, out, args, *, trail: bool, model=None) -> int:
-    from . import render
+    from stiffflop_sim.video import render
 
     info = render.render_run(
         run_dir,
@@ -146,8 +147,8 @@ def _render(run_dir, out, args, *, trail: bool, model=None) -> int:
 
 
 def _cmd_render(args) -> int:
-    from . import model as model_mod
-    from .render import load_run, run_model_path
+    from stiffflop_sim.model import generator as model_mod
+    from stiffflop_sim.video.render import load_run, run_model_path
 
     _, summary = load_run(pathlib.Path(args.run_dir))
     path = run_model_path(pathlib.Path(args.run_dir), summary, args.model)
@@ -158,13 +159,13 @@ def _cmd_render(args) -> int:
 
 
 def _write_json(path, blob) -> None:
-    from .atomic import atomic_write_json
+    from stiffflop_sim.atomic import atomic_write_json
 
     atomic_write_json(path, blob)
 
 
 def _cmd_bench(args) -> int:
-    from . import bench
+    from stiffflop_sim.probes import bench
 
     out = out_folder(args.out, ["bench.json"], args.force) if args.out else None
     model, _ = _load(None)
@@ -182,8 +183,8 @@ def _cmd_tip_errors(args) -> int:
 
     import numpy as np
 
-    from . import regression
-    from .controller import CCController
+    from stiffflop_sim.control.controller import CCController
+    from stiffflop_sim.probes import tip_errors as regression
 
     names = ["tip_errors.json", *TIP_ERROR_FIGURES]
     out = out_folder(args.out, names, args.force) if args.out else None
@@ -226,16 +227,17 @@ TIP_ERROR_FIGURES = ("static_errors.png", "sweep_error.png", "sweep_paths.png")
 
 
 def _tip_error_figures(out, errors, sweep) -> list:
-    from .tip_error_figures import write_tip_error_figures
+    from stiffflop_sim.probes.tip_error_figures import write_tip_error_figures
 
     return write_tip_error_figures(out, errors, sweep)
 
 
 def _cmd_calibrate(args) -> int:
-    from . import calibration
+    from stiffflop_sim.physics import calibration_files
+    from stiffflop_sim.physics import identify as identify_module
 
     model, path = _load(args.model)
-    cmap = calibration.identify(model)
+    cmap = identify_module.identify(model)
     print(
         json.dumps(
             {
@@ -255,7 +257,7 @@ def _cmd_calibrate(args) -> int:
         )
     )
     if args.write:
-        from . import resources
+        from stiffflop_sim.model import resources
 
         shipped = {
             resources.scene_xml(k).resolve(): resources.calibration_json(k)
@@ -267,7 +269,7 @@ def _cmd_calibrate(args) -> int:
                 f"--write only applies to a shipped models/stiffflop*/scene.xml, not {path}"
             )
         _check_source_checkout(target.parent)
-        if calibration.write_calibration(cmap, target):
+        if calibration_files.write_calibration(cmap, target):
             print(f"wrote {target}")
         else:
             print(f"{target} already holds this map (to the identification's round-off): kept")
@@ -275,25 +277,27 @@ def _cmd_calibrate(args) -> int:
 
 
 def _calibration_current(folder: pathlib.Path, model) -> bool:
-    from . import calibration
-    from .robot import model_fingerprint
+    from stiffflop_sim.physics import calibration_files
+    from stiffflop_sim.physics.layout import model_fingerprint
 
     path = folder / "calibration.json"
     if not path.is_file():
         return False
-    stored = calibration._read(path, missing_ok=False)
+    stored = calibration_files._read(path, missing_ok=False)
     return stored is not None and stored.fingerprint == model_fingerprint(model)
 
 
 def _cmd_model(args) -> int:
-    from . import calibration, resources
-    from . import model as model_mod
+    from stiffflop_sim.model import generator as model_mod
+    from stiffflop_sim.model import resources
+    from stiffflop_sim.physics import calibration_files
+    from stiffflop_sim.physics import identify as identify_module
 
     n_modules = getattr(args, "modules", resources.DEFAULT_MODULES)
     params = model_mod.arm_params(n_modules)
     folder = resources.model_dir(n_modules)
     if args.describe:
-        from .params import describe
+        from stiffflop_sim.params import describe
 
         described = describe(params)
         described["workspace"] = _workspace(model_mod.load_model(resources.scene_xml(n_modules)))
@@ -325,7 +329,9 @@ def _cmd_model(args) -> int:
     if _calibration_current(folder, model):
         print(f"{folder / 'calibration.json'} belongs to this model: kept")
         return 0
-    calibration.write_calibration(calibration.identify(model), folder / "calibration.json")
+    calibration_files.write_calibration(
+        identify_module.identify(model), folder / "calibration.json"
+    )
     print(f"wrote {folder / 'calibration.json'} (chamber map identified on the new model)")
     return 0
 
@@ -335,7 +341,7 @@ def _workspace(model) -> dict:
     straight and at the largest bend (gravity aside), per module."""
     import numpy as np
 
-    from .controller import CCController
+    from stiffflop_sim.control.controller import CCController
 
     ctl = CCController(model)
     limits = ctl.limits

@@ -17,7 +17,7 @@ import os
 import pathlib
 import tempfile
 
-from .errors import UserInputError
+from stiffflop_sim.errors import UserInputError
 
 __all__ = ["check_writable", "out_file", "out_folder"]
 

@@ -2,7 +2,7 @@
 
 Every number is in SI units and carries its source, or says that it is a
 modelling choice. The MJCF in ``models/stiffflop/`` is generated from these
-dataclasses (``stiffflop_sim.model``); a test fails if the two drift apart.
+dataclasses (``stiffflop_sim.model.generator``); a test fails if the two drift apart.
 
 Geometry of one module's cross-section (all radii from the module axis)::
 
@@ -25,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .errors import UserInputError
+from stiffflop_sim.errors import UserInputError
 
 __all__ = [
     "CHAMBER_TENDONS",
@@ -159,7 +159,7 @@ class JammingParams:
 
     A stiffening input v in [0, 1] (1: full vacuum) multiplies the module's bending and axial
     stiffness, and its damping, by k(v) = 1 + (k_max - 1) v around the shape the module held
-    when jamming began (``model.py``: how the chain does it).
+    when jamming began (``model/generator.py``: how the chain does it).
     """
 
     # Jammed / unjammed stiffness at full vacuum.  Ranzani et al. 2015 (Bioinspir. Biomim. 10
@@ -244,7 +244,7 @@ class SimParams:
     # smallest count whose tip, under each fixed load (one chamber at p_max;
     # hanging arm; an oblique two-module bend), is within 1 % (of the tip
     # displacement) of a 4x finer chain: 0.84 / 0.23 / 0.94 %. Even, because the
-    # joint order alternates (see model.py).
+    # joint order alternates (see model/generator.py).
     segments_per_module: int = 12
     # 1.25 ms with implicitfast (damping implicit): 4 steps per 5 ms control period, so
     # the controller keeps 200 Hz; in closed loop, on the octopus imitation rollout and the

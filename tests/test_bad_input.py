@@ -10,9 +10,11 @@ import pathlib
 import mujoco
 import pytest
 
-from stiffflop_sim import cli, output, render, resources
+from stiffflop_sim import cli, output
 from stiffflop_sim.errors import UserInputError
-from stiffflop_sim.record import file_sha256
+from stiffflop_sim.model import resources
+from stiffflop_sim.run.record import file_sha256
+from stiffflop_sim.video import render
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 
@@ -224,7 +226,7 @@ def test_resume_takes_the_folders_settings_and_refuses_a_conflicting_one(tmp_pat
 def test_the_readmes_suite_calls_work():
     import re
 
-    from stiffflop_sim import suite
+    from stiffflop_sim.rl import suite
 
     calls = re.findall(r"`(suite\.load\([^`]*\))`", (REPO / "README.md").read_text())
     assert calls, "the README shows how to load a task"

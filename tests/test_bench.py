@@ -1,18 +1,20 @@
-"""stiffflop_sim.bench: the own-steps baseline replays a run's very steps (correctness only)."""
+"""stiffflop_sim.probes.bench: the own-steps baseline replays a run's very steps (correctness
+only)."""
 
 import dataclasses
 
 import mujoco
 import pytest
 
-from stiffflop_sim import bench, simulate
-from stiffflop_sim import model as model_module
+from stiffflop_sim.model import generator as model_module
+from stiffflop_sim.probes import bench
+from stiffflop_sim.run import simulate, trajectory
 
 
 @pytest.fixture(scope="module")
 def sweep_record():
     model = model_module.load_model()
-    t, cc = simulate.demo_trajectory("sweep", n_modules=2)
+    t, cc = trajectory.demo_trajectory("sweep", n_modules=2)
     t = t * (0.3 / t[-1])  # 0.3 s of the sweep: 240 steps, the arm moving and bending
     return model, simulate.run_trajectory(model, t, cc)
 

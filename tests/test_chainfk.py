@@ -5,9 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import model, statics
-from stiffflop_sim.chainfk import ChainKinematics
-from stiffflop_sim.statics import Statics, joint_targets
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.physics import statics
+from stiffflop_sim.physics.chainfk import ChainKinematics
+from stiffflop_sim.physics.statics import Statics, joint_targets
 
 
 @pytest.fixture(scope="module")

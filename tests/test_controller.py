@@ -3,10 +3,16 @@
 import numpy as np
 import pytest
 
-from stiffflop_sim import calibration, errors, kinematics, model
-from stiffflop_sim.controller import CCController, ControllerGains, InfeasibleTargetError
-from stiffflop_sim.feasibility import box_lstsq
-from stiffflop_sim.robot import model_fingerprint
+from stiffflop_sim import errors
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.feasibility_box import box_lstsq
+from stiffflop_sim.control.gains import ControllerGains
+from stiffflop_sim.errors import InfeasibleTargetError
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.physics import calibration, calibration_files
+from stiffflop_sim.physics import identify as identify_module
+from stiffflop_sim.physics.layout import model_fingerprint
 
 
 @pytest.fixture(scope="module")
@@ -49,12 +55,12 @@ def test_identified_stiffness_matches_beam_theory(controller):
 
 def test_committed_calibration_is_current(scene):
     committed = calibration.ChamberMap.from_json(
-        __import__("json").loads(calibration.COMMITTED_CALIBRATION.read_text())
+        __import__("json").loads(calibration_files.COMMITTED_CALIBRATION.read_text())
     )
     assert committed.fingerprint == model_fingerprint(scene), (
         "models/stiffflop/calibration.json is stale: run 'stiffflop calibrate --write'"
     )
-    fresh = calibration.identify(scene)
+    fresh = identify_module.identify(scene)
     for name in ("axial_stiffness", "bend_stiffness", "bend_stiffness3", "rest_length"):
         np.testing.assert_allclose(getattr(fresh, name), getattr(committed, name), rtol=1e-6)
 
@@ -63,8 +69,8 @@ def test_load_or_identify_uses_the_committed_file_without_simulating(scene, monk
     def fail(*_args, **_kwargs):
         raise AssertionError("identify() must not run when the committed calibration matches")
 
-    monkeypatch.setattr(calibration, "identify", fail)
-    cmap = calibration.load_or_identify(scene)
+    monkeypatch.setattr(identify_module, "identify", fail)
+    cmap = calibration_files.load_or_identify(scene)
     assert cmap.fingerprint == model_fingerprint(scene)
 
 

@@ -18,7 +18,7 @@ from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evaluator
 from stiffflop_learning.experiment.report import PAPER_CONVERGENCE_ITERATIONS, summary_text
 from stiffflop_learning.experiment.runner import reproduce
-from stiffflop_sim.tip_error_figures import log_bins, write_tip_error_figures
+from stiffflop_sim.probes.tip_error_figures import log_bins, write_tip_error_figures
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -4,10 +4,12 @@ reference implementations (written out here), and the projection's behaviour."""
 import numpy as np
 import pytest
 
-from stiffflop_sim import feasibility_solve as solve
-from stiffflop_sim import kinematics, model
-from stiffflop_sim.controller import CCController
-from stiffflop_sim.feasibility import Projector, box_lstsq, box_lstsq_batch
+from stiffflop_sim.control import feasibility_solve as solve
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.feasibility import Projector
+from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model import generator as model
 
 
 @pytest.fixture(scope="module")

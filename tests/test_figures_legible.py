@@ -22,7 +22,7 @@ from stiffflop_learning.experiment import figures, primitive_figures, task, vide
 from stiffflop_learning.experiment import primitives as command
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import Rollout
-from stiffflop_sim import overlay
+from stiffflop_sim.video import overlay
 
 VIDEO_W, VIDEO_H = 640, 480  # VideoSettings' default frame
 TEXT_PX = 17  # render.TEXT_HEIGHT of 480 rows
@@ -126,7 +126,7 @@ def _clock_seconds(label: str) -> float:
 
 
 def test_reach_video_labels_its_goals_in_seconds_of_the_movement(monkeypatch, tmp_path):
-    from stiffflop_sim import render
+    from stiffflop_sim.video import render
 
     seen = {}
     monkeypatch.setattr(render, "render_run", lambda *args, **kwargs: seen.update(kwargs))
@@ -153,9 +153,10 @@ def _rest_record(mj_model, n: int = 61, duration: float = 2.0):
 def primitives_at_rest():
     """The command's three primitives reproduced and retargeted, each with a record of the
     arm at rest (what primitives.png and primitives.mp4 draw, without the physics)."""
-    from stiffflop_sim import model as model_lib
+    from stiffflop_sim.model import generator as model_lib
+    from stiffflop_sim.model import resources
 
-    mj_model = model_lib.load_model(model_lib.SCENE_XML)
+    mj_model = model_lib.load_model(resources.SCENE_XML)
     duration = 2.0
     models = command.build_primitives(2, duration, command.DEFAULT_WEIGHTS)
     t = np.linspace(0.0, 1.0, command.N_T)
@@ -180,7 +181,7 @@ def primitives_at_rest():
 def test_primitives_video_labels_its_markers_in_seconds_where_they_are(
     monkeypatch, tmp_path, primitives_at_rest
 ):
-    from stiffflop_sim import render
+    from stiffflop_sim.video import render
 
     _, played, _, mj_model = primitives_at_rest
     calls = []

@@ -11,8 +11,8 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from stiffflop_sim import gym_envs, suite  # noqa: E402
 from stiffflop_sim.errors import UserInputError  # noqa: E402
+from stiffflop_sim.rl import gym_envs, suite  # noqa: E402
 
 
 @pytest.mark.parametrize(
@@ -100,17 +100,17 @@ def test_the_ids_are_registered_on_import():
     assert set(gym_envs.ENV_IDS) == {"StiffFlop/Reach-v0", "StiffFlop/Press-v0"}
     for env_id, task_name in gym_envs.ENV_IDS.items():
         spec = gymnasium.spec(env_id)
-        assert spec.entry_point == "stiffflop_sim.gym_envs:DmEnvAdapter"
+        assert spec.entry_point == "stiffflop_sim.rl.gym_envs:DmEnvAdapter"
         assert spec.kwargs == {"task_name": task_name}
 
 
 def test_without_gymnasium_the_import_fails_naming_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "gymnasium", None)  # import gymnasium -> ImportError
-    monkeypatch.delitem(sys.modules, "stiffflop_sim.gym_envs")
+    monkeypatch.delitem(sys.modules, "stiffflop_sim.rl.gym_envs")
     with pytest.raises(ImportError) as caught:
-        importlib.import_module("stiffflop_sim.gym_envs")
+        importlib.import_module("stiffflop_sim.rl.gym_envs")
     assert str(caught.value) == (
-        "stiffflop_sim.gym_envs needs Gymnasium: pip install stiffflop-sim[gym]"
+        "stiffflop_sim.rl.gym_envs needs Gymnasium: pip install stiffflop-sim[gym]"
     )
 
 

@@ -7,7 +7,8 @@ import warnings
 import numpy as np
 import pytest
 
-from stiffflop_sim import kinematics as kin
+from stiffflop_sim.kinematics import cc as kin
+from stiffflop_sim.kinematics import limits as limits_module
 
 REST_LENGTH = 0.05  # m; any positive value works, this is the order of the prototype's module
 
@@ -400,7 +401,7 @@ def test_tip_jacobian_of_straight_chain_is_lever_arms():
 
 def test_check_cc_accepts_workspace_and_returns_array():
     cc = [[REST_LENGTH, 3.0, 0.0], [1.8 * REST_LENGTH, -3.0, 2 * np.pi / 3]]
-    np.testing.assert_array_equal(kin.check_cc(cc, rest_length=REST_LENGTH), cc)
+    np.testing.assert_array_equal(limits_module.check_cc(cc, rest_length=REST_LENGTH), cc)
 
 
 def test_check_cc_names_index_of_beta_over_limit():
@@ -408,53 +409,55 @@ def test_check_cc_names_index_of_beta_over_limit():
     cc[12, 1, 2] = 2.5
     message = r"cc\[12, 1, 2\] \(beta\) = 2.5 rad exceeds the module limit 2.094 rad \(2\*pi/3\)"
     with pytest.raises(ValueError, match=message):
-        kin.check_cc(cc, rest_length=REST_LENGTH)
+        limits_module.check_cc(cc, rest_length=REST_LENGTH)
 
 
 def test_check_cc_rejects_length_below_rest_length():
     cc = [[REST_LENGTH, 0.0, 0.1], [0.04, 0.0, 0.1]]
     message = r"cc\[1, 0\] \(L\) = 0.04 m is outside the allowed length range \[0.05, 0.09\] m"
     with pytest.raises(ValueError, match=message):
-        kin.check_cc(cc, rest_length=REST_LENGTH)
+        limits_module.check_cc(cc, rest_length=REST_LENGTH)
 
 
 def test_check_cc_rejects_length_over_elongation_limit():
     with pytest.raises(ValueError, match=r"traj\[0, 0\] \(L\) = 0.1 m .* \[0.05, 0.075\] m"):
-        kin.check_cc([[0.1, 0.0, 0.1]], rest_length=REST_LENGTH, max_elongation=0.5, name="traj")
+        limits_module.check_cc(
+            [[0.1, 0.0, 0.1]], rest_length=REST_LENGTH, max_elongation=0.5, name="traj"
+        )
 
 
 def test_check_cc_rejects_negative_beta():
     with pytest.raises(ValueError, match=r"cc\[0, 2\] \(beta\) = -0.1 rad is negative"):
-        kin.check_cc([[REST_LENGTH, 0.0, -0.1]], rest_length=REST_LENGTH)
+        limits_module.check_cc([[REST_LENGTH, 0.0, -0.1]], rest_length=REST_LENGTH)
 
 
 def test_check_cc_counts_further_violations():
     cc = [[0.2, 0.0, 0.1], [REST_LENGTH, 0.0, 3.0], [REST_LENGTH, 0.0, 3.0]]
     with pytest.raises(ValueError, match=r"cc\[0, 0\] \(L\).*\(2 more entries out of range\)"):
-        kin.check_cc(cc, rest_length=REST_LENGTH)
+        limits_module.check_cc(cc, rest_length=REST_LENGTH)
 
 
 def test_check_cc_tolerates_round_off_at_limits():
     cc = kin.cc_from_bending_vector(kin.bending_vector([1.8 * REST_LENGTH, 0.3, 2 * np.pi / 3]))
-    kin.check_cc(cc[None], rest_length=REST_LENGTH)
-    kin.check_cc([[REST_LENGTH * (1 - 1e-12), 0.0, 0.0]], rest_length=REST_LENGTH)
+    limits_module.check_cc(cc[None], rest_length=REST_LENGTH)
+    limits_module.check_cc([[REST_LENGTH * (1 - 1e-12), 0.0, 0.0]], rest_length=REST_LENGTH)
 
 
 def test_check_cc_accepts_per_module_rest_length():
     cc = [[0.05, 0.0, 0.1], [0.03, 0.0, 0.1]]
-    kin.check_cc(cc, rest_length=[0.05, 0.03])
+    limits_module.check_cc(cc, rest_length=[0.05, 0.03])
     with pytest.raises(ValueError, match=r"cc\[1, 0\] \(L\) = 0.03 m"):
-        kin.check_cc(cc, rest_length=0.05)
+        limits_module.check_cc(cc, rest_length=0.05)
 
 
 def test_check_cc_rejects_non_finite_values():
     with pytest.raises(ValueError, match=r"cc must be finite, got cc\[0, 2\] = nan"):
-        kin.check_cc([[REST_LENGTH, 0.0, np.nan]], rest_length=REST_LENGTH)
+        limits_module.check_cc([[REST_LENGTH, 0.0, np.nan]], rest_length=REST_LENGTH)
 
 
 def test_check_cc_rejects_single_row_without_module_axis():
     with pytest.raises(ValueError, match=r"cc must have shape \(\.\.\., K, 3\), got \(3,\)"):
-        kin.check_cc([REST_LENGTH, 0.0, 0.1], rest_length=REST_LENGTH)
+        limits_module.check_cc([REST_LENGTH, 0.0, 0.1], rest_length=REST_LENGTH)
 
 
 def test_clip_cc_clips_length_and_beta_and_counts_rows():
@@ -466,7 +469,7 @@ def test_clip_cc_clips_length_and_beta_and_counts_rows():
             [0.07, 0.0, 2.5],  # beta too large
         ]
     )
-    clipped, n_clipped = kin.clip_cc(cc, rest_length=REST_LENGTH)
+    clipped, n_clipped = limits_module.clip_cc(cc, rest_length=REST_LENGTH)
     expected = [
         [REST_LENGTH, 0.0, 0.5],
         [REST_LENGTH, 0.0, 0.5],
@@ -475,13 +478,13 @@ def test_clip_cc_clips_length_and_beta_and_counts_rows():
     ]
     np.testing.assert_allclose(clipped, expected, rtol=1e-15)
     assert n_clipped == 3
-    kin.check_cc(clipped, rest_length=REST_LENGTH)
+    limits_module.check_cc(clipped, rest_length=REST_LENGTH)
 
 
 def test_clip_cc_wraps_alpha_without_counting():
     alpha = np.array([np.pi, -np.pi, 3 * np.pi, 4.0, -7.0])
     cc = np.stack([np.full(5, 0.06), alpha, np.full(5, 0.3)], axis=-1)
-    clipped, n_clipped = kin.clip_cc(cc, rest_length=REST_LENGTH)
+    clipped, n_clipped = limits_module.clip_cc(cc, rest_length=REST_LENGTH)
     assert n_clipped == 0
     assert np.all((clipped[:, 1] > -np.pi) & (clipped[:, 1] <= np.pi))
     np.testing.assert_allclose(
@@ -492,7 +495,7 @@ def test_clip_cc_wraps_alpha_without_counting():
 
 def test_clip_cc_reflects_negative_beta_into_same_arc():
     cc = np.array([[[0.06, 0.4, -0.3]]])
-    clipped, n_clipped = kin.clip_cc(cc, rest_length=REST_LENGTH)
+    clipped, n_clipped = limits_module.clip_cc(cc, rest_length=REST_LENGTH)
     assert n_clipped == 1
     np.testing.assert_allclose(clipped, [[[0.06, 0.4 - np.pi, 0.3]]], rtol=1e-15)
     np.testing.assert_allclose(kin.module_tip(clipped), kin.module_tip(cc), atol=1e-17)
@@ -530,7 +533,7 @@ def test_kinematics_does_not_import_mujoco():
     # the package, its parameters and errors, and the kinematics: numpy only
     code = (
         "import sys\n"
-        "import stiffflop_sim.kinematics\n"
+        "import stiffflop_sim.kinematics.cc\n"
         "assert 'mujoco' not in sys.modules, 'kinematics imported mujoco'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

@@ -78,7 +78,7 @@ def _imported_packages(path: Path) -> set[str]:
 def test_no_simulator_module_but_the_command_line_imports_learning():
     offenders = [
         path.name
-        for path in sorted((ROOT / "stiffflop_sim").glob("*.py"))
+        for path in sorted((ROOT / "stiffflop_sim").rglob("*.py"))
         if path.name != COMMAND_LINE and "stiffflop_learning" in _imported_packages(path)
     ]
     assert offenders == []
@@ -91,7 +91,7 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
     # and is the only simulator module that names a learning module to import at run time
     dynamic = [
         path.name
-        for path in sorted((ROOT / "stiffflop_sim").glob("*.py"))
+        for path in sorted((ROOT / "stiffflop_sim").rglob("*.py"))
         if path.name != COMMAND_LINE
         and "import_module(" in path.read_text()
         and '"stiffflop_learning' in path.read_text()

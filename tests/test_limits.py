@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from stiffflop_learning.experiment import task
-from stiffflop_sim import kinematics, suite
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.params import DEFAULT
+from stiffflop_sim.rl import suite
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 MODULE = DEFAULT.module
@@ -46,7 +47,7 @@ def test_the_learning_core_gets_the_params():
 
 
 def test_the_reach_task_samples_inside_the_params():
-    from stiffflop_sim import model
+    from stiffflop_sim.model import generator as model
 
     controller = CCController(model.load_model())
     random = np.random.RandomState(0)

@@ -1,14 +1,17 @@
 """Long runs: a reference is causal and exact at every control instant, however long it is.
 
 The trajectory is a chain of static holds given as step samples (t = [0, H - eps, H, 2H - eps,
-...]), each hold a random feasible target (``regression.random_feasible_targets``).
+...]), each hold a random feasible target (``tip_errors.random_feasible_targets``).
 """
 
 import numpy as np
 import pytest
 
-from stiffflop_sim import kinematics, model, regression, simulate
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.probes import tip_errors as regression
+from stiffflop_sim.run import simulate
 
 N_HOLDS = 10
 HOLD = 2.0  # s per hold: long enough to settle a step between two random targets

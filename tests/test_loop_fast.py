@@ -7,10 +7,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import model, record, simulate
-from stiffflop_sim.calibration import load_or_identify
-from stiffflop_sim.controller import CCController
-from stiffflop_sim.jamming import JamLock
+from stiffflop_sim import errors
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.jamming import JamLock
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.physics.calibration_files import load_or_identify
+from stiffflop_sim.run import record, simulate, trajectory
 
 BENT = np.array([[0.055, 0.3, 0.5], [0.055, -1.0, 0.4]])
 
@@ -22,7 +24,7 @@ def scene():
 
 
 def _sweep(seconds: float):
-    t, cc = simulate.demo_trajectory("sweep")
+    t, cc = trajectory.demo_trajectory("sweep")
     return t * (seconds / t[-1]), cc
 
 
@@ -122,8 +124,8 @@ def test_a_reused_mjdata_runs_as_a_new_one_even_after_an_unstable_run():
     assert ctl.run_data() is ctl.run_data()
     step, integrator = m.opt.timestep, m.opt.integrator
     m.opt.timestep, m.opt.integrator = 0.05, mujoco.mjtIntegrator.mjINT_EULER
-    t_static, cc_static = simulate.demo_trajectory("static")
-    with pytest.raises(simulate.SimulationUnstableError):
+    t_static, cc_static = trajectory.demo_trajectory("static")
+    with pytest.raises(errors.SimulationUnstableError):
         simulate.run_trajectory(m, t_static, cc_static, duration=2.0, controller=ctl)
     m.opt.timestep, m.opt.integrator = step, integrator
     again = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)

@@ -1,7 +1,7 @@
 """Tests of the generated STIFF-FLOP model: files, names, beam-theory numbers, stability.
 
 The committed ``models/stiffflop/{stiffflop.xml,scene.xml}`` are the default output
-of ``stiffflop_sim.model``; the first tests fail if the two drift apart. The
+of ``stiffflop_sim.model.generator``; the first tests fail if the two drift apart. The
 stiffness, damping, mass and actuator checks recompute every number from
 ``RobotParams`` (beam theory, ``l = L0 / N``), not from the generator. The stability
 smoke test follows mujoco_menagerie: step the scene under bang-bang and random
@@ -18,9 +18,11 @@ import numpy as np
 import pytest
 from mujoco import rollout
 
-from stiffflop_sim import model, resources
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.model import resources, scenes
+from stiffflop_sim.model import resources as resources_module
 from stiffflop_sim.params import DEFAULT, RobotParams
-from stiffflop_sim.robot import ArmLayout
+from stiffflop_sim.physics.layout import ArmLayout
 
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "stiffflop"
 SCENE = MODEL_DIR / "scene.xml"
@@ -119,7 +121,7 @@ def test_generator_matches_committed_robot_xml():
 
 def test_generator_matches_committed_scene_xml():
     committed = (MODEL_DIR / "scene.xml").read_text()
-    assert model.scene_xml() == committed, (
+    assert scenes.scene_xml() == committed, (
         f"models/stiffflop/scene.xml differs from the generator output; run {REGENERATE}"
     )
 
@@ -130,7 +132,7 @@ def test_the_package_reads_the_source_model_folder_through_importlib_resources()
     packaged = importlib.resources.files("stiffflop_sim._models") / "stiffflop"
     assert resources.MODEL_DIR == packaged
     assert packaged.resolve() == MODEL_DIR
-    assert (model.MODEL_DIR, model.ROBOT_XML, model.SCENE_XML) == (
+    assert (resources_module.MODEL_DIR, resources_module.ROBOT_XML, resources_module.SCENE_XML) == (
         resources.MODEL_DIR,
         resources.ROBOT_XML,
         resources.SCENE_XML,
@@ -241,7 +243,7 @@ def test_names_follow_the_scheme(scene):
     bodies = set(names(scene, "body"))
     assert {"mount"} | {f"m{i}_link{j}" for i in (1, 2) for j in range(n_seg)} <= bodies
     joints = names(scene, "joint")
-    # the joint order reverses on odd joints (see model.py) so that twists cancel
+    # the joint order reverses on odd joints (see model/generator.py) so that twists cancel
     expected = [
         f"m{i}_j{j}_{kind}"
         for i in (1, 2)

@@ -15,11 +15,13 @@ import pytest
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ROBOT_LENGTH_PER_MODULE, ExperimentConfig
 from stiffflop_learning.experiment.runner import reproduce
-from stiffflop_sim import calibration, cli, resources
-from stiffflop_sim import model as model_lib
+from stiffflop_sim import cli
 from stiffflop_sim.errors import UserInputError
-from stiffflop_sim.model import arm_params
-from stiffflop_sim.robot import ArmLayout, model_fingerprint
+from stiffflop_sim.model import generator as model_lib
+from stiffflop_sim.model import resources
+from stiffflop_sim.model.generator import arm_params
+from stiffflop_sim.physics import calibration_files
+from stiffflop_sim.physics.layout import ArmLayout, model_fingerprint
 
 K3 = ExperimentConfig(
     n_modules=3, evaluator="kinematic", iterations=6, n_initial=8, n_best=4, runs=1
@@ -63,7 +65,7 @@ def test_the_committed_three_module_calibration_is_found_and_its_modules_agree()
     scene = model_lib.load_model(resources.scene_xml(3))
     blob = json.loads(resources.calibration_json(3).read_text())
     assert blob["fingerprint"] == model_fingerprint(scene)
-    cmap = calibration.load_or_identify(scene, cache=False)  # no identification: committed
+    cmap = calibration_files.load_or_identify(scene, cache=False)  # no identification: committed
     assert cmap.fingerprint == blob["fingerprint"]
     # identical modules must have one map: within 0.5 % (8 s settle; at 1.5 s module 1 was 9.7 %
     # stiffer in bending because it had not settled)
@@ -134,7 +136,7 @@ def test_the_three_module_tip_loop_is_stable_holding_a_pose():
     """Held 3 s at the imitation's first pose, the tip settles (ki_tip = 6/s: 30 mm off)."""
     import mujoco
 
-    from stiffflop_sim import simulate
+    from stiffflop_sim.run import simulate
 
     demo = task.demonstration(K3)
     first = demo.decoder.cc(demo.policy)[0]

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from stiffflop_learning import rwr
+from stiffflop_learning import rwr, rwr_regression
 from stiffflop_learning.experiment import ExperimentConfig, reproduce
 from stiffflop_learning.experiment.history import load_rwr_search
 from stiffflop_learning.experiment.new_goals import (
@@ -34,7 +34,7 @@ def random_joint(seed: int):
 def test_conditioning_equals_the_schur_complement_and_the_precision_form(seed):
     mu, sigma = random_joint(seed)
     goal = np.random.default_rng(seed + 10).normal(size=G)
-    mean, cov = rwr.condition_on_goal(mu, sigma, goal)
+    mean, cov = rwr_regression.condition_on_goal(mu, sigma, goal)
     s_gg, s_pg, s_pp = sigma[:G, :G], sigma[G:, :G], sigma[G:, G:]
     # Schur complement, solved directly
     schur_mean = mu[G:] + s_pg @ np.linalg.solve(s_gg, goal - mu[:G])
@@ -52,7 +52,7 @@ def test_joint_gaussian_is_the_reward_weighted_fit_of_the_best_m():
     rng = np.random.default_rng(3)
     goals, policies, rewards = rng.normal(size=(40, G)), rng.normal(size=(40, P)), rng.random(40)
     s0g, s0p = 0.01 * np.eye(G), 0.02 * np.eye(P)
-    mu, sigma = rwr.joint_gaussian(
+    mu, sigma = rwr_regression.joint_gaussian(
         goals, policies, rewards, n_best=25, sigma0_goal=s0g, sigma0_policy=s0p
     )
     best = np.argsort(rewards)[::-1][:25]
@@ -72,12 +72,12 @@ def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
     new_goal = np.full(G, 0.5)
 
     def reward(g):
-        return float(rwr.reward_from_distances(np.abs(g - new_goal), 3.0))
+        return float(rwr_regression.reward_from_distances(np.abs(g - new_goal), 3.0))
 
     new = old.for_goal(new_goal, reward, sigma0_goal=0.1, seed=1)
     assert np.array_equal(new.policies, old.policies) and np.array_equal(new.goals, old.goals)
     assert np.allclose(new.rewards, [reward(g) for g in old.goals], rtol=0, atol=0)
-    mu, sigma = rwr.joint_gaussian(
+    mu, sigma = rwr_regression.joint_gaussian(
         old.goals,
         old.policies,
         new.rewards,
@@ -85,7 +85,7 @@ def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
         sigma0_goal=0.01 * np.eye(G),
         sigma0_policy=old.sigma0_policy,
     )
-    mean, cov = rwr.condition_on_goal(mu, sigma, new_goal)
+    mean, cov = rwr_regression.condition_on_goal(mu, sigma, new_goal)
     got_mean, got_cov = new.search_distribution()
     assert np.max(np.abs(got_mean - mean)) < 1e-12 and np.max(np.abs(got_cov - cov)) < 1e-12
     assert old.desired_goal.tolist() == [0.0] * G  # the refined search is left as it was

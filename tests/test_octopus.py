@@ -7,16 +7,14 @@ import pytest
 
 from stiffflop_learning import octopus, surfaces
 from stiffflop_learning.octopus import (
-    frames_from_surfaces,
-    from_surfaces,
     generate_reach,
     load_recording,
     preprocess,
     resample,
     save_recording,
     smooth_surface,
-    to_surfaces,
 )
+from stiffflop_learning.surfaces import frames_from_surfaces, from_surfaces, to_surfaces
 
 
 @pytest.fixture(scope="module")

@@ -22,9 +22,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import model
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT, RobotParams
-from stiffflop_sim.robot import ArmLayout
+from stiffflop_sim.physics.layout import ArmLayout
 
 REST_QVEL = 1e-7  # rad/s or m/s: "at rest"
 MAX_SETTLE_TIME = 15.0  # s of simulated time

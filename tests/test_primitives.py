@@ -211,7 +211,7 @@ def test_the_command_refuses_to_overwrite_its_files(played):
 
 
 def test_the_video_shows_the_three_runs_back_to_back(tmp_path):
-    from stiffflop_sim import render
+    from stiffflop_sim.video import render
 
     out = tmp_path / "video"
     args = command.add_arguments(argparse.ArgumentParser()).parse_args(

@@ -11,9 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stiffflop_sim import model, probes, simulate
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
+from stiffflop_sim.probes import arm as probes
+from stiffflop_sim.run import trajectory
 
 RISE = 0.2  # N: a small push, in the linear range (docs/physics.md, the push-back table)
 
@@ -21,7 +23,7 @@ RISE = 0.2  # N: a small push, in the linear range (docs/physics.md, the push-ba
 @pytest.fixture(scope="module")
 def pushed():
     tissue = model.load_model(model.scene_path("tissue"))
-    _, cc = simulate.demo_trajectory("press")
+    _, cc = trajectory.demo_trajectory("press")
     pose = probes.hold_pose(tissue, cc[-1])
     return {
         k: probes.tissue_pushback(tissue, pose, [RISE], k)[0] for k in (1.0, DEFAULT.jamming.k_max)

@@ -8,7 +8,7 @@ refused with one ``UserInputError`` line that names the file; never another exce
 Readers: ``trajectory.read_trajectory``/``load_trajectory`` (TRAJ.npz, and the experiment's
 policy.npz written by ``report.write_policy``), ``octopus.load_recording`` (.npz and .csv),
 ``config.read_config`` (config.json), ``history.load_checkpoint`` and ``load_rwr_search``
-(checkpoints), ``calibration_store.read_calibration`` and ``_read`` (calibration.json: the
+(checkpoints), ``calibration_files.read_calibration`` and ``_read`` (calibration.json: the
 loader warns and identifies again) and ``new_goals.read_goals`` (the goals .npz of
 ``stiffflop new-goals --goals``; a known failure, marked).  Explicit examples pin the inputs
 that broke a reader before it was fixed.  Also here: a tip load in the wrong unit is refused,
@@ -40,10 +40,12 @@ from stiffflop_learning.experiment import history as history_mod
 from stiffflop_learning.experiment import new_goals
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import Rollout
-from stiffflop_sim import calibration_store, resources, trajectory
-from stiffflop_sim.calibration import ChamberMap
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.model import resources
 from stiffflop_sim.params import DEFAULT
+from stiffflop_sim.physics import calibration_files as calibration_store
+from stiffflop_sim.physics.calibration import ChamberMap
+from stiffflop_sim.run import trajectory
 
 # the tip-load limit, 3 A p_max (params.MAX_TIP_FORCE_SOURCE), from the module's numbers
 TIP_LIMIT = 3.0 * DEFAULT.module.chamber_area * DEFAULT.module.max_pressure  # N
@@ -1060,11 +1062,12 @@ def test_a_different_map_rewrites_the_file(tmp_path, change):
 def test_identifying_the_shipped_model_again_keeps_its_file(tmp_path):
     """``stiffflop calibrate --write`` on the shipped model, on a copy of its file: a fresh
     identification (its last bits are this machine's) leaves the bytes as they were."""
-    from stiffflop_sim import calibration, resources
-    from stiffflop_sim.model import load_model
+    from stiffflop_sim.model import resources
+    from stiffflop_sim.model.generator import load_model
+    from stiffflop_sim.physics import identify as identify_module
 
     path = tmp_path / "calibration.json"
     path.write_bytes(calibration_store.COMMITTED_CALIBRATION.read_bytes())
-    fresh = calibration.identify(load_model(resources.scene_xml(2)))
+    fresh = identify_module.identify(load_model(resources.scene_xml(2)))
     calibration_store.write_calibration(fresh, path)
     assert path.read_bytes() == calibration_store.COMMITTED_CALIBRATION.read_bytes()

@@ -1,12 +1,12 @@
-"""The control loop's read-outs (``robot.Readout``) against ``ArmLayout``'s, and a controller that
+"""The control loop's read-outs (``layout.Readout``) against ``ArmLayout``'s, and a controller that
 meets a new MjData reads that one."""
 
 import mujoco
 import numpy as np
 
-from stiffflop_sim import model
-from stiffflop_sim.controller import CCController
-from stiffflop_sim.robot import ArmLayout
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.physics.layout import ArmLayout
 
 
 def test_the_readout_is_the_layouts_read_out_to_round_off():

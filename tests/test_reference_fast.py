@@ -1,7 +1,7 @@
 """The reference's fast paths against straightforward implementations.
 
 ``reference.prepare`` fits and samples the PCHIP interpolant itself, inverts 3x3 blocks by the
-adjugate and forms the damped tip pseudo-inverse from H = J G^-1; ``kinematics_chain`` gives the
+adjugate and forms the damped tip pseudo-inverse from H = J G^-1; ``kinematics.chain`` gives the
 tip and its Jacobian in bending-vector form.  Each is checked here against the plain way: scipy's
 ``PchipInterpolator``, ``np.linalg.inv``, the pseudo-inverse as its formula is written, the chain
 as a per-sample loop of matrix products, and central differences.
@@ -11,8 +11,11 @@ import numpy as np
 import pytest
 from scipy.interpolate import PchipInterpolator
 
-from stiffflop_sim import kinematics, kinematics_chain, model, reference
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control import reference
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.kinematics import chain as kinematics_chain
+from stiffflop_sim.model import generator as model
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,12 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from stiffflop_sim import model as model_lib
-from stiffflop_sim import render, simulate
-from stiffflop_sim.controller import ControllerGains
+from stiffflop_sim.control.gains import ControllerGains
+from stiffflop_sim.model import generator as model_lib
+from stiffflop_sim.model import resources
+from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.video import framing as framing_module
+from stiffflop_sim.video import render
 
 
 @pytest.fixture(scope="module")
@@ -37,10 +40,10 @@ def run_dir(scene, tmp_path_factory):
     """
     record = simulate.run_trajectory(
         scene,
-        *simulate.demo_trajectory("static"),
+        *trajectory.demo_trajectory("static"),
         duration=0.3,
         gains=ControllerGains(ramp_time=0.0),
-        model_file=model_lib.SCENE_XML,
+        model_file=resources.SCENE_XML,
     )
     path = tmp_path_factory.mktemp("run")
     record.save(path)
@@ -169,7 +172,7 @@ def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
 
 
 def test_user_choice_of_gl_backend_is_kept():
-    code = "import os, stiffflop_sim.render; print(os.environ['MUJOCO_GL'])"
+    code = "import os, stiffflop_sim.video.render; print(os.environ['MUJOCO_GL'])"
     assert _python(code, MUJOCO_GL="glfw").stdout.strip() == "glfw"
     assert _python(code).stdout.strip() == "egl"
 
@@ -242,7 +245,7 @@ def tissue_run_dir(tmp_path_factory):
     """A few steps of the straight arm in the tissue scene, saved with model_file = null."""
     tissue = model_lib.load_model(model_lib.scene_path("tissue"))
     record = simulate.run_trajectory(
-        tissue, *simulate.demo_trajectory("press"), duration=0.02, model_file=None
+        tissue, *trajectory.demo_trajectory("press"), duration=0.02, model_file=None
     )
     record.summary["model_file"] = None
     path = tmp_path_factory.mktemp("tissue_run")
@@ -291,10 +294,10 @@ def test_the_arm_fills_a_fair_part_of_a_wide_side_view(gl, scene):
 
 def test_every_view_frames_the_workspace_at_any_aspect_ratio(scene):
     data = mujoco_data(scene)
-    points = render.workspace_points(scene, data)
+    points = framing_module.workspace_points(scene, data)
     for width, height in ((1280, 720), (480, 640), (96, 64)):
         for azimuth, elevation in ((90.0, 0.0), (135.0, -15.0), (0.0, 90.0)):
-            cam = render.frame_camera(
+            cam = framing_module.frame_camera(
                 points, azimuth=azimuth, elevation=elevation, fovy=45.0, aspect=width / height
             )
             rows, cols = project_free(cam, points, 45.0, width / height)

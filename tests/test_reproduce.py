@@ -22,8 +22,8 @@ from stiffflop_learning.experiment.history import checkpoint_path
 from stiffflop_learning.experiment.report import numbers, summary_text
 from stiffflop_learning.experiment.runner import reproduce
 from stiffflop_learning.experiment.search import make_search
-from stiffflop_sim import simulate
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.run import trajectory as trajectory_module
 
 KINEMATIC = ExperimentConfig(runs=2, iterations=4, evaluator="kinematic", method="both")
 
@@ -145,7 +145,7 @@ def test_physics_run_writes_every_output_and_policy_npz_replays_with_no_flags(tm
     values = [it["reward"] for it in one["iterations"]] + one["final"]["distances_mm"]
     values += report["imitation"]["distances_mm"]
     assert np.all(np.isfinite(values))
-    trajectory = simulate.read_trajectory(out / "policy.npz", n_modules=2)
+    trajectory = trajectory_module.read_trajectory(out / "policy.npz", n_modules=2)
     assert trajectory.settle == config.settle
     assert trajectory.duration == config.motion_duration + config.tail
     with np.load(out / "policy.npz") as blob:

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stiffflop_learning.octopus import generate_reach, preprocess, to_surfaces
+from stiffflop_learning.octopus import generate_reach, preprocess
 from stiffflop_learning.retarget import module_boundaries, to_modules, to_modules_with_report
-from stiffflop_learning.surfaces import euler_zyx_to_matrix, frames_from_surfaces
+from stiffflop_learning.surfaces import euler_zyx_to_matrix, frames_from_surfaces, to_surfaces
 from stiffflop_sim.params import DEFAULT
 
 MAX_BETA = DEFAULT.module.max_beta  # the robot's limits, from its one source

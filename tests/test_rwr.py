@@ -7,7 +7,8 @@ import pickle
 import numpy as np
 import pytest
 
-from stiffflop_learning.rwr import RWRSearch, default_n_best, reward_from_distances
+from stiffflop_learning.rwr import RWRSearch
+from stiffflop_learning.rwr_regression import default_n_best, reward_from_distances
 
 POLICY_DIM, GOAL_DIM, DELTA = 6, 3, 3.0
 

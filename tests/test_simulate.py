@@ -6,9 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import model, simulate
-from stiffflop_sim.calibration import load_or_identify
-from stiffflop_sim.controller import CCController
+from stiffflop_sim import errors
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.model import resources
+from stiffflop_sim.physics.calibration_files import load_or_identify
+from stiffflop_sim.run import record as record_module
+from stiffflop_sim.run import simulate, trajectory
 
 
 @pytest.fixture(scope="module")
@@ -18,8 +22,8 @@ def scene():
 
 @pytest.fixture(scope="module")
 def circle_record(scene):
-    t, cc = simulate.demo_trajectory("circle")
-    return simulate.run_trajectory(scene, t, cc, duration=0.6, model_file=model.SCENE_XML)
+    t, cc = trajectory.demo_trajectory("circle")
+    return simulate.run_trajectory(scene, t, cc, duration=0.6, model_file=resources.SCENE_XML)
 
 
 def test_record_has_documented_keys_and_shapes(circle_record, scene, tmp_path):
@@ -47,13 +51,15 @@ def test_ctrl_respects_ctrlrange(circle_record, scene):
 
 
 def test_replaying_ctrl_in_plain_mujoco_reproduces_the_tip(circle_record):
-    plain = mujoco.MjModel.from_xml_path(str(model.SCENE_XML))
-    tips = simulate.replay_tips(plain, circle_record.qpos0, circle_record.qvel0, circle_record.ctrl)
+    plain = mujoco.MjModel.from_xml_path(str(resources.SCENE_XML))
+    tips = record_module.replay_tips(
+        plain, circle_record.qpos0, circle_record.qvel0, circle_record.ctrl
+    )
     np.testing.assert_allclose(tips, circle_record.tip, atol=1e-12)
 
 
 def test_same_inputs_give_identical_runs(scene):
-    t, cc = simulate.demo_trajectory("static")
+    t, cc = trajectory.demo_trajectory("static")
     a = simulate.run_trajectory(scene, t, cc, duration=0.3)
     b = simulate.run_trajectory(scene, t, cc, duration=0.3)
     np.testing.assert_array_equal(a.ctrl, b.ctrl)
@@ -61,7 +67,7 @@ def test_same_inputs_give_identical_runs(scene):
 
 
 def test_measured_state_follows_a_static_target(scene):
-    t, cc = simulate.demo_trajectory("static")
+    t, cc = trajectory.demo_trajectory("static")
     rec = simulate.run_trajectory(scene, t, cc, duration=1.5)
     # module states stay within the tip loop's bounded trim (2 mm, 0.1 rad) of the target
     diff = np.abs(rec.cc_measured[-1] - rec.cc_target[-1])
@@ -73,9 +79,9 @@ def test_unstable_simulation_raises_with_partial_record(scene):
     unstable = model.load_model()
     unstable.opt.timestep = 0.05  # far beyond the stable step of the stiff chain
     unstable.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    t, cc = simulate.demo_trajectory("static")
+    t, cc = trajectory.demo_trajectory("static")
     ctl = CCController(unstable, chamber_map=load_or_identify(scene))
-    with pytest.raises(simulate.SimulationUnstableError, match="unstable at step") as info:
+    with pytest.raises(errors.SimulationUnstableError, match="unstable at step") as info:
         simulate.run_trajectory(unstable, t, cc, duration=2.0, controller=ctl)
     assert info.value.record is not None
     assert 0 < info.value.record.time.size < 40
@@ -95,27 +101,27 @@ def test_bad_trajectory_files_are_rejected(tmp_path, arrays, match):
     path = tmp_path / "traj.npz"
     np.savez(path, **arrays)
     with pytest.raises(ValueError, match=match):
-        simulate.load_trajectory(path, n_modules=2)
+        trajectory.load_trajectory(path, n_modules=2)
 
 
 def test_missing_and_corrupt_trajectory_files_are_rejected(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
-        simulate.load_trajectory(tmp_path / "nope.npz")
+        trajectory.load_trajectory(tmp_path / "nope.npz")
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip file")
     with pytest.raises(ValueError, match="not a readable"):
-        simulate.load_trajectory(bad)
+        trajectory.load_trajectory(bad)
 
 
 def test_trajectory_round_trip(tmp_path):
-    t, cc = simulate.demo_trajectory("sweep")
-    simulate.save_trajectory(tmp_path / "sweep.npz", t, cc)
-    t2, cc2 = simulate.load_trajectory(tmp_path / "sweep.npz", n_modules=2)
+    t, cc = trajectory.demo_trajectory("sweep")
+    trajectory.save_trajectory(tmp_path / "sweep.npz", t, cc)
+    t2, cc2 = trajectory.load_trajectory(tmp_path / "sweep.npz", n_modules=2)
     np.testing.assert_array_equal(t, t2)
     np.testing.assert_array_equal(cc, cc2)
 
 
 def test_negative_duration_is_rejected(scene):
-    t, cc = simulate.demo_trajectory("static")
+    t, cc = trajectory.demo_trajectory("static")
     with pytest.raises(ValueError, match="duration"):
         simulate.run_trajectory(scene, t, cc, duration=-1.0)

@@ -7,10 +7,11 @@ import pytest
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
-from stiffflop_sim import model, simulate
-from stiffflop_sim.controller import CCController
-from stiffflop_sim.feasibility import box_lstsq, box_lstsq_batch
-from stiffflop_sim.record import ControlTrace
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run.record import ControlTrace
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,7 @@ def scene():
 
 def test_the_control_trace_is_the_record_at_the_control_instants(scene):
     m, ctl = scene
-    t, cc = simulate.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
+    t, cc = trajectory.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (0.4 / t[-1])  # 0.4 s of the sweep, with its infeasible targets
     full = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.1)
     trace = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.1, record=False)

@@ -5,9 +5,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import model
-from stiffflop_sim.robot import ArmLayout
-from stiffflop_sim.statics import Statics, joint_targets
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.physics.statics import Statics, joint_targets
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +108,7 @@ def test_the_net_static_force_matches_a_full_forward_pass(statics):
 
 
 def test_the_equilibrium_by_the_diagonal_chord_is_the_full_newton_one(statics, monkeypatch):
-    import stiffflop_sim.statics as statics_module
+    import stiffflop_sim.physics.statics as statics_module
 
     layout = statics.layout
     for cc in _random_shapes(layout, 3, seed=6):
@@ -130,7 +130,7 @@ def test_the_equilibrium_by_the_diagonal_chord_is_the_full_newton_one(statics, m
 
 
 def test_gravity_passes_cover_the_blocks_and_keep_their_routes():
-    import stiffflop_sim.statics as statics_module
+    import stiffflop_sim.physics.statics as statics_module
 
     block, vectorised = statics_module.GRAVITY_BLOCK, statics_module.VECTORISED_POSES
     for n in (1, 61, 127, 128, block, block + 44, 403, 2 * block + 89, 4 * block + 20, 3000):
@@ -146,7 +146,7 @@ def test_gravity_passes_cover_the_blocks_and_keep_their_routes():
 
 
 def test_gravity_in_passes_is_gravity_block_by_block(statics):
-    import stiffflop_sim.statics as statics_module
+    import stiffflop_sim.physics.statics as statics_module
 
     block = statics_module.GRAVITY_BLOCK
     shapes = _random_shapes(statics.layout, 2 * block + 89, seed=7)  # 601: 512 + 89 poses
@@ -160,7 +160,7 @@ def test_gravity_in_passes_is_gravity_block_by_block(statics):
 
 
 def test_distinct_rows_are_numpys_unique():
-    from stiffflop_sim.statics import _distinct_sorted
+    from stiffflop_sim.physics.statics import _distinct_sorted
 
     rng = np.random.default_rng(8)
     for trial in range(30):

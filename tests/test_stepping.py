@@ -5,9 +5,10 @@ plain-MuJoCo replay's."""
 import numpy as np
 import pytest
 
-from stiffflop_sim import model, simulate, stepping
-from stiffflop_sim.controller import CCController
-from stiffflop_sim.record import replay_tips
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.run import simulate, stepping, trajectory
+from stiffflop_sim.run.record import replay_tips
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +18,7 @@ def scene():
 
 
 def _runs(m, ctl):
-    t, cc = simulate.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
+    t, cc = trajectory.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (0.3 / t[-1])  # 240 steps, 60 control updates
     full = simulate.run_trajectory(m, t, cc, controller=ctl)
     trace = simulate.run_trajectory(m, t, cc, controller=ctl, record=False)

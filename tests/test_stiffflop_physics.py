@@ -13,8 +13,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import cli, model, probes, simulate
+from stiffflop_sim import cli
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
+from stiffflop_sim.probes import arm as probes
+from stiffflop_sim.run import record as record_module
+from stiffflop_sim.run import simulate, trajectory
 
 STRAIGHT = np.array([[0.06, 0.0, 0.0], [0.06, 0.0, 0.0]])
 BENT = np.array([[0.062, 0.4, 0.6], [0.066, 2.1, 0.8]])
@@ -87,7 +91,7 @@ def test_a_jammed_arm_does_not_wind_up_against_its_lock(scene):
     """Jammed, the arm is asked to bend 0.5 rad further than its chambers can push it; its
     integrators hold still, so once released it goes to the target without a wound-up kick
     (integrating against the lock, the tip swung from 21 mm to 50 mm away after the release)."""
-    from stiffflop_sim.controller import CCController
+    from stiffflop_sim.control.controller import CCController
 
     t = np.array([0.0, 0.5, 1.0, 2.0, 2.005, 4.0])
     moved = BENT.copy()
@@ -120,7 +124,7 @@ def test_the_ideal_actuator_has_no_lag(scene):
 @pytest.fixture(scope="module")
 def lagged_sweep():
     lagged = model.build_model(DEFAULT.replace(pneumatic__tau=0.05))
-    t, cc = simulate.demo_trajectory("sweep")
+    t, cc = trajectory.demo_trajectory("sweep")
     return lagged, simulate.run_trajectory(lagged, t, cc, settle=1.0)
 
 
@@ -133,7 +137,7 @@ def test_the_controller_compensates_the_lag_on_the_dynamic_sweep(lagged_sweep):
 def test_a_lagged_run_replays_from_its_state_and_ctrl(lagged_sweep):
     lagged, record = lagged_sweep
     assert np.any(record.act0 > 0)  # the settled pressures: part of the state
-    tips = simulate.replay_tips(lagged, record.qpos0, record.qvel0, record.ctrl, record.act0)
+    tips = record_module.replay_tips(lagged, record.qpos0, record.qvel0, record.ctrl, record.act0)
     np.testing.assert_array_equal(tips, record.tip)
 
 
@@ -143,7 +147,7 @@ def test_a_tip_load_is_recorded_and_replayed(scene):
     load = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.0, 0.0]])
     record = simulate.run_trajectory(scene, t, cc, settle=0.5, tip_force=load)
     np.testing.assert_allclose(record.tip_force[-1], [0.1, 0.0, 0.0])
-    tips = simulate.replay_tips(scene, record.qpos0, record.qvel0, record.ctrl, record.act0)
+    tips = record_module.replay_tips(scene, record.qpos0, record.qvel0, record.ctrl, record.act0)
     np.testing.assert_array_equal(tips, record.tip)
     # the controller holds the target against it
     assert np.linalg.norm(record.tip[-1] - record.tip_target[-1]) < 1e-3
@@ -152,7 +156,7 @@ def test_a_tip_load_is_recorded_and_replayed(scene):
 @pytest.fixture(scope="module")
 def press():
     tissue = model.load_model(model.scene_path("tissue"))
-    t, cc = simulate.demo_trajectory("press")
+    t, cc = trajectory.demo_trajectory("press")
     return tissue, simulate.run_trajectory(tissue, t, cc, settle=0.5)
 
 
@@ -212,7 +216,7 @@ def _run_cli(tmp_path, capsys, *args) -> tuple[int, str]:
 )
 def test_bad_new_keys_end_with_one_line(tmp_path, capsys, key, value, message):
     path = tmp_path / "traj.npz"
-    simulate.save_trajectory(path, np.array([0.0, 1.0]), np.stack([STRAIGHT] * 2), **{key: value})
+    trajectory.save_trajectory(path, np.array([0.0, 1.0]), np.stack([STRAIGHT] * 2), **{key: value})
     code, err = _run_cli(tmp_path, capsys, str(path))
     assert code == 2 and err.count("\n") == 1
     assert pytest.importorskip("re").search(message, err)

@@ -9,13 +9,14 @@ import pytest
 from absl.testing import absltest
 from dm_env import test_utils
 
-from stiffflop_sim import kinematics, suite
-from stiffflop_sim import model as model_lib
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model import resources
 from stiffflop_sim.params import DEFAULT
-from stiffflop_sim.robot import ArmLayout, model_fingerprint
-from stiffflop_sim.trajectory import PRESS_DEPTH
+from stiffflop_sim.physics.layout import ArmLayout, model_fingerprint
+from stiffflop_sim.rl import suite
+from stiffflop_sim.run.trajectory import PRESS_DEPTH
 
 
 def random_actions(env, n, seed=0):
@@ -207,7 +208,7 @@ def test_the_model_comes_from_the_package_whatever_the_working_directory(tmp_pat
     xml, assets = suite.get_model_and_assets()
     assert set(assets) == {"stiffflop.xml"}
     from_string = mujoco.MjModel.from_xml_string(xml, assets)
-    from_file = mujoco.MjModel.from_xml_path(str(model_lib.SCENE_XML))
+    from_file = mujoco.MjModel.from_xml_path(str(resources.SCENE_XML))
     assert model_fingerprint(from_string) == model_fingerprint(from_file)
     # 3 joints (slide, 2 hinges) per link
     assert from_string.nq == from_file.nq == 3 * DEFAULT.sim.segments_per_module * DEFAULT.n_modules

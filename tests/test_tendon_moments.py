@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from stiffflop_sim import model
+from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
-from stiffflop_sim.robot import ArmLayout
-from stiffflop_sim.statics import Statics, joint_targets
+from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.physics.statics import Statics, joint_targets
 
 
 def _moment(m: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:

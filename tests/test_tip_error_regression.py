@@ -9,8 +9,9 @@ import pathlib
 import numpy as np
 import pytest
 
-from stiffflop_sim import model, regression
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.probes import tip_errors as regression
 
 THRESHOLDS = json.loads((pathlib.Path(__file__).with_name("tip_error_thresholds.json")).read_text())
 

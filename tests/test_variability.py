@@ -76,14 +76,15 @@ def test_the_demonstrations_schedule_is_stiff_only_where_its_variance_is_small()
 def test_a_jammed_arm_deflects_less_under_a_tip_pulse_than_a_soft_one():
     """Short physics: hold the demonstration's mid pose 0.6 s, push the tip 0.05 N along x for
     0.15 s; the deflection is against the same schedule unpushed."""
-    from stiffflop_sim import model as model_module
-    from stiffflop_sim.controller import CCController
+    from stiffflop_sim.control.controller import CCController
+    from stiffflop_sim.model import generator as model_module
+    from stiffflop_sim.model import resources
 
     config = ExperimentConfig()
     demo = demonstration(config)
     times = np.linspace(0.0, 0.6, 13)
     cc = np.repeat(demo.decoder.cc(demo.policy)[25:26], times.size, axis=0)
-    model = model_module.load_model(model_module.SCENE_XML)
+    model = model_module.load_model(resources.SCENE_XML)
     controller = CCController(model, feasibility=config.feasibility)
     short = config.replace(motion_duration=0.6)
     load = tip_load(times, 0.2, 0.35, 0.05)

@@ -1,4 +1,5 @@
-"""stiffflop_sim.workspace: the pressure-feasible workspace and the octopus-to-robot scaling."""
+"""stiffflop_sim.probes.workspace: the pressure-feasible workspace and the octopus-to-robot
+scaling."""
 
 from __future__ import annotations
 
@@ -7,14 +8,17 @@ import pytest
 
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.goals import goal_reachability
-from stiffflop_sim import kinematics, model, workspace
-from stiffflop_sim.controller import CCController
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model import generator as model
+from stiffflop_sim.model import resources
+from stiffflop_sim.probes import workspace
 
 
 @pytest.fixture(scope="module")
 def controller() -> CCController:
     # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
-    return CCController(model.load_model(model.SCENE_XML), feasibility="module")
+    return CCController(model.load_model(resources.SCENE_XML), feasibility="module")
 
 
 def test_a_tip_of_a_feasible_pose_is_found_again(controller):

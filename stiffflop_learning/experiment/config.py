@@ -58,9 +58,9 @@ import math
 import pathlib
 
 from stiffflop_learning import octopus, pipeline, rwr
-from stiffflop_sim import resources
 from stiffflop_sim.choices import FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.model import resources
 
 __all__ = ["EVALUATORS", "METHODS", "ExperimentConfig", "VideoSettings"]
 

@@ -4,7 +4,7 @@ A policy theta (36,) is decoded (``stiffflop_learning.pipeline.PolicyDecoder``) 
 variables cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement lasts
 ``motion_duration`` seconds, so module targets are at times ``motion_duration * t``.
 
-- ``PhysicsEvaluator``: a controlled MuJoCo rollout (``stiffflop_sim.simulate.run_trajectory``
+- ``PhysicsEvaluator``: a controlled MuJoCo rollout (``stiffflop_sim.run.simulate.run_trajectory``
   with one ``CCController`` per process): first ``settle`` s held (unrecorded) at the first
   target, then the movement; the achieved goal is the *measured* tip at the goal times, taken
   from the tip at the control instants (200 Hz), linearly between them.  With ``records`` the
@@ -12,7 +12,7 @@ variables cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement l
   (``with_records(False)``, what a search's workers use) only the tip at the control
   instants is kept, and the physics runs in C between control updates: the same numbers.
 - ``KinematicEvaluator``: the paper's own setting, the tip by constant-curvature kinematics of
-  cc (``stiffflop_sim.kinematics.tip_pose``), no physics.
+  cc (``stiffflop_sim.kinematics.cc.tip_pose``), no physics.
 
 Reward (paper): r = 1/3 sum_t exp(-delta |x_r(t) - x_o(t)|) (``stiffflop_learning.rwr``).
 
@@ -32,9 +32,9 @@ import dataclasses
 import numpy as np
 
 from stiffflop_learning import pipeline
-from stiffflop_learning.rwr import reward_from_distances
-from stiffflop_sim import kinematics
+from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.errors import InfeasibleTargetError, SimulationUnstableError
+from stiffflop_sim.kinematics import cc as kinematics
 
 from .config import ExperimentConfig
 
@@ -155,10 +155,11 @@ class PhysicsEvaluator(_Evaluator):
     def setup(self) -> None:
         if self._model is not None:
             return
-        from stiffflop_sim import model as model_module
-        from stiffflop_sim.controller import CCController
+        from stiffflop_sim.control.controller import CCController
+        from stiffflop_sim.model import generator as model_module
+        from stiffflop_sim.model import resources as resources_module
 
-        path = self.config.model_path or model_module.SCENE_XML
+        path = self.config.model_path or resources_module.SCENE_XML
         self._model, self._model_path = model_module.load_model(path), path
         if self.config.timestep is not None:
             self._model.opt.timestep = self.config.timestep
@@ -167,7 +168,7 @@ class PhysicsEvaluator(_Evaluator):
     def run(self, cc: np.ndarray, t: np.ndarray, *, record: bool = True):
         """The ``RunRecord`` of the rollout, or with ``record=False`` its ``ControlTrace``
         (raises what ``run_trajectory`` raises)."""
-        from stiffflop_sim.simulate import run_trajectory
+        from stiffflop_sim.run.simulate import run_trajectory
 
         self.setup()
         config = self.config

@@ -1,6 +1,6 @@
 """How far the demonstration's goals lie from the robot's pressure-feasible static workspace.
 
-``goals_to_workspace`` applies ``stiffflop_sim.workspace.closest_reachable_tip`` to the three
+``goals_to_workspace`` applies ``stiffflop_sim.probes.workspace.closest_reachable_tip`` to the three
 goals (the tips at t = 0.2, 0.5, 1) of one robot-scaled demonstration; ``goal_reachability``
 does it for a range of octopus-to-robot scalings (``pipeline.scale_recording(robot_length=...)``):
 the experiment's scaling (``ExperimentConfig.robot_length``) is chosen so that every goal of
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from stiffflop_learning import pipeline, retarget, surfaces
-from stiffflop_sim import workspace
+from stiffflop_sim.probes import workspace
 
 __all__ = ["goal_reachability", "goals_to_workspace"]
 

@@ -36,8 +36,8 @@ import numpy as np
 from stiffflop_learning import retarget
 from stiffflop_learning.dsgmr import DEFAULT_SUBSTEPS, _fine_nodes, _response
 from stiffflop_learning.pipeline import GOAL_TIMES, PolicyDecoder
-from stiffflop_learning.rwr import reward_from_distances
-from stiffflop_sim import kinematics
+from stiffflop_learning.rwr_regression import reward_from_distances
+from stiffflop_sim.kinematics import cc as kinematics
 
 from .evaluators import KinematicEvaluator, Rollout, evaluate_policy
 

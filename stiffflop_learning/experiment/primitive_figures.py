@@ -11,7 +11,7 @@ A 3-D axis puts its label a fixed distance from the axis, whatever the width of 
 labels, so long ones (-0.005) would run into it: ``plot_primitives`` moves each such label out
 (``_clear_axis_labels``) until it clears them.
 
-``write_video``: the three physics runs back to back (``stiffflop_sim.render``), each with its
+``write_video``: the three physics runs back to back (``stiffflop_sim.video.render``), each with its
 CC target tips at the three instants as markers, labelled with the primitive and the instant in
 seconds of the movement ("bend t = 1.00 s"): the unit of the video's clock ("t = 1.00 s"), which
 counts each run's seconds from the start of its movement.
@@ -119,7 +119,7 @@ def _surface_panel(ax, model, x, t, channel: int, label: str, scale: float) -> N
 
 
 def _shape_panel(ax, model, played, t, backbones) -> None:
-    from stiffflop_sim import kinematics
+    from stiffflop_sim.kinematics import cc as kinematics
 
     x, cc, record = played["x"], played["cc"], played["record"]
     arm_points = surfaces.from_surfaces(x[..., :3], np.maximum(x[..., prim.DELTA_L], 0.0))
@@ -186,7 +186,7 @@ def plot_primitives(path, models: dict, played: dict, t: np.ndarray, mj_model):
     """Write the figure (module docstring) to ``path`` atomically; ``mj_model`` is the
     MuJoCo model the runs were played on.  Returns the (closed) figure."""
     from stiffflop_sim.atomic import atomic_write
-    from stiffflop_sim.robot import ArmLayout
+    from stiffflop_sim.physics.layout import ArmLayout
 
     layout = ArmLayout(mj_model)
     rows = len(played)
@@ -227,7 +227,7 @@ def marker_labels(name: str, times_s) -> list[str]:
 
 def write_video(path, mj_model, played: dict, settings) -> dict:
     """The physics runs of ``played`` back to back in one video (module docstring)."""
-    from stiffflop_sim import render
+    from stiffflop_sim.video import render
 
     segments = []
     for name, entry in played.items():

@@ -19,7 +19,7 @@ import numpy as np
 
 from stiffflop_learning import primitives as prim
 from stiffflop_learning import surfaces
-from stiffflop_sim import kinematics
+from stiffflop_sim.kinematics import cc as kinematics
 
 __all__ = ["primitive_report"]
 

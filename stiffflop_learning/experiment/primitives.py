@@ -88,11 +88,12 @@ class Player:
     experiment's ``config`` (settle, tail, initial state, feasibility)."""
 
     def __init__(self, config: ExperimentConfig):
-        from stiffflop_sim import model as model_module
-        from stiffflop_sim.controller import CCController
+        from stiffflop_sim.control.controller import CCController
+        from stiffflop_sim.model import generator as model_module
+        from stiffflop_sim.model import resources
 
         self.config = config
-        self.model_path = model_module.SCENE_XML
+        self.model_path = resources.SCENE_XML
         self.model = model_module.load_model(self.model_path)
         self.controller = CCController(self.model, feasibility=config.feasibility)
 
@@ -100,9 +101,9 @@ class Player:
         """The primitive reproduced (eq. 4) and retargeted: x, offsets, cc, n_limited (L or
         beta entries clipped to the hard limits).  Refused (``InfeasibleTargetError``) where
         the pressure-feasible projection would move the tip by more than the limit."""
-        from stiffflop_sim import kinematics
         from stiffflop_sim.commands import DEFAULT_MAX_TIP_SHIFT_MM
         from stiffflop_sim.errors import InfeasibleTargetError
+        from stiffflop_sim.kinematics import cc as kinematics
 
         x = primitive.reproduce(t)
         offsets = np.maximum(x[..., prim.DELTA_L], 0.0)  # a link length cannot be negative
@@ -125,7 +126,7 @@ class Player:
 
     def run(self, cc: np.ndarray, t: np.ndarray):
         """The ``RunRecord`` of cc (T, K, 3) on the normalised grid t, as the experiment's."""
-        from stiffflop_sim.simulate import run_trajectory
+        from stiffflop_sim.run.simulate import run_trajectory
 
         config = self.config
         return run_trajectory(
@@ -152,10 +153,10 @@ def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:
 
 def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool) -> dict:
     """Play the three primitives and write the outputs into ``out``; returns the report."""
-    from stiffflop_sim import render
     from stiffflop_sim.atomic import atomic_write_json
-    from stiffflop_sim.framing import check_camera
     from stiffflop_sim.output import out_folder
+    from stiffflop_sim.video import render
+    from stiffflop_sim.video.framing import check_camera
 
     from . import primitive_figures
 

@@ -19,8 +19,8 @@ import numpy as np
 
 from stiffflop_learning import pipeline
 from stiffflop_sim.atomic import atomic_write_npz, atomic_write_text
-from stiffflop_sim.record import model_names
-from stiffflop_sim.resources import SCENE_XML
+from stiffflop_sim.model.resources import SCENE_XML
+from stiffflop_sim.run.record import model_names
 
 from . import task
 from .config import ExperimentConfig

@@ -28,7 +28,8 @@ import abc
 import numpy as np
 
 from stiffflop_learning import pipeline
-from stiffflop_learning.rwr import RWRSearch, reward_from_distances
+from stiffflop_learning.rwr import RWRSearch
+from stiffflop_learning.rwr_regression import reward_from_distances
 
 from .config import ExperimentConfig
 from .evaluators import Rollout

@@ -109,13 +109,15 @@ def goal_workspace(config: ExperimentConfig | None = None) -> dict:
     config = ExperimentConfig() if config is None else config
 
     def compute():
-        from stiffflop_sim import model, workspace
-        from stiffflop_sim.controller import CCController
+        from stiffflop_sim.control.controller import CCController
+        from stiffflop_sim.model import generator as model
+        from stiffflop_sim.model import resources
+        from stiffflop_sim.probes import workspace
 
         from .goals import goals_to_workspace
 
         # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
-        scene = model.load_model(config.model_path or model.SCENE_XML)
+        scene = model.load_model(config.model_path or resources.SCENE_XML)
         with threadpool_limits(1):  # as everything else: no spinning BLAS threads
             row = goals_to_workspace(
                 CCController(scene, feasibility="module"), demonstration(config).points

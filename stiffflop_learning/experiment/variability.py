@@ -83,7 +83,7 @@ def tip_load(times: np.ndarray, start: float, end: float | None, force: float) -
 
 
 def _run(model, controller, config, times, cc, stiffness, load):
-    from stiffflop_sim.simulate import run_trajectory
+    from stiffflop_sim.run.simulate import run_trajectory
 
     return run_trajectory(
         model,
@@ -179,7 +179,7 @@ def measure_variability(
 ) -> dict:
     """Play the three schedules under every disturbance; writes out_dir/report.json (15
     rollouts: cheap, so not resumable; an existing report is kept unless ``overwrite``)."""
-    from stiffflop_sim.controller import CCController
+    from stiffflop_sim.control.controller import CCController
     from stiffflop_sim.params import DEFAULT
 
     if not (np.isfinite(force) and 0.0 < force <= 1.0):

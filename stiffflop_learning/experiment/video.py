@@ -35,7 +35,7 @@ def write_video(
     progress: bool = False,
 ) -> pathlib.Path:
     """Render ``record`` to ``path`` with ``markers`` (M, 3) m in the robot base frame."""
-    from stiffflop_sim import render
+    from stiffflop_sim.video import render
 
     settings = VideoSettings() if settings is None else settings
     path = pathlib.Path(path)

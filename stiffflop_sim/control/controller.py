@@ -1,0 +1,200 @@
+"""Constant-curvature controller: per-module targets [L, alpha, beta] -> chamber pressures.
+
+Notation (per module i): the target state is the bending vector
+s = [L, bx, by] = [L, beta cos(alpha), beta sin(alpha)] (smooth through beta = 0,
+unlike alpha); p (3,) are the chamber pressures; y (3,) is the robot tip.
+
+The pressure command at control instant n is
+
+    p = P(s_ref + tau * ds_ref/dt) + p_grav(s_ref) + p_jam             feed-forward
+        + G(s_ref) [ z_tip + z_int + k(v) (kp * e + kd * de/dt) ]      feedback
+    e      = s_ref + z_tip - s_measured                                module-state error
+    z_int += ki * dt * e              (back-calculation anti-windup while a chamber saturates)
+    z_tip += ki_tip * dt * J^+ (y_ref - y_measured)                   tip correction
+
+- P is the identified closed-form chamber map (``calibration.ChamberMap``) and
+  G = dP/ds its Jacobian;
+- tau is the Kelvin-Voigt time of the model (damping / stiffness), so the
+  velocity term cancels the viscous lag of the silicone;
+- p_grav is the static gravity load at the target shape (``statics``);
+- J^+ is the damped pseudo-inverse of d y / d s (``kinematics.tip_jacobian``);
+  the tip loop removes what module-level feedback cannot see (gravity bending a
+  module away from constant curvature, discretisation, twist);
+- k(v) is a jammed module's stiffness ratio and p_jam the feed-forward its locked shape needs
+  (``jamming.JamLock``): the proportional and derivative terms act on a k(v) times stiffer
+  module, while the integral and tip-trim terms keep their pressure when the stiffness changes
+  and hold still while a module is locked, so jamming neither kicks the arm nor winds the
+  integrators up against the lock: released, the module starts from the integrators it had.
+
+With a pneumatic lag (chamber pressure q following the valve command u with time constant
+tau_p, ``params.PneumaticParams``) the valve gets the command whose lagged pressure reaches p at
+the end of the control period: u = (p - a q) / (1 - a), a = exp(-dt / tau_p), clipped to the
+valve's range; q is the chamber pressure that a pressure sensor on each chamber reads.
+
+The parts: ``feasibility`` moves infeasible targets into the limits (``feasibility="tip"``
+or ``"module"``; ``strict=True`` raises instead), ``statics`` gives the gravity pressures
+and the static stability, ``reference`` samples the trajectory at the control instants
+with everything that depends on the reference alone, so that ``update``, the run-time
+loop (``feedback``), is a handful of small matrix-vector products; ``gains`` holds the
+gains and their defaults.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from stiffflop_sim.choices import FEASIBILITY_MODES
+from stiffflop_sim.control import reference
+from stiffflop_sim.control.feasibility import Limits, Projector
+from stiffflop_sim.control.feedback import FeedbackLoop
+from stiffflop_sim.control.gains import ControllerGains
+from stiffflop_sim.control.jamming import JamLock
+from stiffflop_sim.control.reference import Reference
+from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.params import DEFAULT
+from stiffflop_sim.physics.calibration import ChamberMap
+from stiffflop_sim.physics.calibration_files import load_or_identify
+from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.physics.statics import Statics
+
+__all__ = [
+    "CCController",
+]
+
+
+class CCController(FeedbackLoop):
+    """Feed-forward + feedback pressure controller for one model (the run-time loop:
+    ``feedback.FeedbackLoop``)."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        chamber_map: ChamberMap | None = None,
+        gains: ControllerGains | None = None,
+        strict: bool = False,
+        max_elongation: float = DEFAULT.module.max_elongation,
+        max_beta: float = DEFAULT.module.max_beta,
+        feasibility: str = "tip",
+    ):
+        layout = ArmLayout(model)
+        if gains is None:
+            gains = ControllerGains.for_modules(layout.n_modules)
+        gains.validate()
+        if feasibility not in FEASIBILITY_MODES:
+            raise UserInputError(
+                f"feasibility={feasibility!r}; allowed: {', '.join(map(repr, FEASIBILITY_MODES))}"
+            )
+        self.feasibility = feasibility
+        self.model = model
+        self.layout = layout
+        self.map = chamber_map if chamber_map is not None else load_or_identify(model)
+        self.gains = gains
+        self.strict = strict
+        self.max_elongation, self.max_beta = max_elongation, max_beta
+        self.statics = Statics(model, self.layout)
+        gravity = self.statics.gravity_along if gains.gravity_feedforward else None
+        self.limits = Limits.from_map(
+            self.map,
+            max_elongation=max_elongation,
+            max_beta=max_beta,
+            pressure_margin=gains.pressure_margin,
+        )
+        self.projector = Projector(
+            self.map, self.limits, mode=feasibility, strict=strict, gravity=gravity
+        )
+        self.steps_per_control = max(1, int(round(gains.control_period / model.opt.timestep)))
+        self.control_period = self.steps_per_control * model.opt.timestep
+        # Kelvin-Voigt time of the chain: damping / stiffness of the joints
+        stiff = model.jnt_stiffness[model.jnt_stiffness > 0]
+        damp = model.dof_damping[model.jnt_dofadr[model.jnt_stiffness > 0]]
+        self.tau = float(np.median(damp / stiff)) if gains.velocity_feedforward else 0.0
+        self._blend = self.control_period / (gains.rate_filter + self.control_period)
+        self.jamming = JamLock(self.layout)
+        self._projected = None  # (key, feasible, moved) of the last make_feasible
+        # the lag: the chambers' filter time constants, as the model has them
+        tau_p = model.actuator_dynprm[self.layout.actuators, 0]  # (K, 3) s
+        self._lag = np.where(tau_p > 0, np.exp(-self.control_period / np.maximum(tau_p, 1e-300)), 0)
+        self.pneumatic_lag = bool((tau_p > 0).any()) and gains.lag_compensation
+        self._lag_flat, self._lag_gain = self._lag.ravel(), (1.0 - self._lag).ravel()
+        self._readout = None  # robot.Readout of the MjData that update last saw
+        self._run_data = None  # run_data's
+        self._trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
+        self._trim_flat = np.tile(self._trim, self.layout.n_modules)
+        self._neg_trim_flat = -self._trim_flat
+        self._p_max = np.broadcast_to(self.map.max_pressure, (self.layout.n_modules, 3)).ravel()
+        self._ki_dt = self.control_period * gains.ki  # the integral's step, (dt * ki) * e
+        self._chamber_ctrl = self.layout.chamber_ctrl
+        self.reset()
+
+    # ---- the parts, for callers of the single controller object ------------------------
+    def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
+        """Feasible targets for ``cc`` (T, K, 3) and how many module targets moved
+        (``feasibility.Projector.make_feasible``).  The last answer is kept: a run projects its
+        trajectory once, and the first samples of it (the settle's first target) come from
+        that answer, which is exact: a sample's projection depends on no later sample."""
+        cc = np.asarray(cc, dtype=float)
+        known = self._projected
+        if known is not None and known[0].shape[1:] == cc.shape[1:]:
+            n = cc.shape[0]
+            if n <= known[0].shape[0] and np.array_equal(known[0][:n], cc):
+                return known[1][:n].copy(), int(known[2][:n].sum())
+        feasible, moved = self.projector.make_feasible(cc)
+        self._projected = (cc.copy(), feasible, self._moved_per_sample(cc, feasible))
+        return feasible.copy(), moved
+
+    @staticmethod
+    def _moved_per_sample(cc: np.ndarray, feasible: np.ndarray) -> np.ndarray:
+        """Module targets moved per sample (T,), as ``Projector.make_feasible`` counts them."""
+        difference = kinematics.bending_vector(feasible) - kinematics.bending_vector(cc)
+        return np.any(np.abs(difference) > 1e-12, axis=-1).sum(axis=-1)
+
+    def gravity_pressures(self, cc: np.ndarray) -> np.ndarray:
+        """Chamber pressures (K, 3) Pa that hold the static gravity load at shape ``cc``."""
+        return self.statics.gravity_pressures(cc)
+
+    def static_stability(self, cc: np.ndarray) -> float:
+        """Smallest scaled static-stiffness eigenvalue at ``cc`` (K, 3) under the feed-forward
+        pressures, clipped to [0, p_max]; negative: the pose cannot be held open loop."""
+        pressures = self.map.pressures(kinematics.bending_vector(cc)) + self.gravity_pressures(cc)
+        return self.statics.static_stability(cc, np.clip(pressures, 0, self.map.max_pressure))
+
+    def prepare(
+        self,
+        times: np.ndarray,
+        cc: np.ndarray,
+        duration: float | None = None,
+        *,
+        start: np.ndarray | None = None,
+        ramp_time: float | None = None,
+        stiffness: np.ndarray | None = None,
+    ) -> Reference:
+        """Sample the trajectory (t (T,), cc (T, K, 3)) at the control instants.
+
+        With ``start`` (the measured bending state (K, 3)), the reference blends from
+        it into the trajectory by a minimum-jerk ramp of ``ramp_time`` seconds (default
+        ``gains.ramp_time``), instead of asking for a step from wherever the arm is.
+        ``stiffness`` (T, K) in [0, 1] is the jamming schedule (default: unjammed).
+        """
+        times, cc, duration = reference.validate_trajectory(
+            times, cc, self.layout.n_modules, duration
+        )
+        if stiffness is not None:
+            stiffness = reference.validate_stiffness(stiffness, times.size, self.layout.n_modules)
+        ramp_time = self.gains.ramp_time if ramp_time is None else float(ramp_time)
+        return reference.prepare(
+            times,
+            cc,
+            duration,
+            control_period=self.control_period,
+            cmap=self.map,
+            make_feasible=self.make_feasible,
+            gravity_along=self.statics.gravity_along if self.gains.gravity_feedforward else None,
+            tau=self.tau,
+            tip_damping=self.gains.tip_damping,
+            start=start,
+            ramp_time=ramp_time,
+            stiffness=stiffness,
+        )

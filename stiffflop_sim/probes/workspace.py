@@ -1,0 +1,100 @@
+"""The pressure-feasible workspace: how close can the tip get to a point, statically?
+
+A module target [L, alpha, beta] is *feasible* when the controller holds it without moving it:
+inside the hard limits (L0 <= L <= 1.8 L0, beta <= 2 pi / 3), within the largest bend the
+chambers produce, and with every chamber pressure, gravity feed-forward included, inside
+[0, (1 - margin) p_max] (``CCController.make_feasible``).  ``closest_reachable_tip`` minimises
+the distance from the CC tip of the *projected* target, ``tip(make_feasible(cc))``, to a point
+over both modules' variables (Nelder-Mead from several starts), so a distance of 0 (below
+``REACHED``) means a static pose the controller accepts unchanged puts the tip there.  The CC
+tip of a feasible target is where the physics puts it (static tip error: median 0.002 mm, see
+the README).
+
+``stiffflop_learning.experiment.goals.goal_reachability`` applies it to the octopus goals, to choose
+the octopus-to-robot scaling (``scripts/goal_workspace.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.optimize import minimize
+
+from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.kinematics import cc as kinematics
+
+__all__ = ["REACHED", "Reach", "closest_reachable_tip", "default_starts"]
+
+# Nelder-Mead settings: targets in m and rad, distances in m.  They stop within ~0.01 mm of a
+# reachable point (measured: 0.004-0.011 mm for the three octopus goals), well below the
+# physics' tip tracking error (sweep RMS 0.7 mm); ``REACHED`` is the matching threshold.
+REACHED = 5e-5  # m: a distance below this counts as reached
+NM_OPTIONS = {"maxiter": 3000, "xatol": 1e-6, "fatol": 1e-7}
+
+
+@dataclasses.dataclass(frozen=True)
+class Reach:
+    """Closest reachable tip to ``target`` (3,) m: ``distance`` m, the feasible module targets
+    ``cc`` (K, 3) that reach ``tip`` (3,) m."""
+
+    target: np.ndarray
+    distance: float
+    cc: np.ndarray
+    tip: np.ndarray
+
+
+def default_starts(rest_length: float, n_modules: int = 2, n_azimuth: int = 5) -> list:
+    """Start poses (K, 3): every module at 1.4 L0 bent by 1 rad, azimuths spread over 2 pi."""
+    starts = []
+    for alpha in np.linspace(-np.pi, np.pi, n_azimuth, endpoint=False):
+        starts.append(np.tile([1.4 * rest_length, alpha, 1.0], (n_modules, 1)))
+    return starts
+
+
+def closest_reachable_tip(controller, target, starts) -> Reach:
+    """Minimise |tip(make_feasible(cc)) - target| over cc (K, 3) from each start (K, 3).
+
+    The starts are tried in order and the search stops as soon as a pose comes within
+    ``REACHED / 10`` of the target: the distance is a cone at 0, where Nelder-Mead's own
+    tolerances take thousands of steps more to say 0 (a later start could only find another
+    pose at distance 0).
+    """
+    target = np.asarray(target, dtype=float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise UserInputError(f"target must be a finite (3,) point in m; got shape {target.shape}")
+    starts = [np.asarray(s, dtype=float) for s in starts]
+    if not starts:
+        raise UserInputError("closest_reachable_tip needs at least one start pose")
+    shape = starts[0].shape
+    for start in starts:
+        if start.shape != shape or start.ndim != 2 or shape[1] != 3:
+            raise UserInputError(f"start poses must all be (K, 3); got {start.shape} and {shape}")
+        if not np.all(np.isfinite(start)):
+            raise UserInputError("start poses must be finite")
+
+    def feasible(x):
+        return controller.make_feasible(x.reshape(1, *shape))[0][0]
+
+    def distance(x):
+        return float(np.linalg.norm(kinematics.tip_pose(feasible(x))[0] - target))
+
+    def stop_when_reached(intermediate_result):
+        if intermediate_result.fun < 0.1 * REACHED:
+            raise StopIteration
+
+    best = None
+    for start in starts:
+        result = minimize(
+            distance,
+            start.ravel(),
+            method="Nelder-Mead",
+            options=NM_OPTIONS,
+            callback=stop_when_reached,
+        )
+        if best is None or result.fun < best.fun:
+            best = result
+        if best.fun < REACHED:
+            break
+    cc = feasible(best.x)
+    return Reach(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])

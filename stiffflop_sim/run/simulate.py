@@ -1,0 +1,337 @@
+"""Headless controlled runs of the arm.
+
+``run_trajectory`` drives the physics along a constant-curvature trajectory (t (T,),
+cc (T, K, 3); optionally a jamming schedule and a tip load, ``trajectory.Trajectory``) with
+``CCController`` and returns its ``record.RunRecord`` (or, for a search, the lighter
+``record.ControlTrace``).  Trajectories and their files are ``run.trajectory``'s, records
+``run.record``'s.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import time
+
+import mujoco
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from stiffflop_sim.choices import INITIAL_STATES
+from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.gains import ControllerGains
+from stiffflop_sim.errors import (
+    InfeasibleTargetError,
+    SimulationUnstableError,
+    UserInputError,
+    shown,
+)
+from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.run.record import (
+    ControlTrace,
+    RunRecord,
+    derive_record,
+    model_names,
+    unstable,
+)
+from stiffflop_sim.run.stepping import step_at_control_instants, step_recorded
+from stiffflop_sim.run.trajectory import (
+    check_units,
+    validate_tip_force,
+)
+
+__all__ = [
+    "run_trajectory",
+]
+
+
+def run_trajectory(
+    model: mujoco.MjModel,
+    t: np.ndarray,
+    cc: np.ndarray,
+    *,
+    duration: float | None = None,
+    controller: CCController | None = None,
+    gains: ControllerGains | None = None,
+    strict: bool = False,
+    feasibility: str = "tip",
+    model_file: str | pathlib.Path | None = None,
+    keyframe: str | None = "home",
+    settle: float = 0.0,
+    progress: bool = False,
+    stiffness: np.ndarray | None = None,
+    tip_force: np.ndarray | None = None,
+    initial: str = "home",
+    max_tip_shift: float | None = None,
+    record: bool = True,
+) -> RunRecord | ControlTrace:
+    """Run the controller along (t, cc) for ``duration`` s (default: the trajectory's span).
+
+    The arm starts from ``keyframe`` (straight, at rest) and the reference blends
+    from that measured state into the trajectory over ``gains.ramp_time``
+    (minimum jerk); ``tip_target`` records that blended reference. With ``settle``
+    > 0 the arm is first brought to the trajectory's first target and held there
+    for that long, unrecorded, and the record starts (time 0, ``qpos0``/``qvel0``)
+    from that settled state.  ``strict`` and ``feasibility`` (how infeasible targets are
+    moved, ``CCController.make_feasible``) apply when no ``controller`` is given.
+    ``stiffness`` (T, K) is the jamming schedule and ``tip_force`` (T, 3) N the external load
+    at the tip in the base frame, both interpolated like cc (PCHIP), the load applied at the
+    control instants; the settle holds their first knot (from home, unjammed: the jamming
+    engages once the arm has settled at the first target, or, with no settle, once the ramp
+    from home has reached it).  ``initial``: where the arm starts,
+    ``"home"`` (the keyframe ``keyframe``: straight, at rest) or ``"static"`` (at rest at the
+    first target: the static equilibrium under that target's feed-forward pressures,
+    ``Statics.equilibrium``, so a settle starts without a transient from home).
+    Targets far outside the workspace (``trajectory.check_units``:
+    likely a unit mistake) are refused before anything runs; with ``max_tip_shift`` (m), so is
+    a trajectory whose infeasible targets would have to move the tip further than that.
+    ``record=False`` returns a ``ControlTrace`` instead of the per-step ``RunRecord``: the
+    physics stepped in C between control updates, the same to the bit, and only the measured
+    tip at the control instants kept (what a search needs; no contact record).
+    """
+    if initial not in INITIAL_STATES:
+        raise UserInputError(
+            f"initial={initial!r}; allowed: {', '.join(map(repr, INITIAL_STATES))}"
+        )
+    if not (np.isfinite(settle) and settle >= 0):
+        raise UserInputError(f"settle={settle} s must be finite and >= 0")
+    if duration is not None and not (np.isfinite(duration) and duration >= 0):
+        raise UserInputError(f"duration={duration} s must be finite and >= 0")
+    if max_tip_shift is not None and not max_tip_shift >= 0:  # NaN fails too
+        raise UserInputError(f"max_tip_shift={shown(max_tip_shift)} m; must be >= 0 (inf: any)")
+    ctl = controller or CCController(model, gains=gains, strict=strict, feasibility=feasibility)
+    ctl.reset()
+    layout = ctl.layout
+    t, cc = np.asarray(t, float), np.asarray(cc, float)
+    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    duration = span if duration is None else float(duration)
+    # every check before any simulation
+    n_steps = int(round(duration / model.opt.timestep))
+    if n_steps == 0:
+        raise UserInputError(
+            f"duration={duration} s leaves nothing to simulate; a trajectory with one sample "
+            "needs a duration (--duration), how long to hold it"
+        )
+    _check_memory(model, ctl, n_steps, duration, record)
+    check_units(cc, layout.rest_length)
+    if tip_force is not None:
+        # the most this arm's chambers can push together (params.MAX_TIP_FORCE_SOURCE's rule
+        # applied to the loaded model's weakest module)
+        thrust = (ctl.map.chamber_area * ctl.map.max_pressure).sum(axis=-1).min()
+        tip_force = validate_tip_force(tip_force, t.size, limit=float(thrust))
+        if layout.tip_force_ctrl is None:
+            raise UserInputError("this model has no tip_force_{x,y,z} actuators for a tip load")
+    if stiffness is not None and np.any(np.asarray(stiffness) > 0) and not layout.has_jamming:
+        raise UserInputError("this model has no jamming actuators for a stiffness schedule")
+    if max_tip_shift is not None:
+        _check_tip_shift(ctl, cc, max_tip_shift)
+    data = ctl.run_data() if ctl.model is model else mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, key)
+    else:
+        mujoco.mj_resetData(model, data)
+    mujoco.mj_forward(model, data)
+    ctl.make_feasible(cc)  # once for the run: the first target's projection is part of it
+    hold = _hold_reference(ctl, data, cc, settle, initial, stiffness)
+    if initial == "static":
+        _rest_at_first_target(ctl, data, hold)
+    spc = ctl.steps_per_control
+    if settle > 0:
+        if tip_force is not None:
+            data.ctrl[layout.tip_force_ctrl] = tip_force[0]
+        for n in range(int(round(settle / ctl.control_period))):
+            ctl.update(data, hold, n)
+            mujoco.mj_step(model, data, spc)
+        if unstable(data, layout):
+            raise SimulationUnstableError("simulation went unstable while settling", None, 0)
+        data.time = 0.0
+        mujoco.mj_forward(model, data)
+        # the feedback state carries over; only the bookkeeping restarts
+        ctl.saturated_updates = 0
+    # a replay starts the constraint solver cold: so does the record (bit-identical in contact)
+    data.qacc_warmstart[:] = 0.0
+    # from rest, blend into the first target; after settling, the arm is already there
+    start = layout.bending_states(data) if settle == 0 and initial == "home" else None
+    ref = ctl.prepare(t, cc, duration, start=start, stiffness=stiffness)
+    if start is not None:  # jamming engages once the ramp from home reached the first target
+        ref.stiffness[ref.times < ctl.gains.ramp_time] = 0.0
+    load = None if tip_force is None else _at_control_instants(t, tip_force, ref.times)
+    qpos0, qvel0, act0 = data.qpos.copy(), data.qvel.copy(), data.act.copy()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
+    wall = time.perf_counter()
+    loop = step_recorded if record else step_at_control_instants
+    arrays, step, failed_at = loop(model, data, ctl, ref, load, n_steps, bar)
+    wall = time.perf_counter() - wall
+    if bar is not None:
+        bar.close()
+    n_done = step
+    extra = {
+        "n_clipped_targets": int(ref.n_clipped),
+        "projection_tip_shift_mm": 1e3 * ref.projection_tip_shift,
+        "moved_targets": [
+            {
+                "sample": int(n),
+                "modules": [int(i) for i in np.flatnonzero(ref.knot_moved[n])],
+                "tip_shift_mm": 1e3 * float(ref.knot_tip_shift[n]),
+            }
+            for n in np.flatnonzero(ref.knot_moved.any(axis=-1))
+        ],
+        "saturated_control_updates": int(ctl.saturated_updates),
+        "wall_time_s": wall,
+        "real_time_factor": (n_done * model.opt.timestep / wall) if wall > 0 else None,
+        "steps_per_second": n_done / wall if wall > 0 else None,
+        "timestep_s": float(model.opt.timestep),
+        "control_period_s": float(ctl.control_period),
+        "duration_s": duration,
+        **model_names(model_file),  # found from any folder (``record.locate_model``)
+        "stable": failed_at is None,
+        "scene": "tissue" if layout.contact_sensor is not None else "default",
+        "initial": initial,
+        "pneumatic_tau_s": float(model.actuator_dynprm[layout.actuators[0, 0], 0]),
+        "jamming_k_max": layout.max_stiffness_ratio,
+    }
+    if not record:
+        trace = ControlTrace(arrays["time"], arrays["tip"], {"n_steps": int(n_done), **extra})
+        if failed_at is not None:
+            trace.summary["unstable_at_step"] = int(failed_at)
+            raise SimulationUnstableError(_unstable_message(failed_at, model), None, failed_at)
+        return trace
+    base_rot = data.site_xmat[layout.base_site].reshape(3, 3)  # the mount does not move
+    extra["contact_force"] = arrays["contact"][:n_done] @ base_rot
+    frames = None if arrays["xpos"] is None else (arrays["xpos"][:n_done], arrays["xmat"][:n_done])
+    record = derive_record(
+        model,
+        layout,
+        arrays["time"][:n_done],
+        arrays["ctrl"][:n_done],
+        arrays["qpos"][:n_done],
+        (qpos0, qvel0, act0),
+        ref,
+        extra,
+        frames,
+    )
+    if failed_at is not None:
+        record.summary["unstable_at_step"] = int(failed_at)
+        raise SimulationUnstableError(_unstable_message(failed_at, model), record, failed_at)
+    return record
+
+
+# What a run keeps, in float64 values.  A record, per step: its time, ctrl, qpos, contact
+# force, tip and tip target, measured and target cc, stiffness and load (``RunRecord``: 2.0 kB
+# a step with 2 modules, measured), and the loop's own qpos, contact and ctrl held, from which
+# the record is derived (so about twice the record while it is made).  A trace, per control
+# instant: its time and the tip (``ControlTrace``).
+def _run_bytes(model: mujoco.MjModel, ctl: CCController, n_steps: int, record: bool) -> float:
+    if record:
+        k = ctl.layout.n_modules
+        per_step = 1 + 2 * model.nu + 2 * model.nq + 2 * 3 + 2 * 3 + 2 * 3 * k + k + 3
+        return 8.0 * n_steps * per_step
+    return 8.0 * -(-n_steps // ctl.steps_per_control) * (1 + 3)
+
+
+def available_memory() -> float:
+    """Bytes of memory available to a new allocation (Linux: MemAvailable; else physical)."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return 1024.0 * float(line.split()[1])
+    except OSError:
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def _check_memory(model, ctl, n_steps: int, duration: float, record: bool) -> None:
+    """Refuse a run whose arrays would take more than half the memory available now, before
+    anything is allocated (``--duration 1e9`` asked for 1.46 TiB and died in numpy)."""
+    needed, free = _run_bytes(model, ctl, n_steps, record), available_memory()
+    if needed > 0.5 * free:
+        raise UserInputError(
+            f"duration={duration:g} s is {n_steps:,} steps of {1e3 * model.opt.timestep:g} ms; "
+            f"its {'record' if record else 'trace'} would take {_gib(needed)}, more than half "
+            f"the {_gib(free)} of memory available; simulate shorter pieces"
+        )
+
+
+def _gib(n_bytes: float) -> str:
+    return f"{n_bytes / 2**30:.3g} GiB" if n_bytes < 2**40 else f"{n_bytes / 2**40:.3g} TiB"
+
+
+def _unstable_message(failed_at: int, model) -> str:
+    return (
+        f"simulation went unstable at step {failed_at} "
+        f"(t = {failed_at * model.opt.timestep:.3f} s): non-finite or diverging state"
+    )
+
+
+def _check_tip_shift(ctl: CCController, cc: np.ndarray, limit: float) -> None:
+    """Refuse a trajectory whose projection moves the commanded tip more than ``limit`` m."""
+    feasible, _ = ctl.make_feasible(cc)
+    shift = np.linalg.norm(kinematics.tip_pose(feasible)[0] - kinematics.tip_pose(cc)[0], axis=-1)
+    worst = np.argsort(-shift)[:3]
+    if shift[worst[0]] <= limit:
+        return
+    samples = "; ".join(
+        f"sample {n}: cc = {np.round(cc[n], 4).tolist()}, tip moved {1e3 * shift[n]:.1f} mm"
+        for n in worst
+        if shift[n] > limit
+    )
+    raise InfeasibleTargetError(
+        f"reaching the workspace would move the tip by up to {1e3 * shift[worst[0]]:.1f} mm, "
+        f"more than the {1e3 * limit:g} mm allowed (--max-tip-shift): {samples}"
+    )
+
+
+def _hold_reference(ctl: CCController, data, cc, settle: float, initial: str, stiffness):
+    """The reference that holds the first target for the settle (from home: ramped in over at
+    most half the settle time, and unjammed; the jamming engages once settled there), whose
+    first instant the static start reads too (``_rest_at_first_target``; one prepared
+    reference instead of two); None when neither is asked for."""
+    if settle == 0 and initial != "static":
+        return None
+    ramped = initial == "home"
+    hold = ctl.prepare(
+        np.zeros(1),
+        cc[:1],
+        settle,
+        start=ctl.layout.bending_states(data) if ramped else None,
+        ramp_time=min(ctl.gains.ramp_time, 0.5 * settle),
+        stiffness=None if stiffness is None else np.asarray(stiffness, float)[:1],
+    )
+    if ramped:  # jam once settled at the first target, not straight at home
+        hold.stiffness[:] = 0.0
+    return hold
+
+
+def _rest_at_first_target(ctl: CCController, data: mujoco.MjData, hold) -> None:
+    """Put ``data`` at rest in the static equilibrium of the first target (the first instant
+    of ``hold``, the reference that holds it) under its feed-forward pressures (valve command
+    and chamber pressure alike).  Contact is not part of the solve: a first target inside the tissue
+    starts the arm inside it."""
+    pressures = hold.p_ff[0]
+    try:
+        data.qpos[:] = ctl.statics.equilibrium(hold.cc[0], pressures)
+    except RuntimeError as error:  # a first target the arm cannot rest at, open loop
+        raise InfeasibleTargetError(
+            f"{error}: the arm cannot rest there under its feed-forward pressures; start from "
+            "home (--initial home)"
+        ) from error
+    data.qvel[:] = 0.0
+    data.act[ctl.layout.chamber_act.ravel()] = pressures.ravel()
+    data.ctrl[ctl.layout.chamber_ctrl] = pressures.ravel()
+    mujoco.mj_forward(ctl.model, data)
+
+
+def _at_control_instants(t, values: np.ndarray, instants: np.ndarray) -> np.ndarray:
+    """``values`` (T, ...) at knots ``t`` interpolated like cc (PCHIP) at ``instants`` (M,) s
+    from the first knot, held at the ends."""
+    t = np.asarray(t, dtype=float)
+    if t.size == 1:
+        return np.repeat(values[:1], instants.size, axis=0)
+    span = np.clip(instants, 0.0, t[-1] - t[0])
+    return PchipInterpolator(t - t[0], values, axis=0)(span)

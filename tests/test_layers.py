@@ -1,0 +1,101 @@
+"""The simulator's stages import only downwards: params -> model -> physics -> controller ->
+record -> video, probes and RL -> the command line (the README's data flow).
+
+Read from the source (every ``import`` and ``from ... import``, also inside functions), not
+from what happens to be loaded, so a lazy import that runs back up the flow fails here too.
+"""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+
+import pytest
+
+PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "stiffflop_sim"
+# a stage imports only from stages of a lower rank; the base modules (errors, params, choices,
+# atomic, output, interrupts) from each other alone; cli and commands from anything
+RANK = {
+    "base": 0,
+    "kinematics": 1,
+    "model": 1,
+    "physics": 2,
+    "control": 3,
+    "run": 4,
+    "video": 5,
+    "probes": 5,
+    "rl": 5,
+    "cli": 6,
+}
+COMMAND_LINE = {"cli", "commands"}  # the top-level modules that dispatch to every stage
+
+
+def stage_of(module: str) -> str | None:
+    """The stage of the dotted module name (None: not the simulator's)."""
+    parts = module.split(".")
+    if parts[0] != "stiffflop_sim" or len(parts) == 1:
+        return None
+    if parts[1] in COMMAND_LINE:
+        return "cli"
+    return parts[1] if (PACKAGE / parts[1]).is_dir() and parts[1] in RANK else "base"
+
+
+def imported_stages(path: pathlib.Path) -> set[tuple[str, int]]:
+    """(stage, line) of every simulator module ``path`` imports."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+            if node.module == "stiffflop_sim":  # from stiffflop_sim import errors, params
+                names = [f"stiffflop_sim.{alias.name}" for alias in node.names]
+            found |= {(stage_of(name), node.lineno) for name in names}
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:
+            found.add(("relative", node.lineno))
+        elif isinstance(node, ast.Import):
+            found |= {(stage_of(alias.name), node.lineno) for alias in node.names}
+    return {(stage, line) for stage, line in found if stage is not None}
+
+
+def violations(path: pathlib.Path) -> list[str]:
+    module = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    mine = stage_of(module)
+    if mine is None or module.endswith("__init__") and mine == "base":
+        return []
+    bad = []
+    for stage, line in sorted(imported_stages(path)):
+        if stage == "relative":
+            bad.append(f"{path.name}:{line}: a relative import (the stages import by full name)")
+        elif stage != mine and RANK[stage] >= RANK[mine]:
+            bad.append(f"{module}:{line} ({mine}) imports from {stage}, which is not below it")
+    return bad
+
+
+def test_every_stage_imports_only_from_the_stages_below_it():
+    modules = sorted(PACKAGE.rglob("*.py"))
+    assert len(modules) > 40
+    found = [line for path in modules for line in violations(path)]
+    assert found == []
+
+
+def test_every_subpackage_is_a_stage_of_the_flow():
+    packages = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()}
+    assert packages - {"_models"} == set(RANK) - {"base", "cli"}
+
+
+@pytest.mark.parametrize(
+    "where, line",
+    [
+        ("model/probe.py", "from stiffflop_sim.control.controller import CCController"),
+        ("physics/probe.py", "def f():\n    from stiffflop_sim.run import simulate\n"),
+        ("video/probe.py", "from stiffflop_sim.probes import bench"),
+        ("errors_probe.py", "import stiffflop_sim.model.generator"),
+    ],
+)
+def test_the_check_sees_an_import_that_runs_back_up(where, line, tmp_path, monkeypatch):
+    root = tmp_path / "stiffflop_sim"
+    for stage in set(RANK) - {"base", "cli"}:
+        (root / stage).mkdir(parents=True)
+    path = root / where
+    path.write_text(line + "\n")
+    monkeypatch.setattr(f"{__name__}.PACKAGE", root)
+    assert violations(path), line
