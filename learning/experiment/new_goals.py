@@ -104,15 +104,13 @@ def read_goals(path, max_reach: float) -> tuple[list[str], np.ndarray]:
     from the base than ``max_reach`` m (the fully elongated arm's length: no shape reaches it;
     a goal in mm lands here)."""
     path = pathlib.Path(path)
-    try:
-        arrays = read_npz(path, f"--goals {path} is ")
-    except FileNotFoundError:
-        raise UserInputError(f"--goals {path} does not exist") from None
+    arrays = read_npz(path, f"--goals {path} is ")  # a missing file too: one line
     if "goals" not in arrays:
         raise UserInputError(f"--goals {path} has no array 'goals' (has {sorted(arrays)})")
     if arrays["goals"].dtype.kind not in "iuf":  # text, bools, complex: not a position in m
         raise UserInputError(
-            f"--goals {path}: 'goals' holds {arrays['goals'].dtype} values; allowed: numbers (m)"
+            f"--goals {path}: 'goals' is not numeric ({arrays['goals'].dtype}); allowed: numbers "
+            "(m)"
         )
     goals = arrays["goals"].astype(float)
     names = [str(n) for n in np.ravel(arrays["names"])] if "names" in arrays else None
