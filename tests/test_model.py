@@ -26,7 +26,9 @@ from stiffflop_sim.physics.layout import ArmLayout
 
 MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "stiffflop"
 SCENE = MODEL_DIR / "scene.xml"
-REGENERATE = 'python -c "from stiffflop_sim import model; model.write_model_files()"'
+REGENERATE = (
+    'python -c "from stiffflop_sim.model import generator as model; model.write_model_files()"'
+)
 OBJECT_TYPES = {
     "body": mujoco.mjtObj.mjOBJ_BODY,
     "joint": mujoco.mjtObj.mjOBJ_JOINT,

@@ -180,7 +180,8 @@ def test_user_choice_of_gl_backend_is_kept():
 def test_renders_headless_even_when_mujoco_was_imported_first(gl):
     code = (
         "import mujoco, numpy as np\n"
-        "from stiffflop_sim import model, render\n"
+        "from stiffflop_sim.model import generator as model\n"
+        "from stiffflop_sim.video import render\n"
         "m = model.load_model()\n"
         "frame = next(iter(render.render_frames(m, m.qpos0[None], width=64, height=48)))\n"
         "print(frame.shape, frame.std() > 5)\n"
