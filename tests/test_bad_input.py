@@ -217,8 +217,10 @@ def test_resume_takes_the_folders_settings_and_refuses_a_conflicting_one(tmp_pat
     capsys.readouterr()
     err = one_line_refusal(capsys, ["reproduce", "--out", out, "--resume", "--seed", "4"])
     assert "seed=4 differs" in err
-    err = one_line_refusal(capsys, ["reproduce", "--out", str(tmp_path / "none"), "--resume"])
-    assert "holds no experiment" in err
+    # on a folder with no experiment yet, --resume starts one with the options given
+    fresh = ["reproduce", "--out", str(tmp_path / "new"), "--resume", *first[3:], *quiet]
+    assert cli.main(fresh) == 0
+    assert json.loads((tmp_path / "new" / "config.json").read_text())["seed"] == 3
 
 
 def test_the_readmes_suite_calls_work():

@@ -8,10 +8,8 @@ import sys
 from argparse import SUPPRESS
 
 from stiffflop_sim.choices import FEASIBILITY_MODES
-from stiffflop_sim.errors import UserInputError
 
 from .config import (
-    CONFIG_FILE,
     EVALUATORS,
     METHODS,
     ExperimentConfig,
@@ -128,16 +126,12 @@ CONFIG_OPTIONS = {
 def config_from_args(args: argparse.Namespace) -> ExperimentConfig:
     """The experiment's settings: the options given, over the defaults, or with ``--resume``
     over the folder's config.json (``runner.reproduce`` then refuses a given option that
-    conflicts with it)."""
+    conflicts with it).  ``--resume`` on a folder that holds no experiment yet starts one
+    (``scripts/main.sh`` always passes it, so that a rerun continues)."""
     given = {field: getattr(args, dest) for dest, field in CONFIG_OPTIONS.items() if dest in args}
-    if not args.resume:
-        return ExperimentConfig(**given)
-    stored = read_config(args.out) if args.out.is_dir() else None
+    stored = read_config(args.out) if args.resume and args.out.is_dir() else None
     if stored is None:
-        raise UserInputError(
-            f"--resume: {args.out} holds no experiment to continue (no {CONFIG_FILE}); leave "
-            "--resume out to start one there"
-        )
+        return ExperimentConfig(**given)
     changed = {k: v for k, v in given.items() if v != getattr(stored, k)}
     return stored.replace(**changed) if changed else stored
 
