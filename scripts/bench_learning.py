@@ -163,7 +163,8 @@ def dsgmr_integrate(repeats: int) -> dict:
     from stiffflop_learning import dsgmr
 
     rng = np.random.default_rng(2)
-    t_nodes = dsgmr._fine_nodes(np.linspace(0.0, 1.0, 51), 4)
+    fine_nodes = getattr(dsgmr, "fine_nodes", None) or dsgmr._fine_nodes  # older trees: private
+    t_nodes = fine_nodes(np.linspace(0.0, 1.0, 51), 4)
     y = rng.standard_normal((t_nodes.size, 49, 4))
     x0, xd0 = y[0], np.zeros_like(y[0])
     kp = 400.0  # stiffflop_learning.pipeline.KP

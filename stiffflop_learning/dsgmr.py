@@ -108,7 +108,7 @@ def attractor_surfaces(x: np.ndarray, t: np.ndarray, kp: float, kv: float | None
     return x_dd / kp + (kv / kp) * x_d + x  # y = x_dd / kP + (kV / kP) x_d + x   (eq. 1)
 
 
-def _fine_nodes(t: np.ndarray, substeps: int) -> np.ndarray:
+def fine_nodes(t: np.ndarray, substeps: int) -> np.ndarray:
     """Grid t refined with ``substeps`` equal steps per interval; t[j] is node j * substeps."""
     frac = np.arange(substeps) / substeps
     inner = (t[:-1, None] + frac[None, :] * np.diff(t)[:, None]).ravel()
@@ -258,7 +258,7 @@ def integrate_attractor(
     if not np.all(np.isfinite(y)):
         raise ValueError("y has non-finite entries")
     substeps = _check_substeps(substeps)
-    t_nodes = _fine_nodes(t, substeps)
+    t_nodes = fine_nodes(t, substeps)
     y_nodes = y if substeps == 1 else CubicSpline(t, y, axis=0)(t_nodes)
     x0, xd0 = _initial_state(x0, xd0, y[0])
     return _integrate(y_nodes, t_nodes, substeps, x0, xd0, kp, kv, perturbation)
@@ -376,7 +376,7 @@ class DSGMR:
         t = _check_grid(t, "t")
         s = _check_grid(s, "s", min_len=1)
         substeps = _check_substeps(substeps)
-        t_nodes = _fine_nodes(t, substeps)
+        t_nodes = fine_nodes(t, substeps)
         y_nodes = condition(self.gmm, self.in_dims, self.out_dims).mean_on_grid((t_nodes, s))
         x0, xd0 = _initial_state(x0, xd0, y_nodes[0])
         return _integrate(y_nodes, t_nodes, substeps, x0, xd0, self.kp, self.kv, perturbation)

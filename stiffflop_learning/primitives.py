@@ -58,7 +58,7 @@ import math
 
 import numpy as np
 
-from stiffflop_learning.dsgmr import DSGMR, critical_damping, integrate_attractor
+from stiffflop_learning.dsgmr import DSGMR, critical_damping, fine_nodes, integrate_attractor
 from stiffflop_learning.gmm import GMM
 
 __all__ = [
@@ -140,12 +140,6 @@ class Arm:
         return speed * self.duration / (self.link_length * (self.n_links - 1))
 
 
-def _fine_nodes(t: np.ndarray, substeps: int) -> np.ndarray:
-    frac = np.arange(substeps) / substeps
-    inner = (t[:-1, None] + frac[None, :] * np.diff(t)[:, None]).ravel()
-    return np.append(inner, t[-1])
-
-
 def _check_t(t) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
@@ -167,7 +161,7 @@ class _Reproducible:
     def reproduce(self, t) -> np.ndarray:
         """Reproduced surfaces x (n_t, n_links, 4) [theta_z, theta_y, theta_x, Delta L]."""
         t = _check_t(t)
-        nodes = _fine_nodes(t, SUBSTEPS)
+        nodes = fine_nodes(t, SUBSTEPS)
         x = integrate_attractor(self.attractor(nodes), nodes, self.kp, self.kv, substeps=1)
         return x[::SUBSTEPS]
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from stiffflop_learning import retarget
-from stiffflop_learning.dsgmr import DEFAULT_SUBSTEPS, _fine_nodes, _response
+from stiffflop_learning.dsgmr import DEFAULT_SUBSTEPS, _response, fine_nodes
 from stiffflop_learning.pipeline import GOAL_TIMES, PolicyDecoder
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.kinematics import cc as kinematics
@@ -217,7 +217,7 @@ def _surfaces(policies: np.ndarray, decoder: PolicyDecoder) -> tuple[np.ndarray,
     ok = np.all(np.isfinite(covs), axis=(1, 2, 3))
     _, factorises = _stack_cholesky(np.where(ok[:, None, None, None], covs, np.eye(covs.shape[-1])))
     ok &= factorises
-    t_nodes = _fine_nodes(decoder.t, DEFAULT_SUBSTEPS)
+    t_nodes = fine_nodes(decoder.t, DEFAULT_SUBSTEPS)
     h, coef, conditioned = _gmr_terms(priors, means, covs, t_nodes, decoder.s)
     ok &= conditioned
     response = _response(t_nodes.tobytes(), DEFAULT_SUBSTEPS, decoder.kp, decoder.kv)
