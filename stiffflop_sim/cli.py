@@ -19,6 +19,7 @@ from stiffflop_sim.choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.commands import DEFAULT_MAX_TIP_SHIFT_MM, EXIT_UNSTABLE, HANDLERS
 from stiffflop_sim.errors import SimulationUnstableError, UserInputError
 from stiffflop_sim.model.scenes import SCENES
+from stiffflop_sim.video.options import DEFAULT_VIDEO
 
 __all__ = ["main"]
 
@@ -37,11 +38,11 @@ def _positive(kind):
 
 # the video options and their defaults; in ``simulate`` they apply with --video only
 VIDEO_DEFAULTS = {
-    "fps": 30.0,
-    "width": 640,
-    "height": 480,
-    "camera": "perspective",
-    "no_overlay": False,
+    "fps": DEFAULT_VIDEO.fps,
+    "width": DEFAULT_VIDEO.width,
+    "height": DEFAULT_VIDEO.height,
+    "camera": DEFAULT_VIDEO.camera,
+    "no_overlay": not DEFAULT_VIDEO.overlay,
 }
 
 

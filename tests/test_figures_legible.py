@@ -23,8 +23,9 @@ from stiffflop_learning.experiment import primitives as command
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import Rollout
 from stiffflop_sim.video import overlay
+from stiffflop_sim.video.options import DEFAULT_VIDEO
 
-VIDEO_W, VIDEO_H = 640, 480  # VideoSettings' default frame
+VIDEO_W, VIDEO_H = DEFAULT_VIDEO.width, DEFAULT_VIDEO.height  # every video's default frame
 TEXT_PX = 17  # render.TEXT_HEIGHT of 480 rows
 LABEL_OFFSET_PX = 6.0  # render.LABEL_OFFSET at 480 rows
 

@@ -11,7 +11,7 @@ import pytest
 from stiffflop_learning import pipeline
 from stiffflop_learning.experiment import runner as reproduce_module
 from stiffflop_learning.experiment import task
-from stiffflop_learning.experiment.config import ExperimentConfig, VideoSettings
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import (
     KinematicEvaluator,
     PhysicsEvaluator,
@@ -24,6 +24,7 @@ from stiffflop_learning.experiment.runner import reproduce
 from stiffflop_learning.experiment.search import make_search
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.run import trajectory as trajectory_module
+from stiffflop_sim.video.options import VideoOptions
 
 KINEMATIC = ExperimentConfig(runs=2, iterations=4, evaluator="kinematic", method="both")
 
@@ -134,7 +135,7 @@ def test_physics_run_writes_every_output_and_policy_npz_replays_with_no_flags(tm
     from stiffflop_sim import cli
 
     config = ExperimentConfig(runs=1, iterations=2, n_initial=4)  # 6 physics rollouts
-    small = VideoSettings(fps=5, width=160, height=120)
+    small = VideoOptions(fps=5, width=160, height=120)
     report = run(tmp_path / "exp", config, workers=2, video=True, video_settings=small)
     out = tmp_path / "exp"
     for name in ("report.json", "convergence.png", "tips.png", "reach.mp4", "policy.npz"):

@@ -20,11 +20,10 @@ the figures' matplotlib (0.3 s of every worker's start).
 
 import importlib
 
-__all__ = ["ExperimentConfig", "ExperimentInterrupted", "VideoSettings", "reproduce"]
+__all__ = ["ExperimentConfig", "ExperimentInterrupted", "reproduce"]
 
 _WHERE = {
     "ExperimentConfig": "config",
-    "VideoSettings": "config",
     "ExperimentInterrupted": "runner",
     "reproduce": "runner",
 }

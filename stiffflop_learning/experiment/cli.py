@@ -8,12 +8,12 @@ import sys
 from argparse import SUPPRESS
 
 from stiffflop_sim.choices import FEASIBILITY_MODES
+from stiffflop_sim.video.options import VideoOptions
 
 from .config import (
     EVALUATORS,
     METHODS,
     ExperimentConfig,
-    VideoSettings,
     read_config,
 )
 from .runner import BACKENDS, RAY_TASKS
@@ -21,7 +21,7 @@ from .runner import BACKENDS, RAY_TASKS
 __all__ = ["add_arguments", "main"]
 
 _DEFAULT = ExperimentConfig()
-_VIDEO = VideoSettings()
+_VIDEO = VideoOptions()
 EXIT_INTERRUPTED = {2: 130, 15: 143}  # 128 + signal number, as a shell reports it
 
 

@@ -62,7 +62,7 @@ from stiffflop_sim.choices import FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model import resources
 
-__all__ = ["EVALUATORS", "METHODS", "ExperimentConfig", "VideoSettings"]
+__all__ = ["EVALUATORS", "METHODS", "ExperimentConfig"]
 
 METHODS = ("rwr", "cma", "both")
 EVALUATORS = ("physics", "kinematic")
@@ -76,16 +76,6 @@ RECORDING_SUFFIXES = (".npz", ".csv")  # stiffflop_learning.octopus.load_recordi
 # settings added after version 1 was written, and their value in a config.json without them:
 # such a file was written by a search that had no trust region
 WRITTEN_BEFORE = {"rwr_max_step": None}
-
-
-@dataclasses.dataclass(frozen=True)
-class VideoSettings:
-    """reach.mp4: frame rate (1/s), size (px) and camera of ``scene.xml``."""
-
-    fps: float = 30.0
-    width: int = 640
-    height: int = 480
-    camera: str = "perspective"
 
 
 @dataclasses.dataclass(frozen=True)

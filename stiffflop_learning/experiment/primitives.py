@@ -41,9 +41,10 @@ import numpy as np
 from stiffflop_learning import pipeline, retarget
 from stiffflop_learning import primitives as prim
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.video.options import VideoOptions
 
 from . import task
-from .config import ExperimentConfig, VideoSettings
+from .config import ExperimentConfig
 
 __all__ = ["add_arguments", "build_primitives", "main", "parse_weights", "play", "run"]
 
@@ -166,7 +167,7 @@ def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool
     out = out_folder(out, files + ([VIDEO_FILE] if video else []), force)
     config = ExperimentConfig(motion_duration=duration)
     player = Player(config)
-    settings = VideoSettings()
+    settings = VideoOptions()
     if video:  # checked before anything runs
         check_camera(player.model, settings.camera)
         render.check_size(player.model, settings.width, settings.height)

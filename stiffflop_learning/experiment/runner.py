@@ -47,10 +47,11 @@ from threadpoolctl import threadpool_limits
 
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import check_writable
+from stiffflop_sim.video.options import VideoOptions
 
 from . import figures, schedule, task
 from . import report as reporting
-from .config import CONFIG_FILE, ExperimentConfig, VideoSettings, read_config, read_json
+from .config import CONFIG_FILE, ExperimentConfig, read_config, read_json
 from .evaluators import PhysicsEvaluator, evaluate_policy, make_evaluator
 from .history import CHECKPOINT_DIR
 
@@ -191,7 +192,7 @@ def reproduce(
     resume: bool = False,
     force: bool = False,
     video: bool = True,
-    video_settings: VideoSettings | None = None,
+    video_settings: VideoOptions | None = None,
     progress: bool = True,
     backend: str = "process",
     address: str | None = None,

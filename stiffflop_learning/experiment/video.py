@@ -14,8 +14,9 @@ import pathlib
 import numpy as np
 
 from stiffflop_learning.pipeline import GOAL_TIMES
+from stiffflop_sim.video.options import VideoOptions
 
-from .config import ExperimentConfig, VideoSettings
+from .config import ExperimentConfig
 
 __all__ = ["goal_labels", "write_video"]
 
@@ -30,14 +31,14 @@ def write_video(
     record,
     markers: np.ndarray,
     config: ExperimentConfig,
-    settings: VideoSettings | None = None,
+    settings: VideoOptions | None = None,
     *,
     progress: bool = False,
 ) -> pathlib.Path:
     """Render ``record`` to ``path`` with ``markers`` (M, 3) m in the robot base frame."""
     from stiffflop_sim.video import render
 
-    settings = VideoSettings() if settings is None else settings
+    settings = VideoOptions() if settings is None else settings
     path = pathlib.Path(path)
     run_dir = path.with_name("reach_run")
     record.save(run_dir)
@@ -48,6 +49,7 @@ def write_video(
         width=settings.width,
         height=settings.height,
         camera=settings.camera,
+        overlay=settings.overlay,
         markers=markers,
         marker_labels=goal_labels(config.motion_duration),
         progress=progress,

@@ -40,6 +40,7 @@ from stiffflop_sim.video.framing import (
     geom_id,
     workspace_points,
 )
+from stiffflop_sim.video.options import DEFAULT_VIDEO
 
 __all__ = [
     "GLUnavailableError",
@@ -169,7 +170,7 @@ def render_frames(
     qpos: np.ndarray,
     *,
     times: np.ndarray | None = None,
-    fps: float = 30.0,
+    fps: float = DEFAULT_VIDEO.fps,
     tip: np.ndarray | None = None,
     tip_target: np.ndarray | None = None,
     markers: np.ndarray | None = None,
@@ -177,12 +178,12 @@ def render_frames(
     stiffness: np.ndarray | None = None,
     tip_force: np.ndarray | None = None,
     contact_force: np.ndarray | None = None,
-    width: int = 640,
-    height: int = 480,
-    camera: str = "perspective",
+    width: int = DEFAULT_VIDEO.width,
+    height: int = DEFAULT_VIDEO.height,
+    camera: str = DEFAULT_VIDEO.camera,
     trail: bool = True,
     trail_seconds: float = 1.5,
-    overlay: bool = True,
+    overlay: bool = DEFAULT_VIDEO.overlay,
     progress: bool = False,
 ) -> Iterator[np.ndarray]:
     """Frames (height, width, 3) uint8 of the states ``qpos`` (N, nq), at ``fps``.
@@ -491,16 +492,16 @@ def render_run(
     run_dir: str | pathlib.Path,
     out_path: str | pathlib.Path,
     *,
-    fps: float = 30.0,
-    width: int = 640,
-    height: int = 480,
-    camera: str = "perspective",
+    fps: float = DEFAULT_VIDEO.fps,
+    width: int = DEFAULT_VIDEO.width,
+    height: int = DEFAULT_VIDEO.height,
+    camera: str = DEFAULT_VIDEO.camera,
     trail: bool = True,
     progress: bool = True,
     model_path: str | pathlib.Path | None = None,
     markers: np.ndarray | None = None,
     marker_labels: Sequence[str] | None = None,
-    overlay: bool = True,
+    overlay: bool = DEFAULT_VIDEO.overlay,
 ) -> dict:
     """Render a run directory to a video; returns {frames, fps, seconds, path}.
 
