@@ -175,7 +175,7 @@ class _StopsAfter(RolloutPool):
 def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
     tmp_path, monkeypatch, limit
 ):
-    from stiffflop_learning.experiment import schedule
+    from stiffflop_learning.experiment import runner, schedule
 
     config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12)
     options = {"workers": 1, "video": False, "progress": False}
@@ -183,7 +183,7 @@ def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
     monkeypatch.setattr(schedule, "CHECKPOINT_EVERY_S", 3600.0)  # only the last flush writes
     monkeypatch.setattr(_StopsAfter, "limit", limit)
     monkeypatch.setattr(
-        schedule,
+        runner,
         "RolloutPool",
         lambda decoder, evaluator, workers, **kw: _StopsAfter(decoder, evaluator, workers, **kw),
     )

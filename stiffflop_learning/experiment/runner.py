@@ -54,6 +54,7 @@ from . import report as reporting
 from .config import CONFIG_FILE, ExperimentConfig, read_config, read_json
 from .evaluators import PhysicsEvaluator, evaluate_policy, make_evaluator
 from .history import CHECKPOINT_DIR
+from .pool import RolloutPool
 
 __all__ = ["BACKENDS", "RAY_TASKS", "ExperimentInterrupted", "reproduce"]
 
@@ -109,6 +110,21 @@ OUTPUTS = (
     "policy.npz",
     "reach.mp4",
 )
+
+
+def make_pool(backend, session, demo, evaluator, workers: int, ray_tasks: str = "rollouts"):
+    """The rollout pool of ``backend``; its rollouts carry no physics record (the faster
+    path, same numbers: ``pool`` module docstring).  With ``ray_tasks="runs"``: the Ray
+    scheduler of whole runs (``ray_runs.RayRuns``)."""
+    if backend == "ray" and ray_tasks == "runs":
+        from .ray_runs import RayRuns  # Ray only when asked for
+
+        return RayRuns(demo, evaluator, session)
+    if backend == "ray":
+        from .ray_backend import RayPool
+
+        return RayPool(demo.decoder, evaluator, session, keep_records=False)
+    return RolloutPool(demo.decoder, evaluator, workers, keep_records=False)
 
 
 def _holds_files(out_dir: pathlib.Path) -> bool:
@@ -253,7 +269,7 @@ def reproduce(
     total = config.budget * config.runs * len(config.methods)
     bar = tqdm(total=total, unit="rollout", desc="search", disable=not progress, leave=False)
     try:
-        pool = schedule.make_pool(backend, session, demo, evaluator, workers, ray_tasks)
+        pool = make_pool(backend, session, demo, evaluator, workers, ray_tasks)
         with session, _signals_raise(signals), pool:
             config.write(out_dir)
             if hasattr(pool, "start"):

@@ -23,10 +23,9 @@ import numpy as np
 from stiffflop_sim.errors import UserInputError
 
 from .history import History, load_checkpoint, save_checkpoint
-from .pool import RolloutPool
 from .search import make_search
 
-__all__ = ["CHECKPOINT_EVERY_S", "Progress", "Run", "advance", "make_pool", "search", "steps"]
+__all__ = ["CHECKPOINT_EVERY_S", "Progress", "Run", "advance", "search", "steps"]
 
 # at most this long between checkpoint writes (s): what a kill -9 or a power cut can lose
 CHECKPOINT_EVERY_S = 10.0
@@ -200,18 +199,3 @@ def _copy_history(history: History) -> History:
             setattr(snapshot, name, value.copy())
     snapshot.best = None  # not saved; its physics record is large
     return snapshot
-
-
-def make_pool(backend, session, demo, evaluator, workers: int, ray_tasks: str = "rollouts"):
-    """The rollout pool of ``backend``; its rollouts carry no physics record (the faster
-    path, same numbers: ``pool`` module docstring).  With ``ray_tasks="runs"``: the Ray
-    scheduler of whole runs (``ray_runs.RayRuns``)."""
-    if backend == "ray" and ray_tasks == "runs":
-        from .ray_runs import RayRuns
-
-        return RayRuns(demo, evaluator, session)
-    if backend == "ray":
-        from .ray_backend import RayPool
-
-        return RayPool(demo.decoder, evaluator, session, keep_records=False)
-    return RolloutPool(demo.decoder, evaluator, workers, keep_records=False)

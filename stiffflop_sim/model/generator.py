@@ -45,7 +45,7 @@ from stiffflop_sim.model.resources import (  # SCENE_XML: model.SCENE_XML
     SCENE_XML,
     check_module_count,
 )
-from stiffflop_sim.model.scenes import SCENES, scene_text
+from stiffflop_sim.model.scenes import ARM_CONTYPE, SCENES, scene_text
 from stiffflop_sim.params import DEFAULT, RobotParams
 
 __all__ = [
@@ -59,7 +59,6 @@ __all__ = [
 ]
 
 
-ARM_CONTYPE = 2  # collision bit of the arm's links (see build_robot_spec)
 _SILICONE_RGBA = (0.93, 0.80, 0.62, 1.0)
 _MODULE_RGBA = ((0.93, 0.80, 0.62, 1.0), (0.72, 0.86, 0.93, 1.0), (0.80, 0.93, 0.72, 1.0))
 

@@ -26,6 +26,9 @@ from stiffflop_sim.params import DEFAULT, RobotParams
 __all__ = ["SCENES", "scene_text", "scene_xml", "tissue_xml"]
 
 SCENES = {"default": "scene.xml", "tissue": "tissue.xml"}
+# the collision bit of the arm's links (``generator.build_robot_spec``), which the tissue
+# scene's surfaces collide with; kept here, below the generator, which imports the scenes
+ARM_CONTYPE = 2
 TISSUE_HALF_SIZE = (0.06, 0.06, 0.015)  # m: a 12 x 12 cm patch, 3 cm thick (visual extent)
 # s, critical damping: above twice the 1.25 ms timestep (MuJoCo's floor)
 CONTACT_SOLREF = (0.004, 1.0)
@@ -132,8 +135,6 @@ def scene_xml(params: RobotParams = DEFAULT) -> str:
 
 def tissue_xml(params: RobotParams = DEFAULT) -> str:
     """MJCF text of ``tissue.xml``: the arm through a trocar above soft tissue."""
-    from stiffflop_sim.model.generator import ARM_CONTYPE
-
     tissue, mount = params.tissue, params.sim.mount_height
     k = tissue.contact_stiffness(params.module.outer_radius)
     hx, hy, hz = TISSUE_HALF_SIZE
