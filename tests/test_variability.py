@@ -13,7 +13,6 @@ from stiffflop_learning.experiment.task import demonstration
 from stiffflop_learning.experiment.variability import (
     DISTURBANCES,
     WINDOW_AFTER,
-    _run,
     schedules,
     tip_load,
 )
@@ -76,23 +75,21 @@ def test_the_demonstrations_schedule_is_stiff_only_where_its_variance_is_small()
 def test_a_jammed_arm_deflects_less_under_a_tip_pulse_than_a_soft_one():
     """Short physics: hold the demonstration's mid pose 0.6 s, push the tip 0.05 N along x for
     0.15 s; the deflection is against the same schedule unpushed."""
-    from stiffflop_sim.control.controller import CCController
-    from stiffflop_sim.model import generator as model_module
-    from stiffflop_sim.model import resources
+    from stiffflop_learning.experiment.evaluators import experiment_arm, experiment_run
 
     config = ExperimentConfig()
     demo = demonstration(config)
-    times = np.linspace(0.0, 0.6, 13)
-    cc = np.repeat(demo.decoder.cc(demo.policy)[25:26], times.size, axis=0)
-    model = model_module.load_model(resources.SCENE_XML)
-    controller = CCController(model, feasibility=config.feasibility)
+    t = np.linspace(0.0, 1.0, 13)
     short = config.replace(motion_duration=0.6)
+    times = short.motion_duration * t
+    cc = np.repeat(demo.decoder.cc(demo.policy)[25:26], times.size, axis=0)
+    arm = experiment_arm(short)
     load = tip_load(times, 0.2, 0.35, 0.05)
     deflection = {}
     for name, v in (("soft", 0.0), ("stiff", 1.0)):
         stiffness = np.full((times.size, 2), v)
-        calm = _run(model, controller, short, times, cc, stiffness, None)
-        pushed = _run(model, controller, short, times, cc, stiffness, load)
+        calm = experiment_run(arm, short, cc, t, stiffness=stiffness)
+        pushed = experiment_run(arm, short, cc, t, stiffness=stiffness, tip_force=load)
         assert np.allclose(pushed.tip_force[pushed.time > 0.45], 0.0)
         assert np.all(pushed.stiffness == v)
         deflection[name] = np.linalg.norm(pushed.tip - calm.tip, axis=-1).max()

@@ -115,6 +115,54 @@ class KinematicEvaluator(_Evaluator):
         return self._score(tip_path, np.asarray(t, dtype=float))
 
 
+def experiment_arm(config: ExperimentConfig) -> tuple:
+    """(model, controller, scene file) of the experiment's arm: ``config.model_path`` (default
+    the shipped scene) with ``config.timestep`` where given, and its ``CCController``
+    (``config.feasibility``).  Every physics run of the experiment and its studies (rollouts,
+    primitives, variability) is made on this arm by ``experiment_run``."""
+    from stiffflop_sim.control.controller import CCController
+    from stiffflop_sim.model import generator as model_module
+    from stiffflop_sim.model import resources as resources_module
+
+    path = config.model_path or resources_module.SCENE_XML
+    model = model_module.load_model(path)
+    if config.timestep is not None:
+        model.opt.timestep = config.timestep
+    return model, CCController(model, feasibility=config.feasibility), path
+
+
+def experiment_run(
+    arm: tuple,
+    config: ExperimentConfig,
+    cc: np.ndarray,
+    t: np.ndarray,
+    *,
+    record: bool = True,
+    stiffness: np.ndarray | None = None,
+    tip_force: np.ndarray | None = None,
+):
+    """cc (T, K, 3) on the normalised grid t (T,), played on ``arm`` (``experiment_arm``) with
+    the experiment's timing and start (``motion_duration``, ``tail``, ``settle``,
+    ``initial``), optionally with a jamming schedule (T, K) and a tip load (T, 3) N: the
+    ``RunRecord`` (it names its model), or with ``record=False`` the ``ControlTrace``."""
+    from stiffflop_sim.run.simulate import run_trajectory
+
+    model, controller, path = arm
+    return run_trajectory(
+        model,
+        config.motion_duration * np.asarray(t, dtype=float),
+        cc,
+        duration=config.motion_duration + config.tail,
+        controller=controller,
+        settle=config.settle,
+        initial=config.initial,
+        model_file=path if record else None,
+        stiffness=stiffness,
+        tip_force=tip_force,
+        record=record,
+    )
+
+
 class PhysicsEvaluator(_Evaluator):
     """Controlled MuJoCo rollout; the achieved goal is the measured tip (base frame).
 
@@ -152,37 +200,22 @@ class PhysicsEvaluator(_Evaluator):
         self.setup()
         return self._model
 
+    @property
+    def controller(self):
+        self.setup()
+        return self._controller
+
     def setup(self) -> None:
         if self._model is not None:
             return
-        from stiffflop_sim.control.controller import CCController
-        from stiffflop_sim.model import generator as model_module
-        from stiffflop_sim.model import resources as resources_module
+        self._model, self._controller, self._model_path = experiment_arm(self.config)
 
-        path = self.config.model_path or resources_module.SCENE_XML
-        self._model, self._model_path = model_module.load_model(path), path
-        if self.config.timestep is not None:
-            self._model.opt.timestep = self.config.timestep
-        self._controller = CCController(self._model, feasibility=self.config.feasibility)
-
-    def run(self, cc: np.ndarray, t: np.ndarray, *, record: bool = True):
+    def run(self, cc: np.ndarray, t: np.ndarray, *, record: bool = True, **loads):
         """The ``RunRecord`` of the rollout, or with ``record=False`` its ``ControlTrace``
-        (raises what ``run_trajectory`` raises)."""
-        from stiffflop_sim.run.simulate import run_trajectory
-
+        (``experiment_run``; raises what ``run_trajectory`` raises)."""
         self.setup()
-        config = self.config
-        return run_trajectory(
-            self._model,
-            config.motion_duration * np.asarray(t, dtype=float),
-            cc,
-            duration=config.motion_duration + config.tail,
-            controller=self._controller,
-            settle=config.settle,
-            initial=config.initial,
-            model_file=self._model_path if record else None,  # a record names its model
-            record=record,
-        )
+        arm = (self._model, self._controller, self._model_path)
+        return experiment_run(arm, self.config, cc, t, record=record, **loads)
 
     def evaluate(self, cc: np.ndarray, t: np.ndarray) -> Rollout:
         t = np.asarray(t, dtype=float)

@@ -45,6 +45,7 @@ from stiffflop_sim.video.options import VideoOptions
 
 from . import task
 from .config import ExperimentConfig
+from .evaluators import experiment_arm, experiment_run
 
 __all__ = ["add_arguments", "build_primitives", "main", "parse_weights", "play", "run"]
 
@@ -89,14 +90,9 @@ class Player:
     experiment's ``config`` (settle, tail, initial state, feasibility)."""
 
     def __init__(self, config: ExperimentConfig):
-        from stiffflop_sim.control.controller import CCController
-        from stiffflop_sim.model import generator as model_module
-        from stiffflop_sim.model import resources
-
         self.config = config
-        self.model_path = resources.SCENE_XML
-        self.model = model_module.load_model(self.model_path)
-        self.controller = CCController(self.model, feasibility=config.feasibility)
+        self.arm = experiment_arm(config)
+        self.model, self.controller, self.model_path = self.arm
 
     def target(self, primitive, t: np.ndarray) -> dict:
         """The primitive reproduced (eq. 4) and retargeted: x, offsets, cc, n_limited (L or
@@ -127,19 +123,7 @@ class Player:
 
     def run(self, cc: np.ndarray, t: np.ndarray):
         """The ``RunRecord`` of cc (T, K, 3) on the normalised grid t, as the experiment's."""
-        from stiffflop_sim.run.simulate import run_trajectory
-
-        config = self.config
-        return run_trajectory(
-            self.model,
-            config.motion_duration * t,
-            cc,
-            duration=config.motion_duration + config.tail,
-            controller=self.controller,
-            settle=config.settle,
-            initial=config.initial,
-            model_file=self.model_path,
-        )
+        return experiment_run(self.arm, self.config, cc, t)
 
 
 def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:

@@ -82,22 +82,6 @@ def tip_load(times: np.ndarray, start: float, end: float | None, force: float) -
     return load
 
 
-def _run(model, controller, config, times, cc, stiffness, load):
-    from stiffflop_sim.run.simulate import run_trajectory
-
-    return run_trajectory(
-        model,
-        times,
-        cc,
-        duration=config.motion_duration + config.tail,
-        controller=controller,
-        settle=config.settle,
-        initial=config.initial,
-        stiffness=stiffness,
-        tip_force=load,
-    )
-
-
 def disturbance_windows(motion_duration: float) -> dict[str, list[float]]:
     """Each disturbance's window [start, stop] s in a ``motion_duration`` s movement: from its
     start to ``WINDOW_AFTER`` after its end (the step's: to the movement's end)."""
@@ -179,7 +163,6 @@ def measure_variability(
 ) -> dict:
     """Play the three schedules under every disturbance; writes out_dir/report.json (15
     rollouts: cheap, so not resumable; an existing report is kept unless ``overwrite``)."""
-    from stiffflop_sim.control.controller import CCController
     from stiffflop_sim.params import DEFAULT
 
     if not (np.isfinite(force) and 0.0 < force <= 1.0):
@@ -197,17 +180,17 @@ def measure_variability(
 
         policy, label = load_rwr_search(source, 0).best[0], f"best policy of RWR run 0 of {source}"
     cc = demo.decoder.cc(policy)
-    model = PhysicsEvaluator(demo.goal, config).model  # the experiment's model and timestep
-    controller = CCController(model, feasibility=config.feasibility)
+    physics = PhysicsEvaluator(demo.goal, config)  # the experiment's arm and timing
+    model, controller = physics.model, physics.controller
     times = config.motion_duration * demo.t
     plans, variance = schedules(demo, cc.shape[1], DEFAULT.jamming.k_max)
     results = {}
     for name, stiffness in plans.items():
-        calm = _run(model, controller, config, times, cc, stiffness, None)
+        calm = physics.run(cc, demo.t, stiffness=stiffness)
         tips = np.stack([np.interp(times, calm.time, calm.tip[:, i]) for i in range(3)], -1)
         pushed = {
-            label_d: _run(
-                model, controller, config, times, cc, stiffness, tip_load(times, start, end, force)
+            label_d: physics.run(
+                cc, demo.t, stiffness=stiffness, tip_force=tip_load(times, start, end, force)
             )
             for label_d, (start, end) in DISTURBANCES.items()
         }
