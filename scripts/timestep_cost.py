@@ -75,7 +75,7 @@ def _no_jamming(_m):
             spec.delete(actuator)
     spec.compile()
     assets = {"stiffflop.xml": spec.to_xml().encode()}
-    return mujoco.MjModel.from_xml_string(scenes.scene_xml(), assets)
+    return mujoco.MjModel.from_xml_string(scenes.scene_text("default"), assets)
 
 
 VARIANTS = {  # name: (kind, build from a copy of the default model)

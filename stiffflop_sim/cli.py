@@ -159,8 +159,9 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     scene.add_argument(
         "--scene",
         default=None,  # an unknown name: model.scene_path's one line
-        help=f"shipped scene: {' or '.join(SCENES)}: the arm alone, or with trocar and soft "
-        "tissue (default: tissue for --demo press, else default)",
+        help="shipped scene: "
+        + "; ".join(f"{name}: {s.summary}" for name, s in SCENES.items())
+        + " (default: tissue for --demo press, else default)",
     )
     scene.add_argument("--model", default=None, help="a scene file instead of --scene")
     sim.add_argument("--video", action="store_true", help="also render video.mp4 into --out")

@@ -8,6 +8,7 @@ smoke test follows mujoco_menagerie: step the scene under bang-bang and random
 chamber pressures and fail on any MuJoCo warning or non-finite state.
 """
 
+import fnmatch
 import importlib.resources
 import itertools
 import math
@@ -121,10 +122,12 @@ def test_generator_matches_committed_robot_xml():
     )
 
 
-def test_generator_matches_committed_scene_xml():
-    committed = (MODEL_DIR / "scene.xml").read_text()
-    assert scenes.scene_xml() == committed, (
-        f"models/stiffflop/scene.xml differs from the generator output; run {REGENERATE}"
+@pytest.mark.parametrize("scene", sorted(scenes.SCENES))
+def test_generator_matches_committed_scene_files(scene):
+    name = scenes.SCENES[scene].file
+    committed = (MODEL_DIR / name).read_text()
+    assert scenes.scene_text(scene) == committed, (
+        f"models/stiffflop/{name} differs from the generator output; run {REGENERATE}"
     )
 
 
@@ -160,11 +163,12 @@ def test_every_package_and_model_file_is_in_the_wheel_configuration():
     assert config["package-dir"] == {"stiffflop_sim._models": "models"}
     assert {folder.name for folder in model_folders} >= {"stiffflop", "stiffflop_k3"}
     for folder in model_folders:
-        shipped = set(config["package-data"][f"stiffflop_sim._models.{folder.name}"])
+        patterns = config["package-data"][f"stiffflop_sim._models.{folder.name}"]
         on_disk = {path.name for path in folder.iterdir() if path.is_file()}
-        assert shipped == on_disk, (
-            f"{folder.name}: package-data lists {sorted(shipped)}; the folder has {sorted(on_disk)}"
-        )
+        left_out = {n for n in on_disk if not any(fnmatch.fnmatch(n, p) for p in patterns)}
+        assert not left_out, f"{folder.name}: package-data {patterns} leaves out {sorted(left_out)}"
+        for scene in scenes.SCENES.values():  # a new scene ships by the glob, with no edit
+            assert any(fnmatch.fnmatch(scene.file, p) for p in patterns)
 
 
 def test_committed_scene_loads_with_plain_mujoco(scene):

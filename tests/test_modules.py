@@ -20,6 +20,7 @@ from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model import generator as model_lib
 from stiffflop_sim.model import resources
 from stiffflop_sim.model.generator import arm_params
+from stiffflop_sim.model.scenes import SCENES
 from stiffflop_sim.physics import calibration_files
 from stiffflop_sim.physics.layout import ArmLayout, model_fingerprint
 
@@ -39,7 +40,7 @@ def test_the_model_folders_are_named_by_module_count():
         resources.scene_xml(4)  # its straight, elongated arm would reach the floor
 
 
-@pytest.mark.parametrize("name", ["stiffflop.xml", "scene.xml", "tissue.xml"])
+@pytest.mark.parametrize("name", ["stiffflop.xml", *(s.file for s in SCENES.values())])
 def test_the_three_module_files_are_the_generator_output(name):
     expected = model_lib.model_files(arm_params(3))[name]
     assert (resources.model_dir(3) / name).read_text() == expected, (

@@ -293,7 +293,7 @@ def scene_path(scene: str = "default") -> pathlib.Path:
     """The shipped file of the named scene (``scenes.SCENES``)."""
     if scene not in SCENES:
         raise UserInputError(f"unknown scene {scene!r}; allowed: {', '.join(map(repr, SCENES))}")
-    return MODEL_DIR / SCENES[scene]
+    return MODEL_DIR / SCENES[scene].file
 
 
 def arm_params(n_modules: int):
@@ -314,12 +314,12 @@ def arm_params(n_modules: int):
 def model_files(params: RobotParams = DEFAULT) -> dict[str, str]:
     """Every generated file of the model folder, name -> MJCF text."""
     files = {"stiffflop.xml": robot_xml(params)}
-    files.update({name: scene_text(scene, params) for scene, name in SCENES.items()})
+    files.update({s.file: s.build(params) for s in SCENES.values()})
     return files
 
 
 def write_model_files(params: RobotParams = DEFAULT, directory: pathlib.Path = MODEL_DIR) -> None:
-    """Write ``stiffflop.xml``, ``scene.xml`` and ``tissue.xml`` for ``params``."""
+    """Write ``stiffflop.xml`` and every scene's file (``scenes.SCENES``) for ``params``."""
     directory = pathlib.Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     for name, text in model_files(params).items():

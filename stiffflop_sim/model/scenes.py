@@ -1,6 +1,12 @@
-"""The scenes around the arm: ``scene.xml`` (the arm alone) and ``tissue.xml`` (surgery).
+"""The scenes around the arm, one registry: ``SCENES`` maps a name to its ``Scene`` (file, summary,
+builder).  Shipped: ``scene.xml`` (the arm alone) and ``tissue.xml`` (surgery).
 
-Both include ``stiffflop.xml`` and share lights, cameras, the floor and the tip-target marker.
+A new scene is one ``Scene`` entry here (its builder returns the MJCF text for a
+``RobotParams``); ``stiffflop model`` then writes its file into every model folder, the
+package ships it (``pyproject.toml`` takes the folders' ``*.xml``), and ``--scene``, the model
+folders' readers and the run records' scene lookup list it from ``SCENES``.
+
+All include ``stiffflop.xml`` and share lights, cameras, the floor and the tip-target marker.
 
 ``tissue.xml`` adds, below the hanging arm:
 
@@ -20,12 +26,14 @@ Both include ``stiffflop.xml`` and share lights, cameras, the floor and the tip-
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
+
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.params import DEFAULT, RobotParams
 
-__all__ = ["SCENES", "scene_text", "scene_xml", "tissue_xml"]
+__all__ = ["SCENES", "Scene", "scene_text"]
 
-SCENES = {"default": "scene.xml", "tissue": "tissue.xml"}
 # the collision bit of the arm's links (``generator.build_robot_spec``), which the tissue
 # scene's surfaces collide with; kept here, below the generator, which imports the scenes
 ARM_CONTYPE = 2
@@ -123,7 +131,7 @@ def _fill(params: RobotParams, what: str, name: str, **parts) -> str:
     )
 
 
-def scene_xml(params: RobotParams = DEFAULT) -> str:
+def _arm_alone(params: RobotParams) -> str:
     """MJCF text of ``scene.xml``: the arm hanging from its mount."""
     return _fill(
         params,
@@ -133,7 +141,7 @@ def scene_xml(params: RobotParams = DEFAULT) -> str:
     )
 
 
-def tissue_xml(params: RobotParams = DEFAULT) -> str:
+def _tissue(params: RobotParams) -> str:
     """MJCF text of ``tissue.xml``: the arm through a trocar above soft tissue."""
     tissue, mount = params.tissue, params.sim.mount_height
     k = tissue.contact_stiffness(params.module.outer_radius)
@@ -167,9 +175,24 @@ def tissue_xml(params: RobotParams = DEFAULT) -> str:
     )
 
 
-def scene_text(scene: str, params: RobotParams = DEFAULT) -> str:
-    """MJCF text of the named scene (``SCENES``)."""
-    builders = {"default": scene_xml, "tissue": tissue_xml}
-    if scene not in builders:
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """One scene: its file in every model folder, a line for ``--help``, and its builder
+    (``RobotParams`` -> MJCF text that includes ``stiffflop.xml``)."""
+
+    file: str
+    summary: str
+    build: Callable[[RobotParams], str]
+
+
+SCENES: dict[str, Scene] = {
+    "default": Scene("scene.xml", "the arm alone, hanging from its mount", _arm_alone),
+    "tissue": Scene("tissue.xml", "the arm through a trocar above soft tissue", _tissue),
+}
+
+
+def scene_text(scene: str = "default", params: RobotParams = DEFAULT) -> str:
+    """MJCF text of the named scene (``SCENES``) for ``params``."""
+    if scene not in SCENES:
         raise UserInputError(f"unknown scene {scene!r}; allowed: {', '.join(map(repr, SCENES))}")
-    return builders[scene](params)
+    return SCENES[scene].build(params)

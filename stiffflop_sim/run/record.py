@@ -153,7 +153,8 @@ def _digests_of(path: pathlib.Path) -> tuple:
 
 
 def _shipped_scenes() -> list[pathlib.Path]:
-    return [model_dir(k) / name for k in shipped_module_counts() for name in SCENES.values()]
+    files = [scene.file for scene in SCENES.values()]
+    return [model_dir(k) / name for k in shipped_module_counts() for name in files]
 
 
 def derive_record(
