@@ -6,8 +6,9 @@ Figures (one thread: run under ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``):
   experiment's own chain (policy -> DS-GMR -> retargeting -> CC kinematics -> tip -> reward) on
   ``n`` policies drawn around the demonstration's (the search's 0.03 natural-scale spread);
   ``per_cpu_s`` counts this thread's CPU time, ``per_wall_s`` wall time;
-- ``kinematic_batched`` (where the tree has ``stiffflop_learning.experiment.kinematic``): the same
-  policies one at a time and through ``kinematic.evaluate_policies`` in stacks of
+- ``kinematic_batched`` (where the tree has ``stiffflop_learning.experiment.kinematic_stack``,
+  ``kinematic`` in older trees): the same policies one at a time and through
+  ``evaluate_policies`` in stacks of
   ``BATCH_SIZES`` (20: the search's initial batch, ``ExperimentConfig.n_initial``; 100), the
   three timed in turn in each repeat (side by side under the same load), with the speed-ups
   (batched rollouts/s over one-at-a-time rollouts/s) and the largest differences of cc, tip
@@ -106,9 +107,13 @@ def kinematic(n_rollouts: int, repeats: int) -> tuple[dict, dict]:
 
 
 def kinematic_batched(n_rollouts: int, repeats: int) -> dict | None:
-    if importlib.util.find_spec("stiffflop_learning.experiment.kinematic") is None:
+    for name in ("kinematic_stack", "kinematic"):  # its name now, and in older trees
+        if importlib.util.find_spec(f"stiffflop_learning.experiment.{name}") is not None:
+            kinematic = importlib.import_module(f"stiffflop_learning.experiment.{name}")
+            break
+    else:
         return None  # a tree from before the batched path
-    from stiffflop_learning.experiment import evaluators, kinematic, task
+    from stiffflop_learning.experiment import evaluators, task
     from stiffflop_learning.experiment.config import ExperimentConfig
 
     config = ExperimentConfig()

@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.kinematics import cc as kinematics
 
-__all__ = ["REACHED", "Reach", "closest_reachable_tip", "default_starts"]
+__all__ = ["REACHED", "ClosestTip", "closest_reachable_tip", "default_starts"]
 
 # Nelder-Mead settings: targets in m and rad, distances in m.  They stop within ~0.01 mm of a
 # reachable point (measured: 0.004-0.011 mm for the three octopus goals), well below the
@@ -34,7 +34,7 @@ NM_OPTIONS = {"maxiter": 3000, "xatol": 1e-6, "fatol": 1e-7}
 
 
 @dataclasses.dataclass(frozen=True)
-class Reach:
+class ClosestTip:
     """Closest reachable tip to ``target`` (3,) m: ``distance`` m, the feasible module targets
     ``cc`` (K, 3) that reach ``tip`` (3,) m."""
 
@@ -52,7 +52,7 @@ def default_starts(rest_length: float, n_modules: int = 2, n_azimuth: int = 5) -
     return starts
 
 
-def closest_reachable_tip(controller, target, starts) -> Reach:
+def closest_reachable_tip(controller, target, starts) -> ClosestTip:
     """Minimise |tip(make_feasible(cc)) - target| over cc (K, 3) from each start (K, 3).
 
     The starts are tried in order and the search stops as soon as a pose comes within
@@ -97,4 +97,4 @@ def closest_reachable_tip(controller, target, starts) -> Reach:
         if best.fun < REACHED:
             break
     cc = feasible(best.x)
-    return Reach(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])
+    return ClosestTip(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])

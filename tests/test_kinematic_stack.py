@@ -1,5 +1,5 @@
-"""stiffflop_learning.experiment.kinematic: a stack of policies evaluated in one call gives the
-rollouts of ``evaluate_policy`` one at a time (numbers to 1e-12, failures the same failures)."""
+"""stiffflop_learning.experiment.kinematic_stack: a stack of policies evaluated in one call gives
+the rollouts of ``evaluate_policy`` one at a time (numbers to 1e-12, failures the same failures)."""
 
 import dataclasses
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stiffflop_learning import retarget
-from stiffflop_learning.experiment import evaluators, kinematic, task
+from stiffflop_learning.experiment import evaluators, kinematic_stack, task
 from stiffflop_learning.experiment.config import ExperimentConfig
 
 TOL = 1e-12
@@ -54,11 +54,12 @@ def test_a_stack_gives_the_rollouts_and_cc_of_one_at_a_time(setting):
     single = one_at_a_time(policies, demo.decoder, evaluator)
     assert all(r.ok for r in single)
     assert len({r.reward for r in single}) == len(policies)  # the stack is no repeat of one
-    for chunk in (1, 5, kinematic.DEFAULT_CHUNK, 100):
+    for chunk in (1, 5, kinematic_stack.DEFAULT_CHUNK, 100):
         assert_same_rollouts(
-            kinematic.evaluate_policies(policies, demo.decoder, evaluator, chunk=chunk), single
+            kinematic_stack.evaluate_policies(policies, demo.decoder, evaluator, chunk=chunk),
+            single,
         )
-    cc, decoded = kinematic._decode(policies, demo.decoder)
+    cc, decoded = kinematic_stack._decode(policies, demo.decoder)
     assert decoded.tolist() == [True] * (len(policies) - 1) + [False]  # the huge one: alone
     expected = np.stack([demo.decoder.cc(theta) for theta in policies[:-1]])
     np.testing.assert_allclose(cc, expected, rtol=0, atol=TOL)
@@ -78,8 +79,8 @@ def test_policies_that_do_not_decode_fail_as_one_at_a_time(setting):
     single = one_at_a_time(policies, decoder, evaluator)
     assert [r.ok for r in single] == [True, True, True, False, True]
     assert single[3].message.startswith("policy could not be decoded")
-    assert_same_rollouts(kinematic.evaluate_policies(policies, decoder, evaluator), single)
-    alone = kinematic.evaluate_policies(policies[3:4], decoder, evaluator)  # nothing decodes
+    assert_same_rollouts(kinematic_stack.evaluate_policies(policies, decoder, evaluator), single)
+    alone = kinematic_stack.evaluate_policies(policies[3:4], decoder, evaluator)  # nothing decodes
     assert_same_rollouts(alone, single[3:4])
 
 
@@ -96,7 +97,7 @@ def test_policies_that_raise_raise_the_same(setting, what):
         one_at_a_time(policies, demo.decoder, evaluator)
     assert what in str(alone.value)
     with pytest.raises(ValueError) as batched:
-        kinematic.evaluate_policies(policies, demo.decoder, evaluator)
+        kinematic_stack.evaluate_policies(policies, demo.decoder, evaluator)
     assert str(batched.value) == str(alone.value)
 
 
@@ -109,7 +110,7 @@ def test_other_evaluators_are_evaluated_one_at_a_time(setting):
 
     other = Shifted(demo.goal, evaluator.config)
     policies = search_policies(demo, 3, 0.03, 3)
-    batched = kinematic.evaluate_policies(policies, demo.decoder, other)
+    batched = kinematic_stack.evaluate_policies(policies, demo.decoder, other)
     assert_same_rollouts(batched, one_at_a_time(policies, demo.decoder, other))
     assert batched[0].reward != one_at_a_time(policies[:1], demo.decoder, evaluator)[0].reward
 
@@ -117,9 +118,9 @@ def test_other_evaluators_are_evaluated_one_at_a_time(setting):
 def test_bad_stacks_are_refused(setting):
     demo, evaluator = setting
     with pytest.raises(ValueError, match=r"\(B, P\) stack"):
-        kinematic.evaluate_policies(demo.policy, demo.decoder, evaluator)
+        kinematic_stack.evaluate_policies(demo.policy, demo.decoder, evaluator)
     with pytest.raises(ValueError, match="chunk=0"):
-        kinematic.evaluate_policies(demo.policy[None], demo.decoder, evaluator, chunk=0)
+        kinematic_stack.evaluate_policies(demo.policy[None], demo.decoder, evaluator, chunk=0)
 
 
 def test_to_modules_stack_is_to_modules_of_each_movement():
@@ -141,9 +142,11 @@ def test_a_policy_gives_the_same_bits_in_any_stack_and_chunk(setting):
     # (a stack of one) or many, and the numbers are the same
     demo, evaluator = setting
     policies = search_policies(demo, 21, 0.03, 4)
-    whole = kinematic.evaluate_policies(policies, demo.decoder, evaluator)
+    whole = kinematic_stack.evaluate_policies(policies, demo.decoder, evaluator)
     for part, chunk in ((slice(None), 1), (slice(3, 17), 3), (slice(20, 21), 8)):
-        some = kinematic.evaluate_policies(policies[part], demo.decoder, evaluator, chunk=chunk)
+        some = kinematic_stack.evaluate_policies(
+            policies[part], demo.decoder, evaluator, chunk=chunk
+        )
         for a, b in zip(some, whole[part], strict=True):
             assert a.reward == b.reward
             assert np.array_equal(a.tip_path, b.tip_path) and np.array_equal(a.goal, b.goal)
