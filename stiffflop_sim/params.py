@@ -58,10 +58,8 @@ class MaterialParams:
     poisson_ratio: float = 0.15
     # Density of platinum-cure silicone (Ecoflex 00-50 datasheet: 1.07 g/cm^3).
     density: float = 1070.0  # kg/m^3
-    # Kelvin-Voigt retardation time: joint damping = stiffness * tau. Modelling
-    # choice: it gives silicone-like loss (tan(delta) = omega*tau = 0.06 at
-    # 1 Hz) and keeps implicitfast stable at dt = 1 ms (lighter damping diverged
-    # at 1 ms; see the timestep study in models/stiffflop/README.md).
+    # Kelvin-Voigt retardation time: joint damping = stiffness * tau. Modelling choice:
+    # silicone-like loss, tan(delta) = omega*tau = 0.06 at 1 Hz (docs/constants.md#materialparams).
     damping_time: float = 0.01  # s
 
 
@@ -239,30 +237,18 @@ class TissueParams:
 class SimParams:
     """Discretisation and integration: modelling choices, each shown in a study."""
 
-    # Links per module. Chosen by the segment-count convergence study
-    # (scripts/convergence_study.py; models/stiffflop/README.md): 12 is the
-    # smallest count whose tip, under each fixed load (one chamber at p_max;
-    # hanging arm; an oblique two-module bend), is within 1 % (of the tip
-    # displacement) of a 4x finer chain: 0.84 / 0.23 / 0.94 %. Even, because the
-    # joint order alternates (see model/generator.py).
+    # Links per module: the smallest count whose tip is within 1 % of a 4x finer chain's under
+    # each load of the convergence study, and even, as the joint order alternates
+    # (docs/constants.md#simparams).
     segments_per_module: int = 12
-    # 1.25 ms with implicitfast (damping implicit): 4 steps per 5 ms control period, so
-    # the controller keeps 200 Hz; in closed loop, on the octopus imitation rollout and the
-    # sweep demo, the tip moves 0.032 / 0.055 mm from that of the 1 ms run (the rule:
-    # < 0.1 mm), and the 30-run final reward 0.971 +- 0.044 against 0.970 +- 0.036 at 1 ms
-    # (the rule: < 0.005); stable up to 4 ms, jammed included (the time-step study,
-    # docs/timestep.md). 1.3x the simulated seconds per wall second of 1 ms.
+    # Time step with implicitfast (damping implicit): the largest step that keeps 200 Hz control
+    # (4 per 5 ms) and meets the time-step study's accuracy rule (docs/constants.md#simparams).
     timestep: float = 0.00125  # s
     integrator: str = "implicitfast"
-    # How a chamber's length follows the chain: "fixed", L_k = sum over the module's joints of
-    # (slide + d sin(theta_k) q_x - d cos(theta_k) q_y), the chamber line of a rod at
-    # distance d from its neutral axis (Webster & Jones 2010: linear in the strains, so the
-    # moment arm is d at any bend); or "spatial", straight segments through sites 0.05 l
-    # either side of every joint (moment arm d cos(phi/2) - h sin(phi/2) on the outside of a
-    # bend, but on the inside the segment turns over past ~30 deg of module bend and its arm
-    # changes sign). A modelling choice, shown in scripts/tendon_study.py (docs/tendon.md):
-    # the same to first order; the closed-loop tip moves by at most 0.080 / 0.099 mm
-    # (imitation / sweep) between them; "fixed" makes mj_step 1.36x cheaper.
+    # How a chamber's length follows the chain: "fixed", the chamber line of a rod at distance d
+    # from its neutral axis (Webster & Jones 2010: moment arm d at any bend), or "spatial",
+    # segments through sites either side of every joint, which fold on the inside of a bend.
+    # Modelling choice (docs/constants.md#simparams, docs/tendon.md).
     chamber_tendon: str = "fixed"
     # Standard gravity, hanging arm (the base points down, as through a trocar).
     gravity: float = 9.81  # m/s^2

@@ -5,49 +5,10 @@ resumes only with the settings that produced its checkpoints.  ``iterations`` ma
 resume, and the output options (video size, worker count, progress bars) are not settings of
 the experiment, so neither is compared.
 
-Where each default comes from (tuning history and figures: ``docs/experiment.md``):
-
-- ``n_initial`` = 20: the paper's "20 randomly generated policies based on the initial
-  demonstration"; rollout 0 is the demonstration's own policy.
-- ``iterations`` = 80: the paper converges after 10-20 iterations on kinematic rollouts; on
-  physics rollouts the reward still rises after 40 (30 runs: 0.59 mm at 40, 0.26 mm at 80).
-- ``initial_spread`` = 0.03 and ``sigma0`` = 0.005: stds of the initial policies and of the
-  minimal exploration noise of eq. (5), in units of each policy dimension's natural scale
-  (chosen on a 16-run screen, ``docs/experiment.md``).
-- ``n_best`` = 30: M, the best samples kept by eq. (5)'s importance sampling; a 9-D goal needs
-  M well above 9 (M = 10 never left the initial batch in 4 of 4 physics runs).
-- ``rwr_max_step`` = 4: the regression's goal step is shortened to at most 4 std of the kept
-  goals (``stiffflop_learning.rwr`` trust region; the paper's plain step is None).  Without it the
-  first regression steps, taken from 20 initial samples to a goal many of their std away, overshoot
-  and 4 of 30 runs stalled at 0.77-0.85 (30 runs: mean final tip distance 0.44 mm; 3 std 0.28 mm, 4
-  std 0.20 mm, 5 std 0.29 mm: ``docs/experiment.md``).
-- ``demo`` = "octopus": the demonstration, a built-in motion (``pipeline.BUILTIN_MOTIONS``; the
-  synthetic octopus reach is the only one) or the path of the user's own ``.npz``/``.csv`` recording
-  (``stiffflop_learning.octopus.load_recording``).  A file is read and checked when the config is
-  made, so a bad recording is refused before anything is written (``demo_check``), and its content's
-  SHA-256 is kept in ``demo_sha256``: a resume refuses a file that has changed.
-- ``n_modules`` = 2: the arm, the model folder ``resources.model_dir(n_modules)``
-  (``stiffflop model --modules K`` makes another); the policy stays 36-D for any K (the GMM
-  encodes the arm's surfaces, retargeted to K modules only when decoded).
-- ``robot_length`` (None: ``ROBOT_LENGTH_PER_MODULE`` x ``n_modules``, 0.118 m for two
-  modules): the octopus arm is scaled to this length at t = 0.  0.118 m is the middle of the
-  lengths (about 0.113-0.124 m) for which all three goal tips lie in the two-module robot's
-  pressure-feasible static workspace (``scripts/goal_workspace.py``); K modules keep the same
-  length per module, so the demonstration asks each module for the same bend and elongation
-  (for K = 3, 0.177 m: docs/modules_and_recordings.md, checked against the workspace there).
-- ``delta`` = 100 /m: the reward r = 1/3 sum exp(-delta |x_r - x_o|) gives 1 mm -> 0.90,
-  2 mm -> 0.82, 5 mm -> 0.61, 10 mm -> 0.37, so it separates policies at the imitation's
-  ~10 mm and is not flat near the 2 mm target.
-- ``motion_duration`` = 2 s: the reach lasts t in [0, 1] x 2 s, the order of an octopus reach
-  (1-2 s).  ``initial`` = "static": a rollout starts at rest at its first target (the static
-  equilibrium under its feed-forward pressures), not straight at home, from where 0.3 s did
-  not reach the curled first pose (the record began 15.5 mm from it, so every rollout trained
-  through a start-up transient).  ``settle`` = 0.3 s: unrecorded hold there, in which the
-  feedback removes the feed-forward's residual (1.4 mm at rest -> about 0.3 mm).
-  ``tail`` = 0.01 s: simulated past the movement so that the tip at t = 1 is interpolated,
-  not extrapolated (the record holds the state before each step).
-- DS-GMR settings (``n_components``, ``dsgmr_kp``, ``channel_std``, ``gmm_seed``): the paper's
-  three Gaussians, and the gains and scaling of ``stiffflop_learning.pipeline``'s docstring.
+The defaults are the paper's where it gives them (20 initial policies, 3 Gaussians, the
+reward's form); the others are modelling or tuning choices.  Each default's reason, the
+figures measured for it and the commands that regenerate them: ``docs/constants.md``
+(section "experiment config"; the tuning history: ``docs/experiment.md``).
 """
 
 from __future__ import annotations
@@ -71,7 +32,7 @@ CONFIG_FORMAT = "stiffflop-experiment-config"
 CONFIG_VERSION = 1
 # fields that may differ on resume: a longer budget continues the same runs
 RESUMABLE = ("iterations",)
-ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over the two modules (module docstring)
+ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over two modules (docs/constants.md)
 RECORDING_SUFFIXES = (".npz", ".csv")  # stiffflop_learning.octopus.load_recording
 # settings added after version 1 was written, and their value in a config.json without them:
 # such a file was written by a search that had no trust region
@@ -80,7 +41,7 @@ WRITTEN_BEFORE = {"rwr_max_step": None}
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentConfig:
-    """The experiment's settings (module docstring: where each default comes from)."""
+    """The experiment's settings (where each default comes from: docs/constants.md)."""
 
     runs: int = 1
     iterations: int = 80

@@ -12,11 +12,8 @@ from stiffflop_sim.errors import UserInputError
 __all__ = ["KI_TIP_BY_MODULES", "ControllerGains"]
 
 
-# 1/s, the tip loop's integral gain per module count. 2: tuned with the other gains on the
-# shipped arm (tests/tip_error_thresholds.json). 3: 6/s grows a 2 Hz oscillation (holding the
-# imitation's t = 0.2 pose: tip error 4.7 -> 51 mm over 1-4 s); 3/s holds it to 0.15-0.24 mm,
-# 1.5/s to 0.006 mm (docs/modules_and_recordings.md).  One module takes the 2-module value
-# (a shorter chain, faster modes; not measured), longer arms the 3-module one.
+# 1/s, the tip loop's integral gain per module count: 6/s tuned on the two-module arm, lower on
+# three, whose slower bending modes 6/s sets oscillating (docs/constants.md#gains).
 KI_TIP_BY_MODULES = {1: 6.0, 2: 6.0, 3: 1.5}
 
 

@@ -26,20 +26,15 @@ __all__ = ["Statics", "joint_targets"]
 
 STIFFNESS_STEP = 1e-6  # rad or m: central-difference step of the static stiffness
 GRAVITY_BLOCK = 256  # poses per block of ``gravity_along``: a last one of fewer goes by its size
-# vectorised blocks are computed together, ~this many poses in one pass (it bounds the memory,
-# ~6 kB a pose): a pose's numbers do not depend on its batch, so the same numbers as
-# block by block, at less cost (403 poses, a rollout's reference: 2.3 ms in one pass against
-# 3.2 ms as blocks of 256 and 147)
+# poses of vectorised blocks computed in one pass: bounds the memory (~6 kB a pose); the same
+# numbers as block by block, at less cost (docs/constants.md#statics)
 GRAVITY_PASS = 1024
-# from this many poses on, the chain's frames and gravity load come from one numpy pass
-# (``chainfk``) instead of MuJoCo's stages pose by pose.  With spatial chamber tendons the whole
-# fit measured 4.0 against 4.3 ms at 128 poses; with the fixed tendons (the load alone) 1.6
-# against 1.5 ms at 128, 2.4 against 2.8 ms at 256, 4.0 against 4.3 ms at 462 (a rollout's
-# reference), so the crossing moved to ~160 poses; no batch of a rollout lies between, so the
-# value is kept.  Both give the same numbers to round-off (~1e-14)
+# poses from which the frames and gravity load come from one numpy pass (``chainfk``), not
+# MuJoCo's stages pose by pose: about where it gets cheaper; the same numbers to ~1e-14
+# (docs/constants.md#statics)
 VECTORISED_POSES = 128
 # chord steps with the joints' diagonal stiffness before ``equilibrium`` builds the full one:
-# measured 9 steps at the experiment's first targets (a contraction by ~0.1 per step)
+# well above the steps the experiment's targets need (docs/constants.md#statics)
 DIAGONAL_CHORD_STEPS = 30
 
 

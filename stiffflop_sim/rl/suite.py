@@ -105,17 +105,14 @@ FORCE_MARGIN = 0.5  # relative: the reward falls to 0.1 this far beyond the tole
 # press start: a per-hinge tilt, small enough that the arm starts nearly straight above the
 # tissue, large enough that no two seeds start alike
 INITIAL_HINGE_TILT = 0.01  # rad
-# the holdable-force probe (``measure_holdable_force``)
+# the holdable-force probe (``measure_holdable_force``; docs/constants.md#rl-suite)
 PROBE_DEPTH_STEP = 0.004  # m of asked indentation per level: the press demo's depth
 # s per level, 0.1 s to move and 0.9 s to hold: an overloaded straight press buckles slowly
 # (its lateral drift grows over tenths of a second), so shorter holds overstate the force
 PROBE_LEVEL_TIME = 1.0
 PROBE_MOVE_TIME = 0.1  # s
 # lateral tip offset beyond which the straight press counts as buckled: 2 % of the straight
-# arm's 0.1 m length.  Measured: the holdable force is the same for 2 and 4 mm (5.77 N; 5.75 N
-# with the spatial chamber tendons of before docs/tendon.md), the buckling load itself; at
-# 0.5-1 mm the drift of a loaded but stable arm crosses the line at one level or another with
-# round-off (2.84, 4.25 or 5.77 N), so 1 mm, the earlier value, measured the drift, not the load
+# arm's 0.1 m, large enough to measure the buckling load, not drift (docs/constants.md#rl-suite)
 STRAIGHT_TOLERANCE = 0.002  # m
 
 
