@@ -157,8 +157,7 @@ def test_version(capsys):
     )
 
 
-@pytest.mark.parametrize("command", [None, *cli.LEARNING_COMMANDS, "simulate", "render", "bench",
-                                     "tip-errors", "calibrate", "model"])  # fmt: skip
+@pytest.mark.parametrize("command", [None, *cli.COMMANDS])
 def test_help_shows_each_default_once_and_no_flag_default(command, capsys):
     with pytest.raises(SystemExit):
         cli.main([command, "--help"] if command else ["--help"])

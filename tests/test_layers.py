@@ -14,7 +14,7 @@ import pytest
 
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "stiffflop_sim"
 # a stage imports only from stages of a lower rank; the base modules (errors, params, choices,
-# atomic, output, interrupts) from each other alone; cli and commands from anything
+# atomic, output, interrupts) from each other alone; the command line (cli) from anything
 RANK = {
     "base": 0,
     "kinematics": 1,
@@ -27,7 +27,6 @@ RANK = {
     "rl": 5,
     "cli": 6,
 }
-COMMAND_LINE = {"cli", "commands"}  # the top-level modules that dispatch to every stage
 
 
 def stage_of(module: str) -> str | None:
@@ -35,8 +34,6 @@ def stage_of(module: str) -> str | None:
     parts = module.split(".")
     if parts[0] != "stiffflop_sim" or len(parts) == 1:
         return None
-    if parts[1] in COMMAND_LINE:
-        return "cli"
     return parts[1] if (PACKAGE / parts[1]).is_dir() and parts[1] in RANK else "base"
 
 
@@ -79,7 +76,7 @@ def test_every_stage_imports_only_from_the_stages_below_it():
 
 def test_every_subpackage_is_a_stage_of_the_flow():
     packages = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()}
-    assert packages - {"_models"} == set(RANK) - {"base", "cli"}
+    assert packages - {"_models"} == set(RANK) - {"base"}
 
 
 @pytest.mark.parametrize(
@@ -89,11 +86,12 @@ def test_every_subpackage_is_a_stage_of_the_flow():
         ("physics/probe.py", "def f():\n    from stiffflop_sim.run import simulate\n"),
         ("video/probe.py", "from stiffflop_sim.probes import bench"),
         ("errors_probe.py", "import stiffflop_sim.model.generator"),
+        ("probes/probe.py", "from stiffflop_sim.cli.options import load_scene"),
     ],
 )
 def test_the_check_sees_an_import_that_runs_back_up(where, line, tmp_path, monkeypatch):
     root = tmp_path / "stiffflop_sim"
-    for stage in set(RANK) - {"base", "cli"}:
+    for stage in set(RANK) - {"base"}:
         (root / stage).mkdir(parents=True)
     path = root / where
     path.write_text(line + "\n")

@@ -31,7 +31,7 @@ CORE_MODULES = (
     "stiffflop_learning.stiffness",
     "stiffflop_learning.surfaces",
 )
-COMMAND_LINE = "cli.py"  # stiffflop_sim's one module allowed to import learning
+COMMAND_LINE = ROOT / "stiffflop_sim" / "cli" / "__init__.py"  # the one that may name learning
 
 
 def test_every_module_of_learning_is_core_or_experiment():
@@ -79,20 +79,22 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
     offenders = [
         path.name
         for path in sorted((ROOT / "stiffflop_sim").rglob("*.py"))
-        if path.name != COMMAND_LINE and "stiffflop_learning" in _imported_packages(path)
+        if path != COMMAND_LINE and "stiffflop_learning" in _imported_packages(path)
     ]
     assert offenders == []
     # the command line imports each learning command's module when it is asked for
     from stiffflop_sim import cli
 
-    modules = [module for module, _ in cli.LEARNING_COMMANDS.values()]
-    assert modules and all(module.startswith("stiffflop_learning.") for module in modules)
+    modules = [module for module, _ in cli.COMMANDS.values() if module.startswith("stiffflop_l")]
+    assert {"reproduce", "primitives", "new-goals", "variability"} == {
+        name for name, (module, _) in cli.COMMANDS.items() if module in modules
+    }
     assert all(importlib.util.find_spec(module) is not None for module in modules)
     # and is the only simulator module that names a learning module to import at run time
     dynamic = [
         path.name
         for path in sorted((ROOT / "stiffflop_sim").rglob("*.py"))
-        if path.name != COMMAND_LINE
+        if path != COMMAND_LINE
         and "import_module(" in path.read_text()
         and '"stiffflop_learning' in path.read_text()
     ]

@@ -6,7 +6,7 @@ and their weighted combination.  Each is reproduced by eq. (4), retargeted to th
 (``retarget.to_modules``: the paper's retargeting and hard limits) and played by the controller on
 the MuJoCo physics (``simulate.run_trajectory``), from rest at its first target and with the main
 experiment's settle, tail and feasibility projection.  As ``stiffflop simulate``, a primitive whose
-pressure-infeasible targets would move the tip by more than ``commands.DEFAULT_MAX_TIP_SHIFT_MM`` (5
+pressure-infeasible targets would move the tip by more than ``trajectory.DEFAULT_MAX_TIP_SHIFT`` (5
 mm; large ``--weights``) is refused with one line, before anything is written.
 
 The primitives' arm (choices, each for a reason)
@@ -98,9 +98,9 @@ class Player:
         """The primitive reproduced (eq. 4) and retargeted: x, offsets, cc, n_limited (L or
         beta entries clipped to the hard limits).  Refused (``InfeasibleTargetError``) where
         the pressure-feasible projection would move the tip by more than the limit."""
-        from stiffflop_sim.commands import DEFAULT_MAX_TIP_SHIFT_MM
         from stiffflop_sim.errors import InfeasibleTargetError
         from stiffflop_sim.kinematics import cc as kinematics
+        from stiffflop_sim.run.trajectory import DEFAULT_MAX_TIP_SHIFT
 
         x = primitive.reproduce(t)
         offsets = np.maximum(x[..., prim.DELTA_L], 0.0)  # a link length cannot be negative
@@ -112,11 +112,12 @@ class Player:
         shift = 1e3 * np.linalg.norm(
             kinematics.tip_pose(feasible)[0] - kinematics.tip_pose(cc)[0], axis=-1
         )
-        if shift.max() > DEFAULT_MAX_TIP_SHIFT_MM:
+        limit_mm = 1e3 * DEFAULT_MAX_TIP_SHIFT
+        if shift.max() > limit_mm:
             raise InfeasibleTargetError(
                 f"the {primitive.name} primitive leaves the robot's pressure-feasible workspace:"
                 f" reaching it would move the tip by up to {shift.max():.1f} mm (at t ="
-                f" {t[np.argmax(shift)]:g}), more than the {DEFAULT_MAX_TIP_SHIFT_MM:g} mm"
+                f" {t[np.argmax(shift)]:g}), more than the {limit_mm:g} mm"
                 " allowed; lower --weights"
             )
         return {"x": x, "offsets": offsets, "cc": cc, "n_limited": n_limited}

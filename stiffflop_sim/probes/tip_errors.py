@@ -18,13 +18,21 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.run import simulate, trajectory
 
-__all__ = ["dynamic_sweep", "dynamic_tip_error", "random_feasible_targets", "static_tip_errors"]
+__all__ = [
+    "dynamic_sweep",
+    "dynamic_tip_error",
+    "random_feasible_targets",
+    "static_tip_errors",
+    "tip_error_report",
+]
 
 
 def random_feasible_targets(controller: CCController, n: int, *, seed: int) -> np.ndarray:
@@ -77,3 +85,40 @@ def dynamic_sweep(model, *, controller: CCController | None = None):
 def dynamic_tip_error(model, *, controller: CCController | None = None) -> dict:
     """Summary of ``dynamic_sweep``."""
     return dynamic_sweep(model, controller=controller).summary
+
+
+def tip_error_report(model, *, n_targets: int, seed: int, hold: float) -> tuple:
+    """``stiffflop tip-errors``' figures: (report, errors, sweep).
+
+    ``n_targets`` random feasible static targets (``seed``), each held ``hold`` s: the final
+    tip errors (n_targets,) mm and their median, 95th percentile, max and mean; and the
+    dynamic sweep (``dynamic_sweep``): its RMS/max tip error, clipped targets and real-time
+    factor.  ``report`` is the JSON the command writes.
+    """
+    ctl = CCController(model)
+    start = time.perf_counter()
+    targets = random_feasible_targets(ctl, n_targets, seed=seed)
+    errors = static_tip_errors(model, targets, hold=hold, controller=ctl)
+    static_wall = time.perf_counter() - start
+    sweep = dynamic_sweep(model, controller=ctl)
+    dynamic = sweep.summary
+    report = {
+        "static": {
+            "n_targets": int(n_targets),
+            "seed": int(seed),
+            "hold_s": hold,
+            "final_tip_error_mm": {
+                "median": float(np.median(errors)),
+                "p95": float(np.percentile(errors, 95)),
+                "max": float(errors.max()),
+                "mean": float(errors.mean()),
+            },
+            "wall_time_s": static_wall,
+        },
+        "dynamic_sweep": {
+            "tip_error_mm": dynamic["tip_error_mm"],
+            "n_clipped_targets": dynamic["n_clipped_targets"],
+            "real_time_factor": dynamic["real_time_factor"],
+        },
+    }
+    return report, errors, sweep

@@ -18,13 +18,21 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 from scipy.optimize import minimize
 
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.kinematics import cc as kinematics
 
-__all__ = ["REACHED", "ClosestTip", "closest_reachable_tip", "default_starts"]
+__all__ = [
+    "REACHED",
+    "ClosestTip",
+    "closest_reachable_tip",
+    "default_starts",
+    "pressure_workspace",
+]
 
 # Nelder-Mead settings: targets in m and rad, distances in m.  They stop within ~0.01 mm of a
 # reachable point (measured: 0.004-0.011 mm for the three octopus goals), well below the
@@ -98,3 +106,45 @@ def closest_reachable_tip(controller, target, starts) -> ClosestTip:
             break
     cc = feasible(best.x)
     return ClosestTip(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])
+
+
+def pressure_workspace(model: mujoco.MjModel) -> dict:
+    """The model's real limits, as ``model --describe`` states them (each value with its unit
+    and source): the allowed pressure band, the largest bend that some length holds in every
+    bending direction, and the lengths each module holds straight, at pi/3 and at that bend
+    (gravity aside: the chamber map's statics)."""
+    ctl = CCController(model)
+    limits = ctl.limits
+    # the largest bend that some length holds in every bending direction (bisection)
+    low, high = 0.0, float(limits.bend_cap.min())
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        low, high = (
+            (middle, high)
+            if np.isfinite(limits.length_range(ctl.map, middle)).all()
+            else (low, middle)
+        )
+    ranges = {
+        "length_range_straight_m": (0.0, "equal chamber pressures in the band"),
+        "length_range_at_pi_over_3_m": (np.pi / 3, "every bending direction in the band"),
+        "length_range_at_largest_bend_m": (low, "every bending direction in the band"),
+    }
+    out = {
+        "pressure_band_Pa": {
+            "value": [float(limits.lo.min()), float(limits.hi.max())],
+            "unit": "Pa",
+            "source": "5 % of p_max kept free at each end for feedback (ControllerGains)",
+        },
+        "largest_bend_all_directions_rad": {
+            "value": low,
+            "unit": "rad",
+            "source": "the largest beta at which some length holds every alpha in the band",
+        },
+    }
+    for name, (beta, how) in ranges.items():
+        out[name] = {
+            "value": limits.length_range(ctl.map, beta).tolist(),
+            "unit": "m",
+            "source": f"per module, gravity aside: {how} (chamber map)",
+        }
+    return out

@@ -23,6 +23,7 @@ from stiffflop_sim.errors import UserInputError, shown
 from stiffflop_sim.params import DEFAULT
 
 __all__ = [
+    "DEFAULT_MAX_TIP_SHIFT",
     "OPTIONAL_KEYS",
     "Trajectory",
     "check_units",
@@ -33,6 +34,11 @@ __all__ = [
     "validate_tip_force",
 ]
 
+# The largest tip shift that moving infeasible targets may cause before a run is refused as
+# likely a unit mistake (``simulate --max-tip-shift``, the primitives): the projection of a real
+# trajectory moves the tip by at most 0.02 mm (the octopus imitation) to a few mm (a target at
+# the edge of the workspace); a target given in mm or degrees moves it by centimetres to metres.
+DEFAULT_MAX_TIP_SHIFT = 5e-3  # m
 # the model a trajectory was made for (``record.model_names``: path and sha256 digests), text
 MODEL_KEYS = ("model_file", "model_sha256", "robot_file_sha256")
 OPTIONAL_KEYS = (

@@ -1,0 +1,76 @@
+"""``stiffflop calibrate``: identify a model's chamber map (``physics.identify``), and with
+``--write`` store it beside a shipped scene."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+
+from stiffflop_sim.cli.options import load_scene
+from stiffflop_sim.errors import UserInputError
+
+__all__ = ["add_arguments", "check_source_checkout", "main"]
+
+
+def add_arguments(cal: argparse.ArgumentParser) -> None:
+    """The options of ``stiffflop calibrate``."""
+    cal.add_argument("--model", default=None, help="scene file (default: the shipped scene)")
+    cal.add_argument(
+        "--write",
+        action="store_true",
+        help="write the calibration.json beside a shipped scene (models/stiffflop*/ only)",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    from stiffflop_sim.physics import calibration_files
+    from stiffflop_sim.physics import identify as identify_module
+
+    model, path = load_scene(args.model)
+    cmap = identify_module.identify(model)
+    print(
+        json.dumps(
+            {
+                k: v
+                for k, v in cmap.to_json().items()
+                if k
+                in (
+                    "fingerprint",
+                    "rest_length",
+                    "axial_stiffness",
+                    "bend_stiffness",
+                    "bend_stiffness3",
+                    "fit_rms",
+                )
+            },
+            indent=2,
+        )
+    )
+    if args.write:
+        from stiffflop_sim.model import resources
+
+        shipped = {
+            resources.scene_xml(k).resolve(): resources.calibration_json(k)
+            for k in resources.shipped_module_counts()
+        }
+        target = shipped.get(pathlib.Path(path).resolve())
+        if target is None:
+            raise UserInputError(
+                f"--write only applies to a shipped models/stiffflop*/scene.xml, not {path}"
+            )
+        check_source_checkout(target.parent)
+        if calibration_files.write_calibration(cmap, target):
+            print(f"wrote {target}")
+        else:
+            print(f"{target} already holds this map (to the identification's round-off): kept")
+    return 0
+
+
+def check_source_checkout(folder: pathlib.Path) -> None:
+    """Regenerating the model writes the source folder: never into an installed package."""
+    if "site-packages" in folder.parts or "dist-packages" in folder.parts:
+        raise UserInputError(
+            f"the model folder {folder} belongs to an installed package; regenerate the model "
+            "in a source checkout (pip install -e .)"
+        )
