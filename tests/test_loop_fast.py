@@ -46,20 +46,21 @@ def test_the_fused_command_is_the_feedback_law_to_round_off(scene):
         data.qvel[:] = rng.standard_normal(m.nv)
         mujoco.mj_forward(m, data)
         z_tip, z_int = 1e-4 * rng.standard_normal((2, 3 * layout.n_modules))
-        ctl._z_tip_flat[:], ctl._z_int_flat[:] = z_tip, z_int
-        rate_f = ctl._rate_f_flat.copy()
+        loop = ctl.feedback
+        loop.z_tip[:], loop.z_int[:] = z_tip.reshape(-1, 3), z_int.reshape(-1, 3)
+        rate_f = loop.rate_f.ravel().copy()
         measured = layout.bending_states(data).ravel()
-        rate_new = rate_f + ctl._blend * (layout.bending_rates(data).ravel() - rate_f)
+        rate_new = rate_f + loop.blend * (layout.bending_rates(data).ravel() - rate_f)
         err = ref.bending_flat[n] + z_tip - measured
         law = ref.p_ff_flat[n] + ref.gain_block[n] @ (
             z_tip + z_int + g.kp * err + g.kd * (ref.rate_flat[n] - rate_new)
         )
-        expected = np.clip(law, 0.0, ctl._p_max)
+        expected = np.clip(law, 0.0, loop.p_max)
         valve = ctl.update(data, ref, n).ravel()
         scale = np.abs(law).max()
         np.testing.assert_allclose(valve, expected, rtol=0, atol=1e-12 * scale)
         np.testing.assert_array_equal(data.ctrl[layout.chamber_ctrl], valve)
-        np.testing.assert_allclose(ctl._rate_f_flat, rate_new, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(loop.rate_f.ravel(), rate_new, rtol=0, atol=1e-12)
         checked += 1
     assert checked > 10
 
@@ -75,7 +76,7 @@ def test_a_reference_is_read_again_after_a_reset(scene):
     ref.p_ff[:] += 100.0  # Pa, every chamber: p_ff_flat is a view of it
     ctl.reset()
     after = ctl.update(data, ref, 0)
-    inside = (before > 100.0) & (before < ctl._p_max.reshape(-1, 3) - 100.0)
+    inside = (before > 100.0) & (before < ctl.feedback.p_max.reshape(-1, 3) - 100.0)
     assert inside.any()
     np.testing.assert_allclose(after[inside] - before[inside], 100.0, atol=1e-6)
 

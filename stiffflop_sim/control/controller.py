@@ -49,7 +49,6 @@ from stiffflop_sim.control import reference
 from stiffflop_sim.control.feasibility import Limits, Projector
 from stiffflop_sim.control.feedback import FeedbackLoop
 from stiffflop_sim.control.gains import ControllerGains
-from stiffflop_sim.control.jamming import JamLock
 from stiffflop_sim.control.reference import Reference
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.kinematics import cc as kinematics
@@ -64,9 +63,14 @@ __all__ = [
 ]
 
 
-class CCController(FeedbackLoop):
-    """Feed-forward + feedback pressure controller for one model (the run-time loop:
-    ``feedback.FeedbackLoop``)."""
+class CCController:
+    """Feed-forward + feedback pressure controller for one model.
+
+    It holds the parts (module docstring): the chamber map ``map``, ``limits`` and
+    ``projector`` (feasibility), ``statics``, and ``feedback``, the run-time loop
+    (``feedback.FeedbackLoop``) whose ``reset`` and ``update`` it forwards.  A run steps
+    ``steps_per_control`` physics steps per control instant, ``control_period`` s apart.
+    """
 
     def __init__(
         self,
@@ -111,23 +115,44 @@ class CCController(FeedbackLoop):
         stiff = model.jnt_stiffness[model.jnt_stiffness > 0]
         damp = model.dof_damping[model.jnt_dofadr[model.jnt_stiffness > 0]]
         self.tau = float(np.median(damp / stiff)) if gains.velocity_feedforward else 0.0
-        self._blend = self.control_period / (gains.rate_filter + self.control_period)
-        self.jamming = JamLock(self.layout)
         self._projected = None  # (key, feasible, moved) of the last make_feasible
-        # the lag: the chambers' filter time constants, as the model has them
-        tau_p = model.actuator_dynprm[self.layout.actuators, 0]  # (K, 3) s
-        self._lag = np.where(tau_p > 0, np.exp(-self.control_period / np.maximum(tau_p, 1e-300)), 0)
-        self.pneumatic_lag = bool((tau_p > 0).any()) and gains.lag_compensation
-        self._lag_flat, self._lag_gain = self._lag.ravel(), (1.0 - self._lag).ravel()
-        self._readout = None  # robot.Readout of the MjData that update last saw
         self._run_data = None  # run_data's
-        self._trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
-        self._trim_flat = np.tile(self._trim, self.layout.n_modules)
-        self._neg_trim_flat = -self._trim_flat
-        self._p_max = np.broadcast_to(self.map.max_pressure, (self.layout.n_modules, 3)).ravel()
-        self._ki_dt = self.control_period * gains.ki  # the integral's step, (dt * ki) * e
-        self._chamber_ctrl = self.layout.chamber_ctrl
-        self.reset()
+        self.feedback = FeedbackLoop(
+            layout,
+            gains,
+            control_period=self.control_period,
+            max_pressure=self.map.max_pressure,
+            # the lag: the chambers' filter time constants, as the model has them
+            chamber_lag=model.actuator_dynprm[layout.actuators, 0],  # (K, 3) s
+        )
+
+    # ---- the run-time loop (``feedback.FeedbackLoop``) ---------------------------------
+    def reset(self) -> None:
+        """Zero the feedback state and counters before a run (``FeedbackLoop.reset``)."""
+        self.feedback.reset()
+
+    def update(self, data: mujoco.MjData, ref: Reference, n: int) -> np.ndarray:
+        """The valve commands (K, 3) Pa at control instant ``n`` of ``ref``, written into
+        ``data.ctrl`` (``FeedbackLoop.update``)."""
+        return self.feedback.update(data, ref, n)
+
+    @property
+    def saturated_updates(self) -> int:
+        """How many updates since the last ``reset`` had their command clipped to the valves'
+        range (``FeedbackLoop.saturated_updates``); a run may set it back to 0."""
+        return self.feedback.saturated_updates
+
+    @saturated_updates.setter
+    def saturated_updates(self, value: int) -> None:
+        self.feedback.saturated_updates = value
+
+    def run_data(self) -> mujoco.MjData:
+        """The MjData that runs of this controller step (``simulate.run_trajectory``): made
+        once (~0.7 ms, a few % of a rollout's overhead) and reset by each run, which
+        ``mj_resetData`` leaves as a new one (tested); a run keeps nothing of it."""
+        if self._run_data is None:
+            self._run_data = mujoco.MjData(self.model)
+        return self._run_data
 
     # ---- the parts, for callers of the single controller object ------------------------
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:

@@ -1,6 +1,10 @@
 """The run-time loop of ``controller.CCController``: its feedback state and ``update``, the
 feedback law of the ``controller`` module docstring at one control instant.
 
+``FeedbackLoop`` owns that state (integrators z_tip and z_int, the filtered rate, the jamming
+lock, the saturation counter) and the constants the law needs, all set from the explicit
+arguments of its ``__init__``; the controller holds one and forwards ``reset`` and ``update``.
+
 ``update`` runs 200 times per simulated second, between control periods of physics steps that
 evict what it touched from the caches, so it does as little as it can: one tuple of the
 reference's arrays fetched per reference (``_bind``), flat (3K,) views of the states, the
@@ -13,14 +17,60 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from stiffflop_sim.control.gains import ControllerGains
+from stiffflop_sim.control.jamming import JamLock
 from stiffflop_sim.control.reference import Reference
+from stiffflop_sim.physics.layout import ArmLayout
 
 __all__ = ["FeedbackLoop"]
 
 
 class FeedbackLoop:
-    """``CCController``'s run-time part (a mixin: it reads the controller's gains, layout,
-    chamber limits and lag, set by ``CCController.__init__``)."""
+    """The feedback state of K modules and the law that updates it, one control instant at a
+    time (``update``).
+
+    - ``layout``: the arm's modules and actuators (the measurements, the ctrl entries);
+    - ``gains``: the feedback gains (kp, ki, kd, ki_tip, the anti-windup time, the rate
+      filter, the tip trim's bounds, ``lag_compensation``);
+    - ``control_period``: s, the time between two updates (a whole number of physics steps);
+    - ``max_pressure``: (K, 3) Pa (or broadcastable to it), the valves' range [0, p_max];
+    - ``chamber_lag``: (K, 3) s, the chambers' pneumatic time constants tau_p (0: no lag);
+      with ``gains.lag_compensation`` and any tau_p > 0, the valve gets the command whose
+      lagged pressure reaches the law's at the end of the control period.
+
+    Public state, (K, 3) views of one buffer that ``reset`` zeroes: ``z_tip`` (tip trim),
+    ``z_int`` (integrator), ``rate_f`` (filtered measured rate), in bending-vector units
+    [m, rad, rad]; ``saturated_updates``, the updates whose command the valve range clipped;
+    ``jamming``, the lock (``jamming.JamLock``).
+    """
+
+    def __init__(
+        self,
+        layout: ArmLayout,
+        gains: ControllerGains,
+        *,
+        control_period: float,
+        max_pressure: np.ndarray,
+        chamber_lag: np.ndarray,
+    ):
+        k = layout.n_modules
+        self.layout, self.gains, self.control_period = layout, gains, control_period
+        self.jamming = JamLock(layout)
+        # the rate filter's weight per control period (first-order low-pass, rate_filter s)
+        self.blend = control_period / (gains.rate_filter + control_period)
+        self.p_max = np.broadcast_to(max_pressure, (k, 3)).ravel()  # (3K,) Pa
+        # the lag a = exp(-dt / tau_p) per chamber (0 where tau_p = 0: no lag to invert)
+        tau_p = np.asarray(chamber_lag, dtype=float)
+        lag = np.where(tau_p > 0, np.exp(-control_period / np.maximum(tau_p, 1e-300)), 0)
+        self.pneumatic_lag = bool((tau_p > 0).any()) and gains.lag_compensation
+        self._lag_flat, self._lag_gain = lag.ravel(), (1.0 - lag).ravel()
+        trim = np.array([gains.tip_trim_length, gains.tip_trim_bend, gains.tip_trim_bend])
+        self._trim_flat = np.tile(trim, k)  # (3K,) [m, rad, rad], the tip trim's bounds
+        self._neg_trim_flat = -self._trim_flat
+        self._ki_dt = control_period * gains.ki  # the integral's step, (dt * ki) * e
+        self._chamber_ctrl = layout.chamber_ctrl
+        self._readout = None  # layout.Readout of the MjData that update last saw
+        self.reset()
 
     def reset(self) -> None:
         """Zero the feedback state (integrators, tip trim, rate filter) and the counters, and
@@ -41,14 +91,6 @@ class FeedbackLoop:
         self._plan = None
         self.saturated_updates = 0
         self.jamming.reset()
-
-    def run_data(self) -> mujoco.MjData:
-        """The MjData that runs of this controller step (``simulate.run_trajectory``): made
-        once (~0.7 ms, a few % of a rollout's overhead) and reset by each run, which
-        ``mj_resetData`` leaves as a new one (tested); a run keeps nothing of it."""
-        if self._run_data is None:
-            self._run_data = mujoco.MjData(self.model)
-        return self._run_data
 
     def _bind(self, ref: Reference) -> tuple:
         """What ``update`` needs of ``ref`` beyond its rows, computed once for all its instants:
@@ -92,10 +134,10 @@ class FeedbackLoop:
         np.subtract(bending_ref[n] + z_tip, read.bending(), out=err)
         # first-order low-pass on the measured rate: keeps the D term off the chain's
         # fast internal modes, which a 200 Hz zero-order hold would otherwise excite
-        rate_f += self._blend * (read.rates() - rate_f)
+        rate_f += self.blend * (read.rates() - rate_f)
         # p_ff + G (z_tip + z_int + kp e + kd (ds_ref/dt - rate_f))
         pressures = drive[n] + gain[n].dot(self._mix.dot(self._state))
-        clipped = np.minimum(np.maximum(pressures, self._zeros), self._p_max)  # np.clip, cheaper
+        clipped = np.minimum(np.maximum(pressures, self._zeros), self.p_max)  # np.clip, cheaper
         if clipped.tolist() != pressures.tolist():  # (clipped != pressures).any(), cheaper
             # back-calculation anti-windup: what the clip removed, mapped back to state
             # units, bleeds out of the integrator with time constant antiwindup_time
@@ -126,14 +168,14 @@ class FeedbackLoop:
         z_tip, z_int, rate_f, err = self._views
         tip_err = ref.tip[n] - read.tip()
         np.subtract(ref.bending_flat[n] + z_tip, read.bending(), out=err)
-        rate_f += self._blend * (read.rates() - rate_f)  # as in ``update``
+        rate_f += self.blend * (read.rates() - rate_f)  # as in ``update``
         gain = ref.gain_block[n]
         if engaged:  # k(v) times the feedback, and the locked modules' extra load
             feedback = np.repeat(ratio, 3) * (g.kp * err + g.kd * (ref.rate_flat[n] - rate_f))
             pressures = ref.p_ff_flat[n] + p_jam.reshape(-1) + gain.dot(z_tip + z_int + feedback)
         else:
             pressures = drive[n] + gain.dot(self._mix.dot(self._state))
-        clipped = np.minimum(np.maximum(pressures, self._zeros), self._p_max)
+        clipped = np.minimum(np.maximum(pressures, self._zeros), self.p_max)
         # a locked module's integrators hold still (all free: the products by 1 left out)
         free = np.repeat(~jam.locked, 3) if engaged else 1.0
         if clipped.tolist() != pressures.tolist():
@@ -155,4 +197,4 @@ class FeedbackLoop:
         """The valve commands (3K,) whose lagged chamber pressures reach ``pressures`` (3K,)
         (module docstring; ``update`` calls it only with ``pneumatic_lag``)."""
         valve = (pressures - self._lag_flat * read.chamber_pressures_flat()) / self._lag_gain
-        return np.minimum(np.maximum(valve, self._zeros), self._p_max)  # np.clip, cheaper
+        return np.minimum(np.maximum(valve, self._zeros), self.p_max)  # np.clip, cheaper
