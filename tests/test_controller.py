@@ -157,7 +157,7 @@ def test_after_a_jump_the_tip_projection_starts_afresh(controller):
 
 
 def test_a_failed_tip_projection_falls_back_to_the_module_one(scene, module_controller):
-    def no_feasible_iterate(target, clipped, start):
+    def no_feasible_iterate(target, clipped, start, start_pressures=None):
         return np.full_like(clipped, np.nan), np.zeros(len(clipped), dtype=bool)
 
     # a controller of its own: it keeps its last answer (CCController.make_feasible), so the

@@ -92,7 +92,7 @@ def test_the_jacobians_of_one_module_are_that_module_of_the_full_map(controller)
 def _reference_keep_tip(projector, target, clipped):
     """The tip projection of one sample (K, 3), written plainly: every iterate's pressures
     evaluated afresh, each box problem solved cold, the answer re-checked."""
-    limits, cmap, metric = projector.limits, projector.map, projector._metric.ravel()
+    limits, cmap, metric = projector.limits, projector.map, projector.metric.ravel()
     k = clipped.shape[0]
     goal = kinematics.tip_pose(target)[0]
     s_goal = kinematics.bending_vector(clipped).ravel()
@@ -138,7 +138,7 @@ def _reference_project_modules(projector, cc_n):
         if not bad.any():
             break
         for i in np.flatnonzero(bad):
-            one, scale = projector.map.module(int(i)), projector._metric[i]
+            one, scale = projector.map.module(int(i)), projector.metric[i]
             lo, hi = limits.lo[i] + solve.BAND_INSET, limits.hi[i] - solve.BAND_INSET
             current = bending[i].copy()
             for _ in range(solve.MODULE_PROJECTION_PASSES):

@@ -138,6 +138,7 @@ class Projector:
 
     ``gravity`` (cc (M, K, 3) -> Pa (M, K, 3), ``statics.Statics.gravity_along``) is the gravity
     feed-forward that the holding pressures include, or None when the controller applies none.
+    ``metric`` (K, 3), read-only: the module metric's scale per bending-vector coordinate.
     """
 
     def __init__(
@@ -153,7 +154,14 @@ class Projector:
         self.gravity = gravity
         rest = cmap.rest_length
         self._metric = np.column_stack([np.ones_like(rest), rest, rest])  # |dL|, L0 |db|
-        self._start_pressures = None  # (clipped, holding pressures) while make_feasible runs
+        self._metric.flags.writeable = False
+
+    @property
+    def metric(self) -> np.ndarray:
+        """The module metric (K, 3), read-only: [1, L0, L0] per module, so that |metric * ds|
+        of a bending-vector change ds = [dL, dbx, dby] (m, rad, rad) is |dL| and L0 |db| in m,
+        the distance both projections minimise."""
+        return self._metric
 
     def pressures(self, cc: np.ndarray) -> np.ndarray:
         """Chamber pressures (..., K, 3) that hold shapes ``cc`` (..., K, 3) statically."""
@@ -208,12 +216,8 @@ class Projector:
         if self.mode == "tip":
             # a sample that repeats another (a hold) has its answer: each distinct one once
             first, inverse = _distinct_rows(np.concatenate([target, clipped], axis=-1))
-            start = clipped[first]
-            self._start_pressures = (start, holding[first])  # for the solve from ``start``
-            try:
-                out, converged = self._keep_tip(target[first], start, start)
-            finally:
-                self._start_pressures = None
+            start = clipped[first]  # the band check has its holding pressures
+            out, converged = self._keep_tip(target[first], start, start, holding[first])
             out, converged = out[inverse], converged[inverse]
             # warm start: from the previous sample's converged answer, if it is near
             retry = [
@@ -243,14 +247,18 @@ class Projector:
         diff = kinematics.bending_vector(a) - kinematics.bending_vector(b)
         return float(np.max(np.abs(diff * self._metric)))
 
-    def _keep_tip(self, target: np.ndarray, clipped: np.ndarray, start: np.ndarray) -> tuple:
+    def _keep_tip(
+        self,
+        target: np.ndarray,
+        clipped: np.ndarray,
+        start: np.ndarray,
+        start_pressures: np.ndarray | None = None,
+    ) -> tuple:
         """Mode ``"tip"`` (``feasibility_solve.keep_tip``): feasible targets (B, K, 3) whose
         tips are locally nearest those of ``target`` (B, K, 3), Gauss-Newton from ``start``,
-        and which converged (B,).  From the array that ``make_feasible`` checked, it starts
-        from the band check's pressures."""
-        known = self._start_pressures
-        p_start = known[1] if known is not None and known[0] is start else None
-        return keep_tip(self, target, clipped, start, p_start)
+        and which converged (B,).  ``start_pressures`` (B, K, 3) Pa: the holding pressures of
+        ``start`` where the caller has them (the band check's), else None."""
+        return keep_tip(self, target, clipped, start, start_pressures)
 
     def _project_modules(self, cc_n: np.ndarray, p_grav: np.ndarray | None = None) -> np.ndarray:
         """Mode ``"module"`` (``feasibility_solve.project_modules``): each offending module of

@@ -1,5 +1,6 @@
-"""The two projections of ``feasibility.Projector``, as functions of a projector (its chamber
-map ``.map``, ``.limits``, ``.gravity``, ``.pressures`` and module metric ``._metric``).
+"""The two projections of ``feasibility.Projector``, as functions of a projector (its public
+chamber map ``.map``, ``.limits``, ``.gravity``, ``.pressures`` and module metric ``.metric``)
+and of what the caller already has (the start's holding pressures, the gravity pressures).
 
 - ``keep_tip``: Gauss-Newton towards the requested tip, all infeasible samples in one batch;
 - ``project_modules``: each offending module of one sample alone, to its nearest feasible
@@ -15,11 +16,16 @@ per-sample recipe to round-off (``tests/test_feasibility.py``: 1e-12 m measured)
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from stiffflop_sim.control.feasibility_box import box_lstsq_batch
 from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.kinematics import chain
+
+if TYPE_CHECKING:  # the projector imports this module: for the annotations only
+    from stiffflop_sim.control.feasibility import Projector
 
 __all__ = ["keep_tip", "project_modules"]
 
@@ -34,9 +40,16 @@ GRAVITY_PASSES = 4  # the gravity load depends on the shape: project, re-evaluat
 BAND_INSET = 1.0  # Pa: projections aim this far inside the band, so the re-check passes
 
 
-def keep_tip(projector, target, clipped, start, start_pressures=None) -> tuple:
+def keep_tip(
+    projector: Projector,
+    target: np.ndarray,
+    clipped: np.ndarray,
+    start: np.ndarray,
+    start_pressures: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Mode ``"tip"``: feasible targets (B, K, 3) whose tips are locally nearest those of
-    ``target`` (B, K, 3), for B samples at once.
+    ``target`` (B, K, 3), for B samples at once, within ``projector``'s limits, holding
+    pressures and module metric.
 
     Gauss-Newton from ``start``: each step linearises p(s) and the tip y(s) and solves a box
     least squares in the pressures x, with s = s_now + G^-1 (x - p_now) (G = dp/ds per module);
@@ -49,7 +62,7 @@ def keep_tip(projector, target, clipped, start, start_pressures=None) -> tuple:
     """
     n_batch, k = start.shape[:2]
     limits, cmap = projector.limits, projector.map
-    metric = projector._metric.ravel()
+    metric = projector.metric.ravel()  # (3K,)
     goal_tip = kinematics.tip_pose(target)[0]  # (B, 3)
     s_target = kinematics.bending_vector(clipped).reshape(n_batch, -1)
     current = kinematics.bending_vector(start)  # (B, K, 3)
@@ -134,7 +147,9 @@ def _tip_and_jacobian(bending: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tip.T, jac.transpose(3, 0, 2, 1).reshape(n, 3, 3 * k)
 
 
-def project_modules(projector, cc_n: np.ndarray, p_grav: np.ndarray | None = None) -> np.ndarray:
+def project_modules(
+    projector: Projector, cc_n: np.ndarray, p_grav: np.ndarray | None = None
+) -> np.ndarray:
     """Mode ``"module"``: each offending module of ``cc_n`` (K, 3) to its nearest feasible
     target in the metric |dL|^2 + (L0 |db|)^2, the others unchanged.  ``p_grav`` (K, 3): the
     gravity pressures at ``cc_n`` where the caller has them (the band check's)."""
@@ -156,13 +171,15 @@ def project_modules(projector, cc_n: np.ndarray, p_grav: np.ndarray | None = Non
     return clipped
 
 
-def _project_each(projector, rows, bending, p_extra) -> np.ndarray:
+def _project_each(
+    projector: Projector, rows: np.ndarray, bending: np.ndarray, p_extra: np.ndarray
+) -> np.ndarray:
     """Bending vectors (R, 3) of the modules ``rows`` (R,) nearest their rows of ``bending``
     (K, 3) whose pressures, with the fixed load ``p_extra`` (K, 3) Pa, lie BAND_INSET inside
     the band: box least squares in x = p, s = s_now + G^-1 (x - p_now), re-linearised
     MODULE_PROJECTION_PASSES times; each module alone (the maps do not couple), all at once."""
     cmap, limits = projector.map, projector.limits
-    scale = projector._metric[rows]
+    scale = projector.metric[rows]  # (R, 3)
     lo, hi = limits.lo[rows] + BAND_INSET, limits.hi[rows] - BAND_INSET
     goal = bending[rows]
     current = bending.copy()  # the other modules' rows stay as they are
