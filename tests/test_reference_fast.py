@@ -228,19 +228,15 @@ def test_prepare_matches_the_plain_implementation(controller):
     ctl = controller
     for name, t, cc, duration, extra in trajectories(np.random.default_rng(7)):
         ramp_time = extra.pop("ramp_time", 0.0)
-        ref = reference.prepare(
-            t,
-            cc,
-            duration,
+        settings = reference.ReferenceSettings(
             control_period=ctl.control_period,
             cmap=ctl.map,
             make_feasible=ctl.make_feasible,
             gravity_along=ctl.statics.gravity_along,
             tau=ctl.tau,
             tip_damping=ctl.gains.tip_damping,
-            ramp_time=ramp_time,
-            **extra,
         )
+        ref = reference.prepare(t, cc, duration, settings, ramp_time=ramp_time, **extra)
         plain = plain_prepare(ctl, t, cc, duration, ramp_time=ramp_time, **extra)
         for field in EXACT:
             np.testing.assert_array_equal(getattr(ref, field), plain[field], err_msg=name + field)

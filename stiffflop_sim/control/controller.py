@@ -209,17 +209,14 @@ class CCController:
         if stiffness is not None:
             stiffness = reference.validate_stiffness(stiffness, times.size, self.layout.n_modules)
         ramp_time = self.gains.ramp_time if ramp_time is None else float(ramp_time)
-        return reference.prepare(
-            times,
-            cc,
-            duration,
+        settings = reference.ReferenceSettings(
             control_period=self.control_period,
             cmap=self.map,
             make_feasible=self.make_feasible,
             gravity_along=self.statics.gravity_along if self.gains.gravity_feedforward else None,
             tau=self.tau,
             tip_damping=self.gains.tip_damping,
-            start=start,
-            ramp_time=ramp_time,
-            stiffness=stiffness,
+        )
+        return reference.prepare(
+            times, cc, duration, settings, start=start, ramp_time=ramp_time, stiffness=stiffness
         )

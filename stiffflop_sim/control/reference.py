@@ -40,11 +40,41 @@ from stiffflop_sim.errors import UserInputError, shown
 from stiffflop_sim.kinematics import chain as kinematics_chain
 from stiffflop_sim.physics.calibration import ChamberMap
 
-__all__ = ["Reference", "prepare", "ramp_weight", "validate_stiffness", "validate_trajectory"]
+__all__ = [
+    "Reference",
+    "ReferenceSettings",
+    "prepare",
+    "ramp_weight",
+    "validate_stiffness",
+    "validate_trajectory",
+]
 
 # The time origin of a single-knot trajectory is held this long (s) for the interpolant; any
 # positive span gives the same constant reference.
 SINGLE_KNOT_SPAN = 1.0
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ReferenceSettings:
+    """What sampling a reference takes of its controller (``CCController.prepare`` builds it):
+    the same for every trajectory the controller runs.
+
+    - ``control_period``: s, the spacing of the control instants t_n = n dt;
+    - ``cmap``: the chamber map P (pressures of bending vectors) and its Jacobian G = dP/ds;
+    - ``make_feasible``: targets cc (T, K, 3) -> (feasible targets (T, K, 3), how many module
+      targets moved), the controller's projection into its limits;
+    - ``gravity_along``: cc (M, K, 3) -> the gravity feed-forward (M, K, 3) Pa, or None
+      (no gravity feed-forward);
+    - ``tau``: s, the Kelvin-Voigt time of the feed-forward's velocity term (0: none);
+    - ``tip_damping``: the tip pseudo-inverse's relative damping (dimensionless).
+    """
+
+    control_period: float
+    cmap: ChamberMap
+    make_feasible: Callable[[np.ndarray], tuple[np.ndarray, int]]
+    gravity_along: Callable[[np.ndarray], np.ndarray] | None
+    tau: float
+    tip_damping: float
 
 
 @dataclasses.dataclass
@@ -159,26 +189,26 @@ def prepare(
     times: np.ndarray,
     cc: np.ndarray,
     duration: float,
+    settings: ReferenceSettings,
     *,
-    control_period: float,
-    cmap: ChamberMap,
-    make_feasible: Callable[[np.ndarray], tuple[np.ndarray, int]],
-    gravity_along: Callable[[np.ndarray], np.ndarray] | None,
-    tau: float,
-    tip_damping: float,
     start: np.ndarray | None = None,
     ramp_time: float = 0.0,
     stiffness: np.ndarray | None = None,
 ) -> Reference:
-    """Sample the validated trajectory (t (T,), cc (T, K, 3)) at the control instants.
+    """Sample the validated trajectory (t (T,) s, cc (T, K, 3)) at the control instants
+    0, dt, .. up to ``duration`` s (dt: ``settings.control_period``).
 
-    ``make_feasible`` moves the knots into the limits; the feed-forward pressures are
+    ``settings.make_feasible`` moves the knots into the limits; the feed-forward pressures are
     P(s_ref + tau ds_ref/dt) (tau: the Kelvin-Voigt time, so the velocity term cancels the
     viscous lag) plus ``gravity_along(cc_ref)`` at every instant; the gains G = dP/ds and the
-    damped tip pseudo-inverse are evaluated there too.  ``stiffness`` (T, K), validated: the
-    jamming schedule (None: unjammed throughout).
+    damped tip pseudo-inverse are evaluated there too.  ``start`` (K, 3), a measured bending
+    state, blends in by a minimum-jerk ramp of ``ramp_time`` s (module docstring; none without
+    it or at ``ramp_time`` 0).  ``stiffness`` (T, K), validated: the jamming schedule (None:
+    unjammed throughout).
     """
-    feasible, n_clipped = make_feasible(cc)
+    control_period, cmap, tau = settings.control_period, settings.cmap, settings.tau
+    gravity_along = settings.gravity_along
+    feasible, n_clipped = settings.make_feasible(cc)
     bending = kinematics_chain.bending_of(feasible)
     moved, shift = _knot_changes(feasible, cc, bending)
     jam = None if stiffness is None else np.asarray(stiffness, float)
@@ -227,7 +257,7 @@ def prepare(
         jam_ref = np.clip(pchip_values(jam_c, knots, t_eval).T, 0.0, 1.0)
     gain = cmap.pressure_jacobian(s_ref)
     gain_inv = inverse3(np.ascontiguousarray(gain.transpose(2, 3, 1, 0)))  # (3, 3, K, M)
-    tip_pinv = _tip_pinv(gain_inv, jac, tip_damping)
+    tip_pinv = _tip_pinv(gain_inv, jac, settings.tip_damping)
     return Reference(
         times=t_ctrl,
         cc=cc_ref,
