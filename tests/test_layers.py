@@ -8,7 +8,10 @@ from what happens to be loaded, so a lazy import that runs back up the flow fail
 from __future__ import annotations
 
 import ast
+import os
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -99,3 +102,30 @@ def test_the_check_sees_an_import_that_runs_back_up(where, line, tmp_path, monke
     path.write_text(line + "\n")
     monkeypatch.setattr(f"{__name__}.PACKAGE", root)
     assert violations(path), line
+
+
+def test_the_control_stage_imports_alone_and_exports_its_contract():
+    """``import stiffflop_sim.control`` in a fresh interpreter (any of its modules imports the
+    package first): no import cycle, every name of its ``__all__`` there, defined in the
+    stage, and no stage above it loaded."""
+    code = (
+        "import sys, stiffflop_sim.control as c\n"
+        "missing = [n for n in c.__all__ if not hasattr(c, n)]\n"
+        "assert not missing, missing\n"
+        "foreign = [n for n in c.__all__ if not isinstance(getattr(c, n), dict)\n"
+        "           and not getattr(c, n).__module__.startswith('stiffflop_sim.control.')]\n"
+        "assert not foreign, foreign\n"
+        "above = ('run', 'video', 'probes', 'rl', 'cli', 'commands')\n"
+        "print(sorted(m for m in sys.modules\n"
+        "             if m.startswith('stiffflop_sim.') and m.split('.')[1] in above))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=PACKAGE.parent,
+        env={**os.environ, "PYTHONPATH": str(PACKAGE.parent)},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == "[]"
