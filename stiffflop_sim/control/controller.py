@@ -35,8 +35,9 @@ The parts: ``feasibility`` moves infeasible targets into the limits (``feasibili
 or ``"module"``; ``strict=True`` raises instead), ``statics`` gives the gravity pressures
 and the static stability, ``reference`` samples the trajectory at the control instants
 with everything that depends on the reference alone, so that ``update``, the run-time
-loop (``feedback``), is a handful of small matrix-vector products; ``gains`` holds the
-gains and their defaults.
+loop (``feedback.FeedbackLoop``, a part the controller holds and builds from its gains, layout,
+control period and chamber limits), is a handful of small matrix-vector products; ``gains``
+holds the gains and their defaults.
 """
 
 from __future__ import annotations
@@ -66,10 +67,17 @@ __all__ = [
 class CCController:
     """Feed-forward + feedback pressure controller for one model.
 
+    ``chamber_map``: the identified map (default: the model's committed or cached calibration,
+    ``calibration_files.load_or_identify``); ``gains`` (default:
+    ``ControllerGains.for_modules``); ``max_elongation`` (fraction of the rest length L0) and
+    ``max_beta`` (rad): the kinematic limits; ``feasibility``: ``"tip"`` or ``"module"``, how
+    infeasible targets move (``strict``: they raise instead).
+
     It holds the parts (module docstring): the chamber map ``map``, ``limits`` and
     ``projector`` (feasibility), ``statics``, and ``feedback``, the run-time loop
     (``feedback.FeedbackLoop``) whose ``reset`` and ``update`` it forwards.  A run steps
-    ``steps_per_control`` physics steps per control instant, ``control_period`` s apart.
+    ``steps_per_control`` physics steps per control instant, ``control_period`` s apart;
+    ``tau`` s is the Kelvin-Voigt time of the velocity feed-forward (0 without it).
     """
 
     def __init__(
