@@ -8,7 +8,7 @@ other jobs, less disturbed by them.
 
 - ``bare_mj_step``: steps/s of ``mj_step(model, data, nstep)`` on the default scene;
 - ``controlled``: ``stiffflop_sim.probes.bench.run_benchmark`` (the controlled loop and the whole
-  ``run_trajectory``, record included, against bare ``mj_step``);
+  ``stiffflop_sim.run.run``, record included, against bare ``mj_step``);
 - ``rollouts``: physics rollouts of the experiment as a search's workers run them
   (``PhysicsEvaluator.with_records(False)``), policy decoding included: efficiency = bare
   ``mj_step`` time of their steps / their wall time; ``efficiency_own_steps`` = the same with

@@ -47,7 +47,7 @@ from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.physics.layout import ArmLayout
 from stiffflop_sim.probes import arm as probes
 from stiffflop_sim.probes import tip_errors as regression
-from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run import RunOptions, simulate, trajectory
 
 # The held poses, per module [L, alpha, beta] (m, rad).  Each must be feasible unclipped.
 POSES = {
@@ -171,7 +171,7 @@ def lag_study(config: StudyConfig) -> dict:
         arm = lagged(tau)
         for compensate in (True, False) if tau > 0 else (True,):
             ctl = CCController(arm, gains=ControllerGains(lag_compensation=compensate))
-            err = simulate.run_trajectory(arm, t, cc, settle=1.0, controller=ctl).summary
+            err = simulate.run(ctl, trajectory.Trajectory(t, cc), RunOptions(settle=1.0)).summary
             sweeps.append(
                 {
                     "tau_s": tau,

@@ -50,7 +50,7 @@ from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.physics import identify as identify_module
 from stiffflop_sim.physics.layout import ArmLayout
 from stiffflop_sim.probes import tip_errors as regression
-from stiffflop_sim.run import simulate
+from stiffflop_sim.run import RunOptions, Trajectory, simulate
 from stiffflop_sim.run.record import replay_tips
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -139,15 +139,12 @@ def imitation(m: mujoco.MjModel, ctl: CCController) -> tuple[object, dict]:
     t = demo.t
     cc = demo.decoder.cc(demo.policy)
     start = time.perf_counter()
-    record = simulate.run_trajectory(
-        m,
-        config.motion_duration * t,
-        cc,
+    options = RunOptions(
         duration=config.motion_duration + config.tail,
-        controller=ctl,
         settle=config.settle,
         initial=config.initial,
     )
+    record = simulate.run(ctl, Trajectory(config.motion_duration * t, cc), options)
     wall = time.perf_counter() - start
     times = config.motion_duration * t
     tips = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)

@@ -43,10 +43,10 @@ DEMO_SCENES = {"press": "tissue"}
 
 
 def _cmd_simulate(args) -> int:
+    from stiffflop_sim.control.controller import CCController
     from stiffflop_sim.physics.layout import ArmLayout
-    from stiffflop_sim.run import simulate
+    from stiffflop_sim.run import RunOptions, locate_model, run
     from stiffflop_sim.run import trajectory as trajectory_module
-    from stiffflop_sim.run.record import locate_model
 
     needed = DEMO_SCENES.get(args.demo)
     scene = args.scene or needed or "default"
@@ -94,21 +94,20 @@ def _cmd_simulate(args) -> int:
     if args.force and not args.video:
         (out / "video.mp4").unlink(missing_ok=True)  # it would show the run overwritten
     try:
-        record = simulate.run_trajectory(
-            model,
-            trajectory.t,
-            trajectory.cc,
+        options = RunOptions(
             duration=duration,
-            strict=args.strict,
-            feasibility=args.feasibility or trajectory.feasibility or "tip",
-            model_file=model_path,
             settle=settle or 0.0,
-            progress=sys.stderr.isatty(),
-            stiffness=trajectory.stiffness,
-            tip_force=trajectory.tip_force,
             initial=args.initial or trajectory.initial or "home",
             max_tip_shift=1e-3 * args.max_tip_shift,
+            progress=sys.stderr.isatty(),
+            model_file=model_path,
         )
+        controller = CCController(
+            model,
+            strict=args.strict,
+            feasibility=args.feasibility or trajectory.feasibility or "tip",
+        )
+        record = run(controller, trajectory, options)
     except SimulationUnstableError as exc:
         if exc.record is not None:
             exc.record.save(out)

@@ -6,9 +6,10 @@ import dataclasses
 import mujoco
 import pytest
 
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.model import generator as model_module
 from stiffflop_sim.probes import bench
-from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run import Trajectory, run, trajectory
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +17,7 @@ def sweep_record():
     model = model_module.load_model()
     t, cc = trajectory.demo_trajectory("sweep", n_modules=2)
     t = t * (0.3 / t[-1])  # 0.3 s of the sweep: 240 steps, the arm moving and bending
-    return model, simulate.run_trajectory(model, t, cc)
+    return model, run(CCController(model), Trajectory(t, cc))
 
 
 def test_the_replay_is_the_runs_own_steps_to_the_bit(sweep_record):

@@ -11,14 +11,14 @@ from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.model import generator as model
 from stiffflop_sim.probes import tip_errors as regression
-from stiffflop_sim.run import simulate
+from stiffflop_sim.run import RunOptions, Trajectory, run
 
 N_HOLDS = 10
 HOLD = 2.0  # s per hold: long enough to settle a step between two random targets
 STEP_EPS = 1e-3  # s, the last sample of a hold lies this far before the next target starts
 SEED = 5
 # Tolerance on the tip at the end of each hold.  The same steps run alone (the previous target
-# held for one hold, then this one: ``simulate.run_trajectory`` with two holds, settle 1 s)
+# held for one hold, then this one: ``run.run`` with two holds, settle 1 s)
 # end within 0.142 mm of their targets (median 0.019 mm); a long run must do as well.  (A
 # gravity feed-forward interpolated on a coarse grid left 0.9-16 mm, median 7 mm.)
 HOLD_END_TOL = 2.5e-4  # m
@@ -43,7 +43,7 @@ def scene():
 def long_run(scene):
     m, ctl, targets = scene
     t, cc = holds(targets)
-    return simulate.run_trajectory(m, t, cc, duration=N_HOLDS * HOLD, settle=1.0, controller=ctl)
+    return run(ctl, Trajectory(t, cc), RunOptions(duration=N_HOLDS * HOLD, settle=1.0))
 
 
 def test_gravity_feedforward_is_exact_at_every_control_instant(scene):
@@ -73,7 +73,7 @@ def test_the_tip_does_not_move_before_its_reference_steps(scene, long_run):
     # differ, whatever comes later in the trajectory
     m, ctl, targets = scene
     t, cc = holds(targets[:5])
-    early = simulate.run_trajectory(m, t, cc, duration=5 * HOLD, settle=1.0, controller=ctl)
+    early = run(ctl, Trajectory(t, cc), RunOptions(duration=5 * HOLD, settle=1.0))
     n = early.time.size
     np.testing.assert_array_equal(early.time, long_run.time[:n])
     assert np.abs(early.tip - long_run.tip[:n]).max() <= 1e-9  # m: round-off (measured 0)

@@ -12,7 +12,7 @@ from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.control.jamming import JamLock
 from stiffflop_sim.model import generator as model
 from stiffflop_sim.physics.calibration_files import load_or_identify
-from stiffflop_sim.run import record, simulate, trajectory
+from stiffflop_sim.run import RunOptions, Trajectory, record, simulate, trajectory
 
 BENT = np.array([[0.055, 0.3, 0.5], [0.055, -1.0, 0.4]])
 
@@ -97,7 +97,7 @@ def test_a_settled_run_is_the_two_references_run_to_the_bit(scene, initial):
     one-instant reference, the settle on a hold of its own."""
     m, ctl = scene
     t, cc = np.array([0.0, 0.2]), np.stack([BENT, BENT])
-    run = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.2, initial=initial)
+    run = simulate.run(ctl, Trajectory(t, cc), RunOptions(settle=0.2, initial=initial))
     data = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, data, 0)
     mujoco.mj_forward(m, data)
@@ -120,17 +120,17 @@ def test_a_reused_mjdata_runs_as_a_new_one_even_after_an_unstable_run():
     cmap = load_or_identify(m)
     ctl = CCController(m, chamber_map=cmap)
     t, cc = _sweep(0.3)
-    first = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)
+    first = simulate.run(ctl, Trajectory(t, cc), RunOptions(settle=0.05))
     assert ctl.run_data() is ctl.run_data()
     step, integrator = m.opt.timestep, m.opt.integrator
     m.opt.timestep, m.opt.integrator = 0.05, mujoco.mjtIntegrator.mjINT_EULER
     t_static, cc_static = trajectory.demo_trajectory("static")
     with pytest.raises(errors.SimulationUnstableError):
-        simulate.run_trajectory(m, t_static, cc_static, duration=2.0, controller=ctl)
+        simulate.run(ctl, Trajectory(t_static, cc_static), RunOptions(duration=2.0))
     m.opt.timestep, m.opt.integrator = step, integrator
-    again = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.05)
-    fresh = simulate.run_trajectory(
-        m, t, cc, controller=CCController(m, chamber_map=cmap), settle=0.05
+    again = simulate.run(ctl, Trajectory(t, cc), RunOptions(settle=0.05))
+    fresh = simulate.run(
+        CCController(m, chamber_map=cmap), Trajectory(t, cc), RunOptions(settle=0.05)
     )
     for run in (again, fresh):
         assert run.summary["stable"]
@@ -149,17 +149,14 @@ def test_an_unjammed_run_skips_the_jamming_and_a_jammed_one_does_not(scene, monk
         return update(self, *args)
 
     t, cc = np.array([0.0, 0.1, 0.105, 0.3]), np.stack([BENT] * 4)
-    plain = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.1, initial="static")
+    options = RunOptions(settle=0.1, initial="static")
+    plain = simulate.run(ctl, Trajectory(t, cc), options)
     monkeypatch.setattr(JamLock, "update", counted)
-    zero = simulate.run_trajectory(
-        m, t, cc, controller=ctl, settle=0.1, initial="static", stiffness=np.zeros((4, 2))
-    )
+    zero = simulate.run(ctl, Trajectory(t, cc, stiffness=np.zeros((4, 2))), options)
     assert not calls
     np.testing.assert_array_equal(zero.ctrl, plain.ctrl)
     v = np.array([[0, 0], [0, 0], [1, 0], [1, 0]], dtype=float)
-    jammed = simulate.run_trajectory(
-        m, t, cc, controller=ctl, settle=0.1, initial="static", stiffness=v
-    )
+    jammed = simulate.run(ctl, Trajectory(t, cc, stiffness=v), options)
     assert len(calls) == 60  # every update of the movement, none of the unjammed settle
     layout = ctl.layout
     assert jammed.ctrl[-1, layout.jam_gain[0]].min() > 0  # module 1 locked at the end

@@ -136,13 +136,16 @@ def test_the_three_module_tip_loop_is_stable_holding_a_pose():
     """Held 3 s at the imitation's first pose, the tip settles (ki_tip = 6/s: 30 mm off)."""
     import mujoco
 
-    from stiffflop_sim.run import simulate
+    from stiffflop_sim.control.controller import CCController
+    from stiffflop_sim.run import RunOptions, Trajectory, run
 
     demo = task.demonstration(K3)
     first = demo.decoder.cc(demo.policy)[0]
     model = mujoco.MjModel.from_xml_path(str(resources.scene_xml(3)))
-    record = simulate.run_trajectory(
-        model, np.array([0.0, 3.0]), np.stack([first, first]), initial="static", settle=0.3
+    record = run(
+        CCController(model),
+        Trajectory(np.array([0.0, 3.0]), np.stack([first, first])),
+        RunOptions(initial="static", settle=0.3),
     )
     error = np.linalg.norm(record.tip - record.tip_target, axis=1)
     last_second = record.time >= record.time[-1] - 1.0

@@ -9,10 +9,11 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.control.gains import ControllerGains
 from stiffflop_sim.model import generator as model_lib
 from stiffflop_sim.model import resources
-from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run import RunOptions, Trajectory, run, trajectory
 from stiffflop_sim.video import framing as framing_module
 from stiffflop_sim.video import render
 
@@ -38,12 +39,10 @@ def run_dir(scene, tmp_path_factory):
 
     No reference ramp (ramp_time=0): the target is a step away from the start pose.
     """
-    record = simulate.run_trajectory(
-        scene,
-        *trajectory.demo_trajectory("static"),
-        duration=0.3,
-        gains=ControllerGains(ramp_time=0.0),
-        model_file=resources.SCENE_XML,
+    record = run(
+        CCController(scene, gains=ControllerGains(ramp_time=0.0)),
+        Trajectory(*trajectory.demo_trajectory("static")),
+        RunOptions(duration=0.3, model_file=resources.SCENE_XML),
     )
     path = tmp_path_factory.mktemp("run")
     record.save(path)
@@ -245,8 +244,10 @@ def test_contact_and_tip_forces_are_drawn_as_arrows_above_the_threshold(gl):
 def tissue_run_dir(tmp_path_factory):
     """A few steps of the straight arm in the tissue scene, saved with model_file = null."""
     tissue = model_lib.load_model(model_lib.scene_path("tissue"))
-    record = simulate.run_trajectory(
-        tissue, *trajectory.demo_trajectory("press"), duration=0.02, model_file=None
+    record = run(
+        CCController(tissue),
+        Trajectory(*trajectory.demo_trajectory("press")),
+        RunOptions(duration=0.02, model_file=None),
     )
     record.summary["model_file"] = None
     path = tmp_path_factory.mktemp("tissue_run")

@@ -11,8 +11,8 @@ from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.model import generator as model
 from stiffflop_sim.model import resources
 from stiffflop_sim.physics.calibration_files import load_or_identify
+from stiffflop_sim.run import RunOptions, Trajectory, run, trajectory
 from stiffflop_sim.run import record as record_module
-from stiffflop_sim.run import simulate, trajectory
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +23,8 @@ def scene():
 @pytest.fixture(scope="module")
 def circle_record(scene):
     t, cc = trajectory.demo_trajectory("circle")
-    return simulate.run_trajectory(scene, t, cc, duration=0.6, model_file=resources.SCENE_XML)
+    options = RunOptions(duration=0.6, model_file=resources.SCENE_XML)
+    return run(CCController(scene), Trajectory(t, cc), options)
 
 
 def test_record_has_documented_keys_and_shapes(circle_record, scene, tmp_path):
@@ -60,15 +61,15 @@ def test_replaying_ctrl_in_plain_mujoco_reproduces_the_tip(circle_record):
 
 def test_same_inputs_give_identical_runs(scene):
     t, cc = trajectory.demo_trajectory("static")
-    a = simulate.run_trajectory(scene, t, cc, duration=0.3)
-    b = simulate.run_trajectory(scene, t, cc, duration=0.3)
+    a = run(CCController(scene), Trajectory(t, cc), RunOptions(duration=0.3))
+    b = run(CCController(scene), Trajectory(t, cc), RunOptions(duration=0.3))
     np.testing.assert_array_equal(a.ctrl, b.ctrl)
     np.testing.assert_array_equal(a.qpos, b.qpos)
 
 
 def test_measured_state_follows_a_static_target(scene):
     t, cc = trajectory.demo_trajectory("static")
-    rec = simulate.run_trajectory(scene, t, cc, duration=1.5)
+    rec = run(CCController(scene), Trajectory(t, cc), RunOptions(duration=1.5))
     # module states stay within the tip loop's bounded trim (2 mm, 0.1 rad) of the target
     diff = np.abs(rec.cc_measured[-1] - rec.cc_target[-1])
     assert np.all(diff[:, 0] < 3e-3) and np.all(diff[:, 1:] < 0.1), diff
@@ -82,7 +83,7 @@ def test_unstable_simulation_raises_with_partial_record(scene):
     t, cc = trajectory.demo_trajectory("static")
     ctl = CCController(unstable, chamber_map=load_or_identify(scene))
     with pytest.raises(errors.SimulationUnstableError, match="unstable at step") as info:
-        simulate.run_trajectory(unstable, t, cc, duration=2.0, controller=ctl)
+        run(ctl, Trajectory(t, cc), RunOptions(duration=2.0))
     assert info.value.record is not None
     assert 0 < info.value.record.time.size < 40
     assert info.value.record.summary["stable"] is False
@@ -121,7 +122,39 @@ def test_trajectory_round_trip(tmp_path):
     np.testing.assert_array_equal(cc, cc2)
 
 
-def test_negative_duration_is_rejected(scene):
-    t, cc = trajectory.demo_trajectory("static")
+def test_negative_duration_is_rejected():
     with pytest.raises(ValueError, match="duration"):
-        simulate.run_trajectory(scene, t, cc, duration=-1.0)
+        RunOptions(duration=-1.0)
+
+
+def test_run_options_are_keyword_only_and_frozen():
+    with pytest.raises(TypeError):
+        RunOptions(1.0)
+    with pytest.raises(AttributeError):
+        RunOptions().settle = 1.0
+
+
+def test_a_run_leaves_the_prepared_references_as_they_were(scene):
+    """A run from home under a jamming schedule unjams the reference's first instants (during
+    the ramp, and the settle's hold throughout) on copies: what ``prepare`` returned is not
+    edited (the controller's loop binds a reference by identity)."""
+    ctl = CCController(scene)
+    prepared = []
+
+    def prepare(*args, **kwargs):
+        ref = CCController.prepare(ctl, *args, **kwargs)
+        prepared.append((ref, ref.stiffness.copy()))
+        return ref
+
+    ctl.prepare = prepare
+    t, cc = trajectory.demo_trajectory("static")
+    for settle in (0.0, 0.2):
+        prepared.clear()
+        jammed = Trajectory(t, cc, stiffness=np.ones((t.size, 2)))
+        record = run(ctl, jammed, RunOptions(duration=0.7, settle=settle))
+        assert len(prepared) == (2 if settle else 1)
+        for ref, stiffness in prepared:
+            np.testing.assert_array_equal(ref.stiffness, stiffness)
+            assert stiffness.any()
+        if not settle:  # the record shows the unjammed ramp all the same
+            assert record.stiffness[0].max() == 0.0 and record.stiffness[-1].min() == 1.0

@@ -1,4 +1,4 @@
-"""The search's slim rollouts: ``run_trajectory(record=False)`` and ``PhysicsEvaluator.
+"""The search's slim rollouts: ``run.trace`` and ``PhysicsEvaluator.
 with_records(False)`` give the numbers of the full record, bit for bit."""
 
 import numpy as np
@@ -10,8 +10,7 @@ from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_
 from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
 from stiffflop_sim.model import generator as model
-from stiffflop_sim.run import simulate, trajectory
-from stiffflop_sim.run.record import ControlTrace
+from stiffflop_sim.run import ControlTrace, RunOptions, Trajectory, run, trace, trajectory
 
 
 @pytest.fixture(scope="module")
@@ -24,14 +23,14 @@ def test_the_control_trace_is_the_record_at_the_control_instants(scene):
     m, ctl = scene
     t, cc = trajectory.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (0.4 / t[-1])  # 0.4 s of the sweep, with its infeasible targets
-    full = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.1)
-    trace = simulate.run_trajectory(m, t, cc, controller=ctl, settle=0.1, record=False)
-    assert isinstance(trace, ControlTrace)
+    full = run(ctl, Trajectory(t, cc), RunOptions(settle=0.1))
+    slim = trace(ctl, Trajectory(t, cc), RunOptions(settle=0.1))
+    assert isinstance(slim, ControlTrace)
     spc = ctl.steps_per_control
-    np.testing.assert_array_equal(trace.time, full.time[::spc])
-    np.testing.assert_array_equal(trace.tip, full.tip[::spc])
+    np.testing.assert_array_equal(slim.time, full.time[::spc])
+    np.testing.assert_array_equal(slim.tip, full.tip[::spc])
     for key in ("n_clipped_targets", "n_steps", "stable", "moved_targets"):
-        assert trace.summary[key] == full.summary[key]
+        assert slim.summary[key] == full.summary[key]
     assert full.summary["n_clipped_targets"] > 0  # the projection ran
 
 

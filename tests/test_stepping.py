@@ -7,7 +7,7 @@ import pytest
 
 from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.model import generator as model
-from stiffflop_sim.run import simulate, stepping, trajectory
+from stiffflop_sim.run import Trajectory, run, stepping, trace, trajectory
 from stiffflop_sim.run.record import replay_tips
 
 
@@ -20,21 +20,19 @@ def scene():
 def _runs(m, ctl):
     t, cc = trajectory.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (0.3 / t[-1])  # 240 steps, 60 control updates
-    full = simulate.run_trajectory(m, t, cc, controller=ctl)
-    trace = simulate.run_trajectory(m, t, cc, controller=ctl, record=False)
-    return full, trace
+    return run(ctl, Trajectory(t, cc)), trace(ctl, Trajectory(t, cc))
 
 
 @pytest.mark.parametrize("block", [1, 5, 16, 10_000])
 def test_the_frame_block_size_changes_no_number(scene, monkeypatch, block):
     m, ctl = scene
-    full, trace = _runs(m, ctl)
+    full, slim = _runs(m, ctl)
     monkeypatch.setattr(stepping, "FRAME_BLOCK", block)  # 1, 5: one update per block
-    other_full, other_trace = _runs(m, ctl)
+    other_full, other_slim = _runs(m, ctl)
     for name in ("tip", "cc_measured", "qpos", "ctrl", "time"):
         np.testing.assert_array_equal(getattr(other_full, name), getattr(full, name))
-    np.testing.assert_array_equal(other_trace.tip, trace.tip)
-    np.testing.assert_array_equal(trace.tip, full.tip[:: ctl.steps_per_control])
+    np.testing.assert_array_equal(other_slim.tip, slim.tip)
+    np.testing.assert_array_equal(slim.tip, full.tip[:: ctl.steps_per_control])
 
 
 def test_the_recorded_tip_is_the_replays(scene, monkeypatch):

@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 
 from stiffflop_sim import cli
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.probes import arm as probes
+from stiffflop_sim.run import RunOptions, Trajectory, run, trajectory
 from stiffflop_sim.run import record as record_module
-from stiffflop_sim.run import simulate, trajectory
 
 STRAIGHT = np.array([[0.06, 0.0, 0.0], [0.06, 0.0, 0.0]])
 BENT = np.array([[0.062, 0.4, 0.6], [0.066, 2.1, 0.8]])
@@ -79,7 +80,7 @@ def test_engaging_full_jamming_at_rest_moves_the_tip_less_than_0_05_mm(scene):
     t = np.array([0.0, 0.5, 0.505, 2.0])
     cc = np.stack([BENT] * 4)
     v = np.array([[0, 0], [0, 0], [1, 1], [1, 1]], dtype=float)
-    record = simulate.run_trajectory(scene, t, cc, settle=2.0, stiffness=v)
+    record = run(CCController(scene), Trajectory(t, cc, stiffness=v), RunOptions(settle=2.0))
     start = np.searchsorted(record.time, 0.5)
     moved = np.linalg.norm(record.tip[start:] - record.tip[start], axis=-1).max()
     assert moved < 5e-5  # m; measured 0.0003 mm
@@ -91,16 +92,13 @@ def test_a_jammed_arm_does_not_wind_up_against_its_lock(scene):
     """Jammed, the arm is asked to bend 0.5 rad further than its chambers can push it; its
     integrators hold still, so once released it goes to the target without a wound-up kick
     (integrating against the lock, the tip swung from 21 mm to 50 mm away after the release)."""
-    from stiffflop_sim.control.controller import CCController
-
     t = np.array([0.0, 0.5, 1.0, 2.0, 2.005, 4.0])
     moved = BENT.copy()
     moved[:, 2] += 0.5
     moved[:, 0] += 0.004
     cc = np.stack([BENT, BENT, moved, moved, moved, moved])
     v = np.array([[1, 1]] * 4 + [[0, 0]] * 2, dtype=float)
-    ctl = CCController(scene)
-    record = simulate.run_trajectory(scene, t, cc, settle=1.0, stiffness=v, controller=ctl)
+    record = run(CCController(scene), Trajectory(t, cc, stiffness=v), RunOptions(settle=1.0))
     err = np.linalg.norm(record.tip - record.tip_target, axis=-1)
     released = np.searchsorted(record.time, 2.005)
     assert err[released] > 0.01  # m: jammed and saturated, it did not follow (measured 21 mm)
@@ -125,7 +123,7 @@ def test_the_ideal_actuator_has_no_lag(scene):
 def lagged_sweep():
     lagged = model.build_model(DEFAULT.replace(pneumatic__tau=0.05))
     t, cc = trajectory.demo_trajectory("sweep")
-    return lagged, simulate.run_trajectory(lagged, t, cc, settle=1.0)
+    return lagged, run(CCController(lagged), Trajectory(t, cc), RunOptions(settle=1.0))
 
 
 def test_the_controller_compensates_the_lag_on_the_dynamic_sweep(lagged_sweep):
@@ -145,7 +143,8 @@ def test_a_tip_load_is_recorded_and_replayed(scene):
     t = np.array([0.0, 0.5, 1.0])
     cc = np.stack([STRAIGHT] * 3)
     load = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.0, 0.0]])
-    record = simulate.run_trajectory(scene, t, cc, settle=0.5, tip_force=load)
+    loaded = Trajectory(t, cc, tip_force=load)
+    record = run(CCController(scene), loaded, RunOptions(settle=0.5))
     np.testing.assert_allclose(record.tip_force[-1], [0.1, 0.0, 0.0])
     tips = record_module.replay_tips(scene, record.qpos0, record.qvel0, record.ctrl, record.act0)
     np.testing.assert_array_equal(tips, record.tip)
@@ -157,7 +156,7 @@ def test_a_tip_load_is_recorded_and_replayed(scene):
 def press():
     tissue = model.load_model(model.scene_path("tissue"))
     t, cc = trajectory.demo_trajectory("press")
-    return tissue, simulate.run_trajectory(tissue, t, cc, settle=0.5)
+    return tissue, run(CCController(tissue), Trajectory(t, cc), RunOptions(settle=0.5))
 
 
 def test_the_recorded_contact_force_is_what_mujoco_contacts_give_in_replay(press):

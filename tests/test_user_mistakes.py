@@ -11,10 +11,11 @@ from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
 from stiffflop_sim import cli
+from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.kinematics import limits
 from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
-from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run import RunOptions, Trajectory, run, trajectory
 
 L0 = DEFAULT.module.rest_length
 
@@ -50,8 +51,6 @@ def test_a_projection_that_moves_the_tip_far_is_an_error_naming_the_samples(tmp_
 
 
 def test_the_rest_length_itself_is_inside_the_kinematic_limits():
-    from stiffflop_sim.control.controller import CCController
-
     calibrated = CCController(model.load_model()).map.rest_length  # the XML's six digits
     assert np.all(calibrated > L0)  # 0.05000003 m: a 1e-9 slack refused L = L0
     limits.check_cc(np.array([[[L0, 0.0, 0.0]] * 2]), rest_length=calibrated)  # no error
@@ -114,7 +113,8 @@ def test_a_video_size_the_scene_cannot_render_is_refused_before_simulating(tmp_p
 def test_a_schedule_jammed_from_the_start_locks_at_the_first_target_not_at_home():
     scene = model.load_model()
     t, cc = trajectory.demo_trajectory("static")
-    record = simulate.run_trajectory(scene, t, cc, settle=1.0, stiffness=np.ones((2, 2)))
+    jammed = Trajectory(t, cc, stiffness=np.ones((2, 2)))
+    record = run(CCController(scene), jammed, RunOptions(settle=1.0))
     # locked straight at home the tip would stay 81 mm from the target; it locks where the
     # settle left it (measured 0.32 mm away, as unjammed at the same instant)
     assert np.linalg.norm(record.tip[-1] - record.tip_target[-1]) < 5e-4

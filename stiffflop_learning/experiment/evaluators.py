@@ -4,13 +4,13 @@ A policy theta (36,) is decoded (``stiffflop_learning.pipeline.PolicyDecoder``) 
 variables cc (n_t, K, 3) on the normalised time grid t in [0, 1]; the movement lasts
 ``motion_duration`` seconds, so module targets are at times ``motion_duration * t``.
 
-- ``PhysicsEvaluator``: a controlled MuJoCo rollout (``stiffflop_sim.run.simulate.run_trajectory``
-  with one ``CCController`` per process): first ``settle`` s held (unrecorded) at the first
-  target, then the movement; the achieved goal is the *measured* tip at the goal times, taken
-  from the tip at the control instants (200 Hz), linearly between them.  With ``records`` the
-  rollout's ``RunRecord`` travels with its result (for the figures and the video); without
-  (``with_records(False)``, what a search's workers use) only the tip at the control
-  instants is kept, and the physics runs in C between control updates: the same numbers.
+- ``PhysicsEvaluator``: a controlled MuJoCo rollout (``stiffflop_sim.run.run``, or ``trace``
+  without records; one ``CCController`` per process): first ``settle`` s held (unrecorded) at
+  the first target, then the movement; the achieved goal is the *measured* tip at the goal
+  times, taken from the tip at the control instants (200 Hz), linearly between them.  With
+  ``records`` the rollout's ``RunRecord`` travels with its result (for the figures and the
+  video); without (``with_records(False)``, what a search's workers use) only the tip at the
+  control instants is kept, and the physics runs in C between control updates: the same numbers.
 - ``KinematicEvaluator``: the paper's own setting, the tip by constant-curvature kinematics of
   cc (``stiffflop_sim.kinematics.cc.tip_pose``), no physics.
 
@@ -145,22 +145,22 @@ def experiment_run(
     the experiment's timing and start (``motion_duration``, ``tail``, ``settle``,
     ``initial``), optionally with a jamming schedule (T, K) and a tip load (T, 3) N: the
     ``RunRecord`` (it names its model), or with ``record=False`` the ``ControlTrace``."""
-    from stiffflop_sim.run.simulate import run_trajectory
+    from stiffflop_sim.run import RunOptions, Trajectory, run, trace
 
-    model, controller, path = arm
-    return run_trajectory(
-        model,
+    _, controller, path = arm
+    trajectory = Trajectory(
         config.motion_duration * np.asarray(t, dtype=float),
         cc,
+        stiffness=stiffness,
+        tip_force=tip_force,
+    )
+    options = RunOptions(
         duration=config.motion_duration + config.tail,
-        controller=controller,
         settle=config.settle,
         initial=config.initial,
         model_file=path if record else None,
-        stiffness=stiffness,
-        tip_force=tip_force,
-        record=record,
     )
+    return (run if record else trace)(controller, trajectory, options)
 
 
 class PhysicsEvaluator(_Evaluator):
@@ -187,7 +187,7 @@ class PhysicsEvaluator(_Evaluator):
     def with_records(self, keep: bool) -> PhysicsEvaluator:
         """This evaluator, keeping each rollout's ``RunRecord`` or not (``records``): a search
         needs only the tip at the control instants, ~10 kB instead of ~4 MB to ship back, and
-        its physics runs in C between control updates (``run_trajectory(record=False)``); the
+        its physics runs in C between control updates (``stiffflop_sim.run.trace``); the
         numbers are the same to the bit, and a record is one deterministic re-run away."""
         if keep == self.records:
             return self
@@ -212,7 +212,7 @@ class PhysicsEvaluator(_Evaluator):
 
     def run(self, cc: np.ndarray, t: np.ndarray, *, record: bool = True, **loads):
         """The ``RunRecord`` of the rollout, or with ``record=False`` its ``ControlTrace``
-        (``experiment_run``; raises what ``run_trajectory`` raises)."""
+        (``experiment_run``; raises what ``stiffflop_sim.run.run`` raises)."""
         self.setup()
         arm = (self._model, self._controller, self._model_path)
         return experiment_run(arm, self.config, cc, t, record=record, **loads)

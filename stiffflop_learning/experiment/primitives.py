@@ -4,7 +4,7 @@ Malekzadeh, Calinon et al. 2014, "Emulation of octopus motion primitives": a ben
 elongation of the proximal arm, set by hand as DS-GMR models (``stiffflop_learning.primitives``),
 and their weighted combination.  Each is reproduced by eq. (4), retargeted to the robot's K modules
 (``retarget.to_modules``: the paper's retargeting and hard limits) and played by the controller on
-the MuJoCo physics (``simulate.run_trajectory``), from rest at its first target and with the main
+the MuJoCo physics (``stiffflop_sim.run.run``), from rest at its first target and with the main
 experiment's settle, tail and feasibility projection.  As ``stiffflop simulate``, a primitive whose
 pressure-infeasible targets would move the tip by more than ``commands.DEFAULT_MAX_TIP_SHIFT_MM`` (5
 mm; large ``--weights``) is refused with one line, before anything is written.

@@ -3,9 +3,10 @@
 The schedule v(t) per module comes from the GMR covariance of the demonstration's DS-GMR model
 (``stiffflop_learning.stiffness``: stiffness proportional to precision, within the jamming's
 1..k_max). It is played with the motion (the imitation, or the best policy of a finished ``stiffflop
-reproduce`` folder), by ``simulate.run_trajectory(..., stiffness=v, tip_force=F)`` with the
-experiment's settings (start at rest at the first target, 0.3 s settle, 2 s movement), next to the
-constant schedules v = 0 (soft) and v = 1 (stiff, jammed for the whole movement).
+reproduce`` folder), by ``stiffflop_sim.run.run`` (a ``Trajectory`` with ``stiffness=v``,
+``tip_force=F``) with the experiment's settings (start at rest at the first target, 0.3 s settle,
+2 s movement), next to the constant schedules v = 0 (soft) and v = 1 (stiff, jammed for the
+whole movement).
 
 Disturbances (``DISTURBANCES``): a lateral tip force along the base x axis of ``FORCE`` =
 0.05 N, the top of the range where the arm's compliance is linear within 2 % (bent poses,

@@ -43,7 +43,7 @@ class FeedbackLoop:
         self.jamming.reset()
 
     def run_data(self) -> mujoco.MjData:
-        """The MjData that runs of this controller step (``simulate.run_trajectory``): made
+        """The MjData that runs of this controller step (``run.simulate.run``): made
         once (~0.7 ms, a few % of a rollout's overhead) and reset by each run, which
         ``mj_resetData`` leaves as a new one (tested); a run keeps nothing of it."""
         if self._run_data is None:

@@ -6,7 +6,7 @@ measured in the same process, interleaved with the measurement:
 - ``bare_python``: a Python loop calling ``mujoco.mj_step(model, data)`` once per
   step (what any Python controller pays at minimum);
 - ``bare_c``: ``mujoco.mj_step(model, data, nstep)``, the C loop, no Python per step;
-- ``controlled``: ``simulate.run_trajectory`` on the dynamic sweep demo, which runs
+- ``controlled``: ``run.run`` on the dynamic sweep demo, which runs
   the controller at its own rate and records ctrl and qpos at every physics step
   (the derived record is computed after the loop and timed separately);
 - ``replay_c``: the controlled run's own steps again, its recorded ctrl from its recorded
@@ -28,7 +28,7 @@ from mujoco import rollout
 from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.physics.layout import ArmLayout
-from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run import Trajectory, demo_trajectory, run
 
 __all__ = ["bare_c", "bare_start", "replay_c", "run_benchmark"]
 
@@ -83,7 +83,7 @@ def run_benchmark(model: mujoco.MjModel, *, seconds: float = 3.0, repeats: int =
         raise UserInputError(f"seconds={seconds} must be > 0 and repeats={repeats} >= 1")
     data = mujoco.MjData(model)
     ctl = CCController(model)
-    t, cc = trajectory.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
+    t, cc = demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (seconds / t[-1])
     n_steps = int(round(seconds / model.opt.timestep))
     rates = {
@@ -98,7 +98,7 @@ def run_benchmark(model: mujoco.MjModel, *, seconds: float = 3.0, repeats: int =
         rates["bare_python"].append(_bare_python(model, data, n_steps))
         rates["bare_c"].append(bare_c(model, data, n_steps))
         start = time.perf_counter()
-        record = simulate.run_trajectory(model, t, cc, controller=ctl)
+        record = run(ctl, Trajectory(t, cc))
         total = time.perf_counter() - start
         rates["controlled_loop"].append(record.summary["steps_per_second"])
         rates["controlled_total"].append(record.summary["n_steps"] / total)

@@ -22,7 +22,7 @@ import numpy as np
 
 from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.errors import UserInputError
-from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.run import RunOptions, Trajectory, demo_trajectory, run
 
 __all__ = ["dynamic_sweep", "dynamic_tip_error", "random_feasible_targets", "static_tip_errors"]
 
@@ -58,9 +58,7 @@ def static_tip_errors(
     ctl = controller or CCController(model)
     errors = np.empty(len(targets))
     for i, cc in enumerate(targets):
-        record = simulate.run_trajectory(
-            model, np.zeros(1), cc[None], duration=hold, controller=ctl
-        )
+        record = run(ctl, Trajectory(np.zeros(1), cc[None]), RunOptions(duration=hold))
         errors[i] = record.summary["tip_error_mm"]["final"]
     return errors
 
@@ -68,10 +66,10 @@ def static_tip_errors(
 def dynamic_sweep(model, *, controller: CCController | None = None):
     """The ``RunRecord`` of the ``sweep`` demo after a 1 s settle at its first target."""
     ctl = controller or CCController(model)
-    t, cc = trajectory.demo_trajectory(
+    t, cc = demo_trajectory(
         "sweep", n_modules=ctl.layout.n_modules, rest_length=float(ctl.map.rest_length[0])
     )
-    return simulate.run_trajectory(model, t, cc, controller=ctl, settle=1.0)
+    return run(ctl, Trajectory(t, cc), RunOptions(settle=1.0))
 
 
 def dynamic_tip_error(model, *, controller: CCController | None = None) -> dict:

@@ -31,6 +31,7 @@ from stiffflop_sim.physics.layout import ArmLayout
 
 __all__ = [
     "ControlTrace",
+    "RecordedSteps",
     "RunRecord",
     "derive_record",
     "file_sha256",
@@ -71,8 +72,8 @@ class RunRecord:
 
 @dataclasses.dataclass
 class ControlTrace:
-    """A run seen at its control instants only (``simulate.run_trajectory(record=False)``): the
-    measured tip there, and the summary, without the per-step record."""
+    """A run seen at its control instants only (``simulate.trace``): the measured tip there,
+    and the summary, without the per-step record."""
 
     time: np.ndarray  # (M,) s, simulation time at each control instant
     tip: np.ndarray  # (M, 3) m, measured tip, base frame, then
@@ -156,17 +157,34 @@ def _shipped_scenes() -> list[pathlib.Path]:
     return [model_dir(k) / name for k in shipped_module_counts() for name in SCENES.values()]
 
 
-def derive_record(
-    model, layout: ArmLayout, times, ctrl, qpos, start, reference, extra, frames=None
-):
-    """The ``RunRecord`` of the recorded steps: tips, targets and module states from the frames
-    of ``record_sites`` before each step (``frames``: (xpos (N, S, 3), xmat (N, S, 9)); None:
-    computed from qpos, ``site_frames``).
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RecordedSteps:
+    """What the recorded loop (``stepping.step_recorded``) kept of a run's N physics steps, from
+    which ``derive_record`` derives the ``RunRecord``."""
 
-    ``start`` = (qpos0, qvel0, act0); ``extra`` = {"contact_force": (N, 3), summary fields}.
-    """
+    time: np.ndarray  # (N,) s, simulation time at the start of each step
+    ctrl: np.ndarray  # (N, nu) control applied during each step (chambers in Pa)
+    qpos: np.ndarray  # (N, nq) state at the start of each step
+    qpos0: np.ndarray  # (nq,) the state the record starts from
+    qvel0: np.ndarray  # (nv,)
+    act0: np.ndarray  # (na,) chamber pressures (Pa): the lag's state
+    contact_force: np.ndarray  # (N, 3) N, net force the tissue exerts on the arm, base frame
+    # frames of ``record_sites`` before each step: xpos (N, S, 3), xmat (N, S, 9); None:
+    # computed from qpos (``site_frames``; RK4, whose steps do not leave them in data)
+    frames: tuple[np.ndarray, np.ndarray] | None = None
+
+
+def derive_record(
+    model: mujoco.MjModel, layout: ArmLayout, steps: RecordedSteps, reference, summary: dict
+) -> RunRecord:
+    """The ``RunRecord`` of the recorded ``steps``: tips, targets and module states from the
+    frames of ``record_sites`` before each step; the targets and the jamming input from
+    ``reference`` (``control.reference.Reference``: what the controller was given) at the
+    steps' times from the first.  ``summary``: the run's summary fields, after the tip error
+    and ``n_steps`` that are derived here."""
+    time, ctrl, qpos = steps.time, steps.ctrl, steps.qpos
     n = qpos.shape[0]
-    xpos, xmat = site_frames(model, layout, qpos) if frames is None else frames
+    xpos, xmat = site_frames(model, layout, qpos) if steps.frames is None else steps.frames
     sites = record_sites(layout)
     k_mod = layout.n_modules
     rot = xmat.reshape(n, sites.size, 3, 3)
@@ -174,38 +192,35 @@ def derive_record(
     r_rel = np.swapaxes(rot[:, 1 : 1 + k_mod], -1, -2) @ rot[:, 1 + k_mod :]
     lengths = layout.rest_length + qpos[:, layout.slide_qpos].sum(axis=-1)
     cc_meas = kinematics.cc_from_rotation(r_rel, lengths)
-    elapsed = times - times[0] if n else times
+    elapsed = time - time[0] if n else time
     cc_target = kinematics.cc_from_bending_vector(reference.bending_at(elapsed))
     tip_target, _ = kinematics.tip_pose(cc_target)
     err_mm = 1e3 * np.linalg.norm(tips - tip_target, axis=-1)
-    extra = dict(extra)
-    contact = extra.pop("contact_force")
     tip_force = ctrl[:, layout.tip_force_ctrl] if layout.tip_force_ctrl is not None else None
-    summary = {
+    fields = {
         "tip_error_mm": {
             "rms": float(np.sqrt(np.mean(err_mm**2))) if n else None,
             "max": float(err_mm.max()) if n else None,
             "final": float(err_mm[-1]) if n else None,
         },
         "n_steps": int(n),
-        **extra,
+        **summary,
     }
-    qpos0, qvel0, act0 = start
     return RunRecord(
-        time=times,
+        time=time,
         ctrl=ctrl,
         qpos=qpos,
-        qpos0=qpos0,
-        qvel0=qvel0,
-        act0=act0,
+        qpos0=steps.qpos0,
+        qvel0=steps.qvel0,
+        act0=steps.act0,
         tip=tips,
         tip_target=tip_target,
         cc_measured=cc_meas,
         cc_target=cc_target,
         stiffness=reference.stiffness_at(elapsed),
         tip_force=np.zeros((n, 3)) if tip_force is None else tip_force,
-        contact_force=contact,
-        summary=summary,
+        contact_force=steps.contact_force,
+        summary=fields,
     )
 
 

@@ -1,14 +1,17 @@
 """Headless controlled runs of the arm.
 
-``run_trajectory`` drives the physics along a constant-curvature trajectory (t (T,),
-cc (T, K, 3); optionally a jamming schedule and a tip load, ``trajectory.Trajectory``) with
-``CCController`` and returns its ``record.RunRecord`` (or, for a search, the lighter
-``record.ControlTrace``).  Trajectories and their files are ``run.trajectory``'s, records
+``run`` drives the physics of ``controller.model`` along a ``trajectory.Trajectory`` (knots
+t (T,) s, module targets cc (T, K, 3); optionally a jamming schedule and a tip load) with a
+``CCController`` and returns its ``record.RunRecord``, every physics step; ``trace`` runs the
+same physics, to the bit, and keeps only the measured tip at the control instants
+(``record.ControlTrace``: what a search needs).  How long, from where and what else to keep
+are the ``RunOptions``.  Trajectories and their files are ``run.trajectory``'s, records
 ``run.record``'s.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import pathlib
 import time
@@ -19,7 +22,6 @@ from scipy.interpolate import PchipInterpolator
 
 from stiffflop_sim.choices import INITIAL_STATES
 from stiffflop_sim.control.controller import CCController
-from stiffflop_sim.control.gains import ControllerGains
 from stiffflop_sim.errors import (
     InfeasibleTargetError,
     SimulationUnstableError,
@@ -29,6 +31,7 @@ from stiffflop_sim.errors import (
 from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.run.record import (
     ControlTrace,
+    RecordedSteps,
     RunRecord,
     derive_record,
     model_names,
@@ -36,75 +39,112 @@ from stiffflop_sim.run.record import (
 )
 from stiffflop_sim.run.stepping import step_at_control_instants, step_recorded
 from stiffflop_sim.run.trajectory import (
+    Trajectory,
     check_units,
     validate_tip_force,
 )
 
 __all__ = [
-    "run_trajectory",
+    "RunOptions",
+    "run",
+    "trace",
 ]
 
 
-def run_trajectory(
-    model: mujoco.MjModel,
-    t: np.ndarray,
-    cc: np.ndarray,
-    *,
-    duration: float | None = None,
-    controller: CCController | None = None,
-    gains: ControllerGains | None = None,
-    strict: bool = False,
-    feasibility: str = "tip",
-    model_file: str | pathlib.Path | None = None,
-    keyframe: str | None = "home",
-    settle: float = 0.0,
-    progress: bool = False,
-    stiffness: np.ndarray | None = None,
-    tip_force: np.ndarray | None = None,
-    initial: str = "home",
-    max_tip_shift: float | None = None,
-    record: bool = True,
-) -> RunRecord | ControlTrace:
-    """Run the controller along (t, cc) for ``duration`` s (default: the trajectory's span).
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RunOptions:
+    """How a run is run, apart from the controller and the trajectory; checked when made (one
+    ``UserInputError`` line per bad value), so a run refuses nothing of these after it starts.
 
-    The arm starts from ``keyframe`` (straight, at rest) and the reference blends
-    from that measured state into the trajectory over ``gains.ramp_time``
-    (minimum jerk); ``tip_target`` records that blended reference. With ``settle``
-    > 0 the arm is first brought to the trajectory's first target and held there
-    for that long, unrecorded, and the record starts (time 0, ``qpos0``/``qvel0``)
-    from that settled state.  ``strict`` and ``feasibility`` (how infeasible targets are
-    moved, ``CCController.make_feasible``) apply when no ``controller`` is given.
-    ``stiffness`` (T, K) is the jamming schedule and ``tip_force`` (T, 3) N the external load
-    at the tip in the base frame, both interpolated like cc (PCHIP), the load applied at the
-    control instants; the settle holds their first knot (from home, unjammed: the jamming
-    engages once the arm has settled at the first target, or, with no settle, once the ramp
-    from home has reached it).  ``initial``: where the arm starts,
-    ``"home"`` (the keyframe ``keyframe``: straight, at rest) or ``"static"`` (at rest at the
-    first target: the static equilibrium under that target's feed-forward pressures,
-    ``Statics.equilibrium``, so a settle starts without a transient from home).
-    Targets far outside the workspace (``trajectory.check_units``:
-    likely a unit mistake) are refused before anything runs; with ``max_tip_shift`` (m), so is
-    a trajectory whose infeasible targets would have to move the tip further than that.
-    ``record=False`` returns a ``ControlTrace`` instead of the per-step ``RunRecord``: the
-    physics stepped in C between control updates, the same to the bit, and only the measured
-    tip at the control instants kept (what a search needs; no contact record).
+    - ``duration`` s: how long the recorded run lasts (None: the trajectory's span, t[-1] -
+      t[0]; a one-knot trajectory needs one: how long to hold it);
+    - ``settle`` s: first bring the arm to the first target and hold it there this long,
+      unrecorded; the record then starts (time 0, ``qpos0``) from that settled state;
+    - ``initial``: where the arm starts (``choices.INITIAL_STATES``): ``"home"`` (the keyframe
+      ``keyframe``: straight, at rest) or ``"static"`` (at rest at the first target, in the
+      static equilibrium under its feed-forward pressures, so a settle starts without a
+      transient from home);
+    - ``max_tip_shift`` m: refuse a trajectory whose infeasible targets would have to move the
+      commanded tip further than this (None or inf: any);
+    - ``progress``: show a progress bar (tqdm) on stderr;
+    - ``model_file``: the scene file the model was loaded from, which the record names by path
+      and sha256 (``record.model_names``; None: unnamed);
+    - ``keyframe``: the model's keyframe a ``"home"`` start resets to (None, or a name the model
+      lacks: ``mj_resetData``'s defaults).
+
+    The ``settle``, ``duration`` and ``initial`` that a ``Trajectory`` read from a file carries
+    are not read by the run: a caller that wants them passes them here.
     """
-    if initial not in INITIAL_STATES:
-        raise UserInputError(
-            f"initial={initial!r}; allowed: {', '.join(map(repr, INITIAL_STATES))}"
-        )
-    if not (np.isfinite(settle) and settle >= 0):
-        raise UserInputError(f"settle={settle} s must be finite and >= 0")
-    if duration is not None and not (np.isfinite(duration) and duration >= 0):
-        raise UserInputError(f"duration={duration} s must be finite and >= 0")
-    if max_tip_shift is not None and not max_tip_shift >= 0:  # NaN fails too
-        raise UserInputError(f"max_tip_shift={shown(max_tip_shift)} m; must be >= 0 (inf: any)")
-    ctl = controller or CCController(model, gains=gains, strict=strict, feasibility=feasibility)
+
+    duration: float | None = None
+    settle: float = 0.0
+    initial: str = "home"
+    max_tip_shift: float | None = None
+    progress: bool = False
+    model_file: str | pathlib.Path | None = None
+    keyframe: str | None = "home"
+
+    def __post_init__(self):
+        if self.initial not in INITIAL_STATES:
+            raise UserInputError(
+                f"initial={self.initial!r}; allowed: {', '.join(map(repr, INITIAL_STATES))}"
+            )
+        if not (np.isfinite(self.settle) and self.settle >= 0):
+            raise UserInputError(f"settle={self.settle} s must be finite and >= 0")
+        duration = self.duration
+        if duration is not None and not (np.isfinite(duration) and duration >= 0):
+            raise UserInputError(f"duration={duration} s must be finite and >= 0")
+        shift = self.max_tip_shift
+        if shift is not None and not shift >= 0:  # NaN fails too
+            raise UserInputError(f"max_tip_shift={shown(shift)} m; must be >= 0 (inf: any)")
+
+
+def run(
+    controller: CCController, trajectory: Trajectory, options: RunOptions = RunOptions()
+) -> RunRecord:
+    """Run ``controller`` on its model along ``trajectory``: the ``RunRecord`` of every physics
+    step (time, ctrl, state, tip and tip target, module states, schedule, load, contact).
+
+    The arm starts from ``options.initial`` and, from home, the reference blends from that
+    measured state into the trajectory over ``controller.gains.ramp_time`` (minimum jerk);
+    ``tip_target`` records that blended reference.  ``trajectory.stiffness`` (T, K) is the
+    jamming schedule and ``trajectory.tip_force`` (T, 3) N the external load at the tip in the
+    base frame, both interpolated like cc (PCHIP), the load applied at the control instants;
+    a settle holds their first knot (from home, unjammed: the jamming engages once the arm has
+    settled at the first target, or, with no settle, once the ramp from home has reached it).
+    Every check comes before anything runs: targets far outside the workspace
+    (``trajectory.check_units``: likely a unit mistake), a load or schedule the model has no
+    actuators for, ``options.max_tip_shift``, a record that would not fit in memory.
+
+    Raises ``SimulationUnstableError`` (its ``record``: the steps up to the failure) when the
+    physics diverges.  The controller is reset first; the ``Reference`` its ``prepare`` returns
+    is not changed (where the run differs from it, a changed copy is used).
+    """
+    return _simulate(controller, trajectory, options, record=True)
+
+
+def trace(
+    controller: CCController, trajectory: Trajectory, options: RunOptions = RunOptions()
+) -> ControlTrace:
+    """``run``'s physics, the same to the bit, stepped in C between control updates, keeping
+    only the measured tip (M, 3) m at the control instants and the summary (``ControlTrace``;
+    no per-step record, no contact): what a search needs, ~10 kB instead of ~4 MB.  Raises
+    ``SimulationUnstableError`` (no record) when the physics diverges."""
+    return _simulate(controller, trajectory, options, record=False)
+
+
+def _simulate(
+    ctl: CCController, trajectory: Trajectory, options: RunOptions, record: bool
+) -> RunRecord | ControlTrace:
+    """``run`` (``record``) or ``trace``."""
+    model = ctl.model
+    settle, initial = options.settle, options.initial
     ctl.reset()
     layout = ctl.layout
-    t, cc = np.asarray(t, float), np.asarray(cc, float)
+    t, cc = np.asarray(trajectory.t, float), np.asarray(trajectory.cc, float)
+    stiffness, tip_force = trajectory.stiffness, trajectory.tip_force
     span = float(t[-1] - t[0]) if t.size > 1 else 0.0
-    duration = span if duration is None else float(duration)
+    duration = span if options.duration is None else float(options.duration)
     # every check before any simulation
     n_steps = int(round(duration / model.opt.timestep))
     if n_steps == 0:
@@ -123,9 +163,10 @@ def run_trajectory(
             raise UserInputError("this model has no tip_force_{x,y,z} actuators for a tip load")
     if stiffness is not None and np.any(np.asarray(stiffness) > 0) and not layout.has_jamming:
         raise UserInputError("this model has no jamming actuators for a stiffness schedule")
-    if max_tip_shift is not None:
-        _check_tip_shift(ctl, cc, max_tip_shift)
-    data = ctl.run_data() if ctl.model is model else mujoco.MjData(model)
+    if options.max_tip_shift is not None:
+        _check_tip_shift(ctl, cc, options.max_tip_shift)
+    data = ctl.run_data()
+    keyframe = options.keyframe
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
     if key >= 0:
         mujoco.mj_resetDataKeyframe(model, data, key)
@@ -155,11 +196,11 @@ def run_trajectory(
     start = layout.bending_states(data) if settle == 0 and initial == "home" else None
     ref = ctl.prepare(t, cc, duration, start=start, stiffness=stiffness)
     if start is not None:  # jamming engages once the ramp from home reached the first target
-        ref.stiffness[ref.times < ctl.gains.ramp_time] = 0.0
+        ref = _unjammed_before(ref, ctl.gains.ramp_time)
     load = None if tip_force is None else _at_control_instants(t, tip_force, ref.times)
     qpos0, qvel0, act0 = data.qpos.copy(), data.qvel.copy(), data.act.copy()
     bar = None
-    if progress:
+    if options.progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
@@ -188,7 +229,7 @@ def run_trajectory(
         "timestep_s": float(model.opt.timestep),
         "control_period_s": float(ctl.control_period),
         "duration_s": duration,
-        **model_names(model_file),  # found from any folder (``record.locate_model``)
+        **model_names(options.model_file),  # found from any folder (``record.locate_model``)
         "stable": failed_at is None,
         "scene": "tissue" if layout.contact_sensor is not None else "default",
         "initial": initial,
@@ -196,29 +237,37 @@ def run_trajectory(
         "jamming_k_max": layout.max_stiffness_ratio,
     }
     if not record:
-        trace = ControlTrace(arrays["time"], arrays["tip"], {"n_steps": int(n_done), **extra})
+        kept = ControlTrace(arrays["time"], arrays["tip"], {"n_steps": int(n_done), **extra})
         if failed_at is not None:
-            trace.summary["unstable_at_step"] = int(failed_at)
+            kept.summary["unstable_at_step"] = int(failed_at)
             raise SimulationUnstableError(_unstable_message(failed_at, model), None, failed_at)
-        return trace
+        return kept
     base_rot = data.site_xmat[layout.base_site].reshape(3, 3)  # the mount does not move
-    extra["contact_force"] = arrays["contact"][:n_done] @ base_rot
     frames = None if arrays["xpos"] is None else (arrays["xpos"][:n_done], arrays["xmat"][:n_done])
-    record = derive_record(
-        model,
-        layout,
-        arrays["time"][:n_done],
-        arrays["ctrl"][:n_done],
-        arrays["qpos"][:n_done],
-        (qpos0, qvel0, act0),
-        ref,
-        extra,
-        frames,
+    steps = RecordedSteps(
+        time=arrays["time"][:n_done],
+        ctrl=arrays["ctrl"][:n_done],
+        qpos=arrays["qpos"][:n_done],
+        qpos0=qpos0,
+        qvel0=qvel0,
+        act0=act0,
+        contact_force=arrays["contact"][:n_done] @ base_rot,
+        frames=frames,
     )
+    made = derive_record(model, layout, steps, ref, extra)
     if failed_at is not None:
-        record.summary["unstable_at_step"] = int(failed_at)
-        raise SimulationUnstableError(_unstable_message(failed_at, model), record, failed_at)
-    return record
+        made.summary["unstable_at_step"] = int(failed_at)
+        raise SimulationUnstableError(_unstable_message(failed_at, model), made, failed_at)
+    return made
+
+
+def _unjammed_before(ref, ramp_time: float):
+    """``ref`` with its jamming input zero at the control instants before ``ramp_time`` s: a
+    copy (``dataclasses.replace``; the other arrays shared), as the controller's loop binds a
+    reference by identity (``FeedbackLoop._bind``) and ``prepare``'s is not ours to change."""
+    stiffness = ref.stiffness.copy()
+    stiffness[ref.times < ramp_time] = 0.0
+    return dataclasses.replace(ref, stiffness=stiffness)
 
 
 # What a run keeps, in float64 values.  A record, per step: its time, ctrl, qpos, contact
@@ -303,8 +352,8 @@ def _hold_reference(ctl: CCController, data, cc, settle: float, initial: str, st
         ramp_time=min(ctl.gains.ramp_time, 0.5 * settle),
         stiffness=None if stiffness is None else np.asarray(stiffness, float)[:1],
     )
-    if ramped:  # jam once settled at the first target, not straight at home
-        hold.stiffness[:] = 0.0
+    if ramped:  # jam once settled at the first target, not straight at home (a new Reference)
+        hold = dataclasses.replace(hold, stiffness=np.zeros_like(hold.stiffness))
     return hold
 
 

@@ -1,9 +1,9 @@
-"""The stepping loops of ``simulate.run_trajectory``: the controller at its rate, the physics in
-between, and what each keeps for the record (``record``).
+"""The stepping loops of ``simulate.run`` and ``simulate.trace``: the controller at its rate, the
+physics in between, and what each keeps for the record (``record``).
 
 - ``step_recorded``: every physics step from Python, recording the time, the ctrl, the state
   before the step, the contact sensor and the frames of ``record.record_sites`` (for
-  ``record.derive_record``);
+  ``record.derive_record``, as ``record.RecordedSteps``);
 - ``step_at_control_instants``: the physics stepped in C between control updates
   (``mj_step(..., nstep)``), keeping the measured tip at the control instants alone (a
   ``record.ControlTrace``): the same physics, bit for bit;
