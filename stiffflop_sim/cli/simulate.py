@@ -110,10 +110,10 @@ def _check_unused_video_options(args: argparse.Namespace) -> None:
 
 def main(args: argparse.Namespace) -> int:
     _check_unused_video_options(args)
+    from stiffflop_sim.control.controller import CCController
     from stiffflop_sim.physics.layout import ArmLayout
-    from stiffflop_sim.run import simulate
+    from stiffflop_sim.run import RunOptions, locate_model, run
     from stiffflop_sim.run import trajectory as trajectory_module
-    from stiffflop_sim.run.record import locate_model
 
     needed = DEMO_SCENES.get(args.demo)
     scene = args.scene or needed or "default"
@@ -161,21 +161,20 @@ def main(args: argparse.Namespace) -> int:
     if args.force and not args.video:
         (out / "video.mp4").unlink(missing_ok=True)  # it would show the run overwritten
     try:
-        record = simulate.run_trajectory(
-            model,
-            trajectory.t,
-            trajectory.cc,
+        options = RunOptions(
             duration=duration,
-            strict=args.strict,
-            feasibility=args.feasibility or trajectory.feasibility or "tip",
-            model_file=model_path,
             settle=settle or 0.0,
-            progress=sys.stderr.isatty(),
-            stiffness=trajectory.stiffness,
-            tip_force=trajectory.tip_force,
             initial=args.initial or trajectory.initial or "home",
             max_tip_shift=1e-3 * args.max_tip_shift,
+            progress=sys.stderr.isatty(),
+            model_file=model_path,
         )
+        controller = CCController(
+            model,
+            strict=args.strict,
+            feasibility=args.feasibility or trajectory.feasibility or "tip",
+        )
+        record = run(controller, trajectory, options)
     except SimulationUnstableError as exc:
         if exc.record is not None:
             exc.record.save(out)
