@@ -75,11 +75,11 @@ def schedules(demo, n_modules: int, k_max: float) -> dict[str, np.ndarray]:
     return {"variability": v, "soft": np.zeros_like(v), "stiff": np.ones_like(v)}, variance
 
 
-def tip_load(times: np.ndarray, start: float, end: float | None, force: float) -> np.ndarray:
-    """(T, 3) N on the knots ``times``: ``force`` along x from ``start`` to ``end`` (None: on)."""
+def tip_load(times: np.ndarray, start: float, end: float | None, load_n: float) -> np.ndarray:
+    """(T, 3) N on the knots ``times``: ``load_n`` N along x from ``start`` to ``end`` (None: on)."""
     on = (times >= start) & (times <= (np.inf if end is None else end))
     load = np.zeros((times.size, 3))
-    load[on, 0] = force
+    load[on, 0] = load_n
     return load
 
 
@@ -160,14 +160,15 @@ def summary_lines(report: dict) -> list[str]:
 
 
 def measure_variability(
-    out_dir, *, source=None, force: float = FORCE, overwrite: bool = False
+    out_dir, *, source=None, load_n: float = FORCE, overwrite: bool = False
 ) -> dict:
-    """Play the three schedules under every disturbance; writes out_dir/report.json (15
-    rollouts: cheap, so not resumable; an existing report is kept unless ``overwrite``)."""
+    """Play the three schedules under every disturbance, a tip load of ``load_n`` N; writes
+    out_dir/report.json (15 rollouts: cheap, so not resumable; an existing report is kept
+    unless ``overwrite``)."""
     from stiffflop_sim.params import DEFAULT
 
-    if not (np.isfinite(force) and 0.0 < force <= 1.0):
-        raise UserInputError(f"--force-n {force!r} N; allowed: 0 < F <= 1 N")
+    if not (np.isfinite(load_n) and 0.0 < load_n <= 1.0):
+        raise UserInputError(f"--force-n {load_n!r} N; allowed: 0 < F <= 1 N")
     out_dir = pathlib.Path(out_dir)
     out_folder(out_dir, ["report.json"], overwrite)
     config = ExperimentConfig() if source is None else read_config(source)
@@ -191,7 +192,7 @@ def measure_variability(
         tips = np.stack([np.interp(times, calm.time, calm.tip[:, i]) for i in range(3)], -1)
         pushed = {
             label_d: physics.run(
-                cc, demo.t, stiffness=stiffness, tip_force=tip_load(times, start, end, force)
+                cc, demo.t, stiffness=stiffness, tip_force=tip_load(times, start, end, load_n)
             )
             for label_d, (start, end) in DISTURBANCES.items()
         }
@@ -205,7 +206,7 @@ def measure_variability(
         results[name] = row
     report = {
         "policy": label,
-        "force_n": force,
+        "force_n": load_n,
         "disturbances_s": {k: [s, e] for k, (s, e) in DISTURBANCES.items()},
         "window_after_s": WINDOW_AFTER,
         "windows_s": disturbance_windows(config.motion_duration),
@@ -260,7 +261,7 @@ def main(args) -> int:
     """Run from parsed arguments and print ``summary_lines``: the windows, then one line per
     schedule."""
     report = measure_variability(
-        args.out, source=args.source, force=args.force_n, overwrite=args.force
+        args.out, source=args.source, load_n=args.force_n, overwrite=args.force
     )
     for line in summary_lines(report):
         print(line)
