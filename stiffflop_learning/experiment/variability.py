@@ -76,7 +76,8 @@ def schedules(demo, n_modules: int, k_max: float) -> dict[str, np.ndarray]:
 
 
 def tip_load(times: np.ndarray, start: float, end: float | None, load_n: float) -> np.ndarray:
-    """(T, 3) N on the knots ``times``: ``load_n`` N along x from ``start`` to ``end`` (None: on)."""
+    """(T, 3) N on the knots ``times``: ``load_n`` N along x from ``start`` to ``end`` (None:
+    on)."""
     on = (times >= start) & (times <= (np.inf if end is None else end))
     load = np.zeros((times.size, 3))
     load[on, 0] = load_n
