@@ -102,18 +102,31 @@ def test_the_check_sees_an_import_that_runs_back_up(where, line, tmp_path, monke
     assert violations(path), line
 
 
-def test_the_control_stage_imports_alone_and_exports_its_contract():
-    """``import stiffflop_sim.control`` in a fresh interpreter (any of its modules imports the
-    package first): no import cycle, every name of its ``__all__`` there, defined in the
-    stage, and no stage above it loaded."""
+CONTRACTS = ("kinematics", "model", "physics", "control", "run", "video", "probes", "rl")
+
+
+@pytest.mark.parametrize("stage", CONTRACTS)
+def test_each_stage_imports_alone_and_exports_its_contract(stage):
+    """``import stiffflop_sim.<stage>`` in a fresh interpreter (any of its modules imports the
+    package first): no import cycle; every name of its ``__all__`` there, defined in the stage,
+    and none hiding a module of the stage (``from stiffflop_sim.physics import identify`` must
+    stay the module); and no stage at or above its rank loaded."""
+    above = sorted(name for name, rank in RANK.items() if rank >= RANK[stage] and name != stage)
     code = (
-        "import sys, stiffflop_sim.control as c\n"
+        "import importlib, inspect, pkgutil, sys\n"
+        f"c = importlib.import_module('stiffflop_sim.{stage}')\n"
+        "assert c.__all__, 'no contract'\n"
         "missing = [n for n in c.__all__ if not hasattr(c, n)]\n"
         "assert not missing, missing\n"
-        "foreign = [n for n in c.__all__ if not isinstance(getattr(c, n), dict)\n"
-        "           and not getattr(c, n).__module__.startswith('stiffflop_sim.control.')]\n"
+        "defined = [n for n in c.__all__\n"
+        "           if inspect.isclass(getattr(c, n)) or inspect.isfunction(getattr(c, n))]\n"
+        "foreign = [n for n in defined\n"
+        f"           if not getattr(c, n).__module__.startswith('stiffflop_sim.{stage}.')]\n"
         "assert not foreign, foreign\n"
-        "above = ('run', 'video', 'probes', 'rl', 'cli', 'commands')\n"
+        "modules = {info.name for info in pkgutil.iter_modules(c.__path__)}\n"
+        "hidden = sorted(set(c.__all__) & modules)\n"
+        "assert not hidden, hidden\n"
+        f"above = {tuple(above)!r}\n"
         "print(sorted(m for m in sys.modules\n"
         "             if m.startswith('stiffflop_sim.') and m.split('.')[1] in above))\n"
     )

@@ -8,5 +8,42 @@
 - ``statics``: static equilibria and the gravity feed-forward;
 - ``chainfk``, ``tendon_moments``: the MuJoCo chain's kinematics and the chambers' moment arms.
 
+The names below are the stage's contract, imported here from the modules that define
+them; ``readout``, ``chainfk`` and ``tendon_moments`` serve ``layout`` and ``statics`` and are
+reached through their modules, as is the identification (``identify.identify``: its name is the
+module's).
+
 A newcomer opens ``calibration`` first.
 """
+
+from stiffflop_sim.physics.calibration import (
+    ChamberMap,
+)
+from stiffflop_sim.physics.calibration_files import (
+    COMMITTED_CALIBRATION,
+    load_or_identify,
+    read_calibration,
+    same_map,
+    write_calibration,
+)
+from stiffflop_sim.physics.layout import (
+    ArmLayout,
+    model_fingerprint,
+)
+from stiffflop_sim.physics.statics import (
+    Statics,
+    joint_targets,
+)
+
+__all__ = [
+    "ArmLayout",
+    "COMMITTED_CALIBRATION",
+    "ChamberMap",
+    "Statics",
+    "joint_targets",
+    "load_or_identify",
+    "model_fingerprint",
+    "read_calibration",
+    "same_map",
+    "write_calibration",
+]
