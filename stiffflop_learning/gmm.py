@@ -77,7 +77,7 @@ def log_gaussian_densities(X: np.ndarray, means: np.ndarray, chol: np.ndarray) -
     comes from LAPACK's ``trtrs`` called as ``scipy.linalg.solve_triangular(L_k, x - mu_k,
     lower=True)`` calls it, without that function's per-call validation (about 60 us, which
     made it half of an E-step): the same routine on the same arrays, so the same numbers to
-    the bit (``tests/test_driver_costs.py``).
+    the bit (``tests/experiment/test_driver_costs.py``).
     """
     n_points, dim = X.shape
     out = np.empty((n_points, means.shape[0]))

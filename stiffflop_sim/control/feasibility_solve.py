@@ -11,7 +11,7 @@ check's for the first one, where the caller has it), and no second look at an it
 pressures and limits were already checked; each box solve of the tip projection starts from
 the previous Gauss-Newton step's answer (its active set rarely changes, the minimiser is the
 same); dp/ds and its inverse are the map's closed forms.  The answers are those of the plain
-per-sample recipe to round-off (``tests/test_feasibility.py``: 1e-12 m measured).
+per-sample recipe to round-off (``tests/control/test_feasibility.py``: 1e-12 m measured).
 """
 
 from __future__ import annotations

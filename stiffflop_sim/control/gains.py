@@ -19,7 +19,7 @@ KI_TIP_BY_MODULES = {1: 6.0, 2: 6.0, 3: 1.5}
 
 @dataclasses.dataclass(frozen=True)
 class ControllerGains:
-    """Feedback gains; tuned on the default model (see tests/tip_error_thresholds.json)."""
+    """Feedback gains; tuned on the default model (see tests/probes/tip_error_thresholds.json)."""
 
     kp: float = 0.3  # proportional, on module state (dimensionless: units of the map)
     ki: float = 4.0  # 1/s, integral on module state

@@ -4,7 +4,7 @@ and block-diagonal stacking.
 
 ``pchip_coefficients`` and ``pchip_values`` re-implement scipy's ``PchipInterpolator`` and
 ``PPoly`` evaluation by the same operations in the same order, so the numbers are scipy's to the
-bit (tested in ``tests/test_reference_fast.py``), but without scipy's input checks: the
+bit (tested in ``tests/control/test_reference_fast.py``), but without scipy's input checks: the
 reference validates its trajectory once (``reference.validate_trajectory``), and the checks cost
 more than the fit itself on a rollout's knots.  ``inverse3`` inverts a whole batch of 3x3
 matrices by the adjugate in a few numpy calls instead of one LAPACK call per matrix.

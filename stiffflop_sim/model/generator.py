@@ -26,7 +26,7 @@ sites at radius d and angle theta_k on the module base and tip. Its actuator, al
 force lengthens the tendon, i.e. pushes that side apart as an inflating chamber does.
 
 The default output is committed under ``models/stiffflop/`` (``write_model_files``), which
-ships as package data (``resources.MODEL_DIR``); ``tests/test_model.py`` fails if generator
+ships as package data (``resources.MODEL_DIR``); ``tests/model/test_model.py`` fails if generator
 and files drift apart.
 """
 

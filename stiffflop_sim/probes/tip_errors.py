@@ -12,7 +12,7 @@
   2 pi at beta = pi/3 over 3 s while L oscillates), after a 1 s settle at its
   first target; the run summary.
 
-``tests/tip_error_thresholds.json`` stores the thresholds the tests assert;
+``tests/probes/tip_error_thresholds.json`` stores the thresholds the tests assert;
 ``stiffflop tip-errors`` (default ``--targets 100``) measures the full figures.
 """
 

@@ -17,21 +17,15 @@ from stiffflop_sim.run import RunOptions, Trajectory, record, simulate, trajecto
 BENT = np.array([[0.055, 0.3, 0.5], [0.055, -1.0, 0.4]])
 
 
-@pytest.fixture(scope="module")
-def scene():
-    m = model.load_model()
-    return m, CCController(m)
-
-
 def _sweep(seconds: float):
     t, cc = trajectory.demo_trajectory("sweep")
     return t * (seconds / t[-1]), cc
 
 
-def test_the_fused_command_is_the_feedback_law_to_round_off(scene):
+def test_the_fused_command_is_the_feedback_law_to_round_off(scene, controller):
     """p = p_ff + G (z_tip + z_int + kp e + kd (ds_ref/dt - rate_f)), clipped to [0, p_max],
     from the state before the update and the measurements it takes."""
-    m, ctl = scene
+    m, ctl = scene, controller
     t, cc = _sweep(0.5)
     data = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, data, 0)
@@ -65,8 +59,8 @@ def test_the_fused_command_is_the_feedback_law_to_round_off(scene):
     assert checked > 10
 
 
-def test_a_reference_is_read_again_after_a_reset(scene):
-    m, ctl = scene
+def test_a_reference_is_read_again_after_a_reset(scene, controller):
+    m, ctl = scene, controller
     data = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, data, 0)
     mujoco.mj_forward(m, data)
@@ -81,10 +75,10 @@ def test_a_reference_is_read_again_after_a_reset(scene):
     np.testing.assert_allclose(after[inside] - before[inside], 100.0, atol=1e-6)
 
 
-def test_the_static_start_reads_the_settles_hold_as_a_reference_of_its_own(scene):
+def test_the_static_start_reads_the_settles_hold_as_a_reference_of_its_own(controller):
     """The rest at the first target comes from the settle's hold, the same numbers as a
     one-instant reference of that target."""
-    m, ctl = scene
+    ctl = controller
     full = ctl.prepare(np.zeros(1), BENT[None], 0.3, stiffness=np.array([[0.5, 0.0]]))
     one = ctl.prepare(np.array([2.0]), BENT[None], 0.0)
     assert full.times.size == 61 and one.times.size == 1
@@ -93,10 +87,10 @@ def test_the_static_start_reads_the_settles_hold_as_a_reference_of_its_own(scene
 
 
 @pytest.mark.parametrize("initial", ["static", "home"])
-def test_a_settled_run_is_the_two_references_run_to_the_bit(scene, initial):
+def test_a_settled_run_is_the_two_references_run_to_the_bit(scene, controller, initial):
     """The run against its settle written out as before: the static start from a
     one-instant reference, the settle on a hold of its own."""
-    m, ctl = scene
+    m, ctl = scene, controller
     t, cc = np.array([0.0, 0.2]), np.stack([BENT, BENT])
     run = simulate.run(ctl, Trajectory(t, cc), RunOptions(settle=0.2, initial=initial))
     data = mujoco.MjData(m)
@@ -140,8 +134,10 @@ def test_a_reused_mjdata_runs_as_a_new_one_even_after_an_unstable_run():
         np.testing.assert_array_equal(run.tip, first.tip)
 
 
-def test_an_unjammed_run_skips_the_jamming_and_a_jammed_one_does_not(scene, monkeypatch):
-    m, ctl = scene
+def test_an_unjammed_run_skips_the_jamming_and_a_jammed_one_does_not(
+    scene, controller, monkeypatch
+):
+    ctl = controller
     calls = []
     update = JamLock.update
 
@@ -178,8 +174,8 @@ def test_an_unjammed_run_skips_the_jamming_and_a_jammed_one_does_not(scene, monk
         {3: -np.inf},
     ],
 )
-def test_the_divergence_check_is_the_bound_on_every_joint(scene, entries):
-    m, ctl = scene
+def test_the_divergence_check_is_the_bound_on_every_joint(scene, controller, entries):
+    m, ctl = scene, controller
     data = mujoco.MjData(m)
     qpos = np.full(m.nq, 0.01)
     for index, value in entries.items():

@@ -1,6 +1,6 @@
 """Tip-error regression: the controller on the physics must not get worse.
 
-Thresholds live in tests/tip_error_thresholds.json (measured value + small margin).
+Thresholds live in tests/probes/tip_error_thresholds.json (measured value + small margin).
 """
 
 import json

@@ -22,7 +22,7 @@ from stiffflop_learning.experiment.pool import RolloutPool, WorkersKeepDying
 from stiffflop_learning.experiment.report import numbers
 from stiffflop_learning.experiment.runner import reproduce
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 class _DiesOnce(KinematicEvaluator):

@@ -27,11 +27,6 @@ JAM = DEFAULT.jamming
 
 
 @pytest.fixture(scope="module")
-def scene():
-    return model.load_model()
-
-
-@pytest.fixture(scope="module")
 def held(scene):
     return {
         name: probes.hold_pose(scene, cc) for name, cc in (("straight", STRAIGHT), ("bent", BENT))

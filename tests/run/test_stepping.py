@@ -5,16 +5,8 @@ plain-MuJoCo replay's."""
 import numpy as np
 import pytest
 
-from stiffflop_sim.control.controller import CCController
-from stiffflop_sim.model import generator as model
 from stiffflop_sim.run import Trajectory, run, stepping, trace, trajectory
 from stiffflop_sim.run.record import replay_tips
-
-
-@pytest.fixture(scope="module")
-def scene():
-    m = model.load_model()
-    return m, CCController(m)
 
 
 def _runs(m, ctl):
@@ -24,8 +16,8 @@ def _runs(m, ctl):
 
 
 @pytest.mark.parametrize("block", [1, 5, 16, 10_000])
-def test_the_frame_block_size_changes_no_number(scene, monkeypatch, block):
-    m, ctl = scene
+def test_the_frame_block_size_changes_no_number(scene, controller, monkeypatch, block):
+    m, ctl = scene, controller
     full, slim = _runs(m, ctl)
     monkeypatch.setattr(stepping, "FRAME_BLOCK", block)  # 1, 5: one update per block
     other_full, other_slim = _runs(m, ctl)
@@ -35,8 +27,8 @@ def test_the_frame_block_size_changes_no_number(scene, monkeypatch, block):
     np.testing.assert_array_equal(slim.tip, full.tip[:: ctl.steps_per_control])
 
 
-def test_the_recorded_tip_is_the_replays(scene, monkeypatch):
-    m, ctl = scene
+def test_the_recorded_tip_is_the_replays(scene, controller, monkeypatch):
+    m, ctl = scene, controller
     monkeypatch.setattr(stepping, "FRAME_BLOCK", 12)  # several blocks in the run
     full, _ = _runs(m, ctl)
     tips = replay_tips(m, full.qpos0, full.qvel0, full.ctrl, full.act0)

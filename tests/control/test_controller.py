@@ -9,20 +9,9 @@ from stiffflop_sim.control.feasibility_box import box_lstsq
 from stiffflop_sim.control.gains import ControllerGains
 from stiffflop_sim.errors import InfeasibleTargetError
 from stiffflop_sim.kinematics import cc as kinematics
-from stiffflop_sim.model import generator as model
 from stiffflop_sim.physics import calibration, calibration_files
 from stiffflop_sim.physics import identify as identify_module
 from stiffflop_sim.physics.layout import model_fingerprint
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return model.load_model()
-
-
-@pytest.fixture(scope="module")
-def controller(scene):
-    return CCController(scene)
 
 
 def test_chamber_map_produces_the_requested_force_and_moment(controller):

@@ -16,7 +16,7 @@ from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.rl import suite
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 MODULE = DEFAULT.module
 
 

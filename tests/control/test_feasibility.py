@@ -9,13 +9,6 @@ from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.control.feasibility import Projector
 from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
 from stiffflop_sim.kinematics import cc as kinematics
-from stiffflop_sim.model import generator as model
-
-
-@pytest.fixture(scope="module")
-def controller():
-    """The committed scene's controller, tip projection, gravity feed-forward on."""
-    return CCController(model.load_model())
 
 
 def _bending_samples(cmap, n, seed=0):

@@ -29,7 +29,7 @@ from stiffflop_learning.experiment.runner import reproduce
 
 ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 KINEMATIC = ExperimentConfig(runs=2, iterations=3, evaluator="kinematic", method="both")
 # physics with a short horizon: 2 runs x (1 + 2 initial + 1 iteration) rollouts
 PHYSICS = ExperimentConfig(runs=2, iterations=1, n_initial=3, motion_duration=0.4, settle=0.1)

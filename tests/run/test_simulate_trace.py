@@ -2,25 +2,16 @@
 with_records(False)`` give the numbers of the full record, bit for bit."""
 
 import numpy as np
-import pytest
 
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
-from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
-from stiffflop_sim.model import generator as model
 from stiffflop_sim.run import ControlTrace, RunOptions, Trajectory, run, trace, trajectory
 
 
-@pytest.fixture(scope="module")
-def scene():
-    m = model.load_model()
-    return m, CCController(m)
-
-
-def test_the_control_trace_is_the_record_at_the_control_instants(scene):
-    m, ctl = scene
+def test_the_control_trace_is_the_record_at_the_control_instants(controller):
+    ctl = controller
     t, cc = trajectory.demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (0.4 / t[-1])  # 0.4 s of the sweep, with its infeasible targets
     full = run(ctl, Trajectory(t, cc), RunOptions(settle=0.1))

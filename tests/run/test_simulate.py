@@ -16,11 +16,6 @@ from stiffflop_sim.run import record as record_module
 
 
 @pytest.fixture(scope="module")
-def scene():
-    return model.load_model()
-
-
-@pytest.fixture(scope="module")
 def circle_record(scene):
     t, cc = trajectory.demo_trajectory("circle")
     options = RunOptions(duration=0.6, model_file=resources.SCENE_XML)

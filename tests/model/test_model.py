@@ -25,7 +25,7 @@ from stiffflop_sim.model import resources as resources_module
 from stiffflop_sim.params import DEFAULT, RobotParams
 from stiffflop_sim.physics.layout import ArmLayout
 
-MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "stiffflop"
+MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "stiffflop"
 SCENE = MODEL_DIR / "scene.xml"
 REGENERATE = (
     'python -c "from stiffflop_sim.model import generator as model; model.write_model_files()"'

@@ -19,7 +19,7 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 POOL_WORKER = (b"from multiprocessing.spawn import",)  # a spawned worker's command line
 RAY_WORKER = (b"ray::IDLE", b"ray::_rollout")  # Ray titles a worker by its task
 GRACE_S = 3.0  # "within seconds": measured 0.0-0.3 s (PDEATHSIG, the Ray watchdog)

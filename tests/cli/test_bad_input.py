@@ -16,7 +16,7 @@ from stiffflop_sim.model import resources
 from stiffflop_sim.run.record import file_sha256
 from stiffflop_sim.video import render
 
-REPO = pathlib.Path(__file__).resolve().parent.parent
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 def one_line_refusal(capsys, argv) -> str:

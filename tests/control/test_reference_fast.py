@@ -12,15 +12,8 @@ import pytest
 from scipy.interpolate import PchipInterpolator
 
 from stiffflop_sim.control import reference
-from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.kinematics import chain as kinematics_chain
-from stiffflop_sim.model import generator as model
-
-
-@pytest.fixture(scope="module")
-def controller():
-    return CCController(model.load_model())
 
 
 def random_cc(rng, shape, max_beta=2.0):

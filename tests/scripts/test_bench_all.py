@@ -9,7 +9,7 @@ import numpy as np
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_sim.params import DEFAULT
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_all.py"
+SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "bench_all.py"
 
 
 def _load():

@@ -9,7 +9,7 @@ import numpy as np
 from stiffflop_learning.experiment import evaluators, task
 from stiffflop_learning.experiment.config import ExperimentConfig
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "bench_learning.py"
+SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "bench_learning.py"
 
 
 def test_measure_times_the_kinematic_rollouts_of_the_experiment(tmp_path):
