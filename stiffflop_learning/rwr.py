@@ -55,6 +55,7 @@ g*, so a g' several mm away lies many of their std outside them: a goal-block ri
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -71,6 +72,7 @@ __all__ = [
     "DEFAULT_MAX_STEP",
     "DEFAULT_RECOVERY",
     "RWRSearch",
+    "RWRSettings",
 ]
 
 DEFAULT_BACKTRACK = 0.5  # regression step factor on a miss (see module docstring)
@@ -78,81 +80,113 @@ DEFAULT_RECOVERY = DEFAULT_BACKTRACK**-0.5  # and on an entry, capped at a full 
 DEFAULT_MAX_STEP = None  # longest goal step in std of the kept goals; None: no limit
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class RWRSettings:
+    """The hyper-parameters of an ``RWRSearch`` (module docstring: what each does, measured).
+
+    Checked when made (one ``ValueError`` line each), except the noise shapes, which need the
+    search's sizes G and P and are checked by ``RWRSearch``.  ``eq=False``: the noise fields may
+    be arrays, so two settings are equal only if they are the same object.
+
+    Fields (keyword-only)
+    ---------------------
+    sigma0_policy : minimal exploration noise of the policy block Sigma0_policy: a scalar or (P,)
+        standard deviations, or a (P, P) covariance, in the policy's units.  Sets the final
+        precision of the search; a scalar needs the search's ``initial_policy`` to fix P.
+    sigma0_goal : same for the goal block, (G,) or (G, G), in the goal's units (default 0).
+    initial_sigma : spread of the initial random policies, same forms as sigma0_policy
+        (default: sigma0_policy).
+    n_best : M, samples kept after sorting by reward (default None: max(5, 2 G)).
+    n_initial : how many initial random policies ``ask`` draws before regressing (default 20).
+    max_resample : redraws of an infeasible draw before ``constraint`` (default 20).
+    backtrack : factor on the regression step after a miss, 0 < backtrack <= 1 (default 0.5;
+        1 = plain).
+    recovery : factor on it after an entry, capped at 1, >= 1 (default None:
+        backtrack**-0.5; 1 = plain).
+    max_step : longest goal step, in std of the kept goals (default None: no limit).
+    """
+
+    sigma0_policy: float | np.ndarray
+    sigma0_goal: float | np.ndarray = 0.0
+    initial_sigma: float | np.ndarray | None = None
+    n_best: int | None = None
+    n_initial: int = 20
+    max_resample: int = 20
+    backtrack: float = DEFAULT_BACKTRACK
+    recovery: float | None = None
+    max_step: float | None = DEFAULT_MAX_STEP
+
+    def __post_init__(self) -> None:
+        n_best, n_initial, max_resample = self.n_best, self.n_initial, self.max_resample
+        if n_best is not None and not (isinstance(n_best, (int, np.integer)) and n_best >= 1):
+            raise ValueError(f"n_best={n_best!r}; must be an int >= 1")
+        if not (isinstance(n_initial, (int, np.integer)) and n_initial >= 0):
+            raise ValueError(f"n_initial={n_initial!r}; must be an int >= 0")
+        if not (isinstance(max_resample, (int, np.integer)) and max_resample >= 0):
+            raise ValueError(f"max_resample={max_resample!r}; must be an int >= 0")
+        backtrack, recovery, max_step = self.backtrack, self.recovery, self.max_step
+        if not (0.0 < backtrack <= 1.0):
+            raise ValueError(f"backtrack={backtrack!r}; allowed 0 < backtrack <= 1 (1 disables it)")
+        if recovery is not None and not (np.isfinite(recovery) and recovery >= 1.0):
+            raise ValueError(f"recovery={recovery!r}; allowed: a finite factor >= 1")
+        if max_step is not None and not (np.isfinite(max_step) and max_step > 0.0):
+            raise ValueError(f"max_step={max_step!r}; allowed: None or a finite value > 0")
+
+
 class RWRSearch:
     """Ask/tell reward-weighted regression in the augmented goal-policy space.
 
-    Parameters (keyword-only)
-    -------------------------
+    Parameters
+    ----------
     desired_goal : (G,) goal g* used as regression input.
-    sigma0_policy : minimal exploration noise of the policy block Sigma0_policy: a scalar or (P,)
-        standard deviations, or a (P, P) covariance.  Sets the final precision of the search.
-    sigma0_goal : same for the goal block (default 0; see the module docstring).
-    n_best : M, samples kept after sorting by reward (default max(5, 2 G), see above).
-    initial_policy : (P,) centre of the initial random policies (optional).
-    initial_sigma : their spread, same forms as sigma0_policy (default: sigma0_policy).
-    n_initial : how many initial random policies ``ask`` draws before regressing (default 20).
+    settings : the hyper-parameters (``RWRSettings``: noise, M, initial batch, step size).
+    initial_policy : (P,) centre of the initial random policies (keyword-only, optional).
     constraint : policy -> projected policy, applied to every policy returned by ``ask``.
-    feasible : policy -> bool; ``ask`` redraws up to ``max_resample`` times while it is False.
-    backtrack : factor on the regression step after a miss (default 0.5; 1 = plain).
-    recovery : factor on it after an entry, capped at 1 (default backtrack**-0.5; 1 = plain).
+    feasible : policy -> bool; ``ask`` redraws up to ``settings.max_resample`` times while it is
+        False.
     reward_fn : goal -> reward, used by ``tell`` when no reward is passed.
     seed : numpy.random.default_rng seed.
     """
 
     def __init__(
         self,
-        *,
         desired_goal: np.ndarray,
-        sigma0_policy,
-        sigma0_goal=0.0,
-        n_best: int | None = None,
+        settings: RWRSettings,
+        *,
         initial_policy: np.ndarray | None = None,
-        initial_sigma=None,
-        n_initial: int = 20,
         constraint: Callable[[np.ndarray], np.ndarray] | None = None,
         feasible: Callable[[np.ndarray], bool] | None = None,
-        max_resample: int = 20,
-        backtrack: float = DEFAULT_BACKTRACK,
-        recovery: float | None = None,
-        max_step: float | None = DEFAULT_MAX_STEP,
         reward_fn: Callable[[np.ndarray], float] | None = None,
         seed: int | None = None,
     ) -> None:
+        if not isinstance(settings, RWRSettings):
+            raise TypeError(f"settings must be an RWRSettings; got {type(settings).__name__}")
         self.desired_goal = np.asarray(desired_goal, dtype=float).copy()
         if self.desired_goal.ndim != 1 or not np.all(np.isfinite(self.desired_goal)):
             raise ValueError(
                 f"desired_goal must be a finite (G,) vector; got {self.desired_goal.shape}"
             )
         n_goal = self.desired_goal.size
-        sigma0_arr = np.asarray(sigma0_policy, dtype=float)
+        sigma0_arr = np.asarray(settings.sigma0_policy, dtype=float)
         if sigma0_arr.ndim == 0:
             if initial_policy is None:
                 raise ValueError("a scalar sigma0_policy needs initial_policy to fix P")
             n_policy = np.asarray(initial_policy).size
         else:
             n_policy = sigma0_arr.shape[0]
-        self.sigma0_policy = as_covariance(sigma0_policy, n_policy, "sigma0_policy")
-        self.sigma0_goal = as_covariance(sigma0_goal, n_goal, "sigma0_goal", allow_zero=True)
-        n_best = default_n_best(n_goal) if n_best is None else n_best
-        if not (isinstance(n_best, (int, np.integer)) and n_best >= 1):
-            raise ValueError(f"n_best={n_best!r}; must be an int >= 1")
-        if not (isinstance(n_initial, (int, np.integer)) and n_initial >= 0):
-            raise ValueError(f"n_initial={n_initial!r}; must be an int >= 0")
-        if not (isinstance(max_resample, (int, np.integer)) and max_resample >= 0):
-            raise ValueError(f"max_resample={max_resample!r}; must be an int >= 0")
-        if not (0.0 < backtrack <= 1.0):
-            raise ValueError(f"backtrack={backtrack!r}; allowed 0 < backtrack <= 1 (1 disables it)")
+        self.sigma0_policy = as_covariance(settings.sigma0_policy, n_policy, "sigma0_policy")
+        self.sigma0_goal = as_covariance(
+            settings.sigma0_goal, n_goal, "sigma0_goal", allow_zero=True
+        )
+        n_best = default_n_best(n_goal) if settings.n_best is None else settings.n_best
+        backtrack, recovery = settings.backtrack, settings.recovery
         recovery = float(backtrack) ** -0.5 if recovery is None else recovery
-        if not (np.isfinite(recovery) and recovery >= 1.0):
-            raise ValueError(f"recovery={recovery!r}; allowed: a finite factor >= 1")
-        if max_step is not None and not (np.isfinite(max_step) and max_step > 0.0):
-            raise ValueError(f"max_step={max_step!r}; allowed: None or a finite value > 0")
-        self.max_step = None if max_step is None else float(max_step)
+        self.max_step = None if settings.max_step is None else float(settings.max_step)
         self.backtrack = float(backtrack)
         self.recovery = float(recovery)
         self.n_best = int(n_best)
-        self.n_initial = int(n_initial)
-        self.max_resample = int(max_resample)
+        self.n_initial = int(settings.n_initial)
+        self.max_resample = int(settings.max_resample)
         if initial_policy is not None:
             initial_policy = np.asarray(initial_policy, dtype=float).copy()
             if initial_policy.shape != (n_policy,) or not np.all(np.isfinite(initial_policy)):
@@ -160,8 +194,8 @@ class RWRSearch:
         self.initial_policy = initial_policy
         self.initial_cov = (
             self.sigma0_policy.copy()
-            if initial_sigma is None
-            else as_covariance(initial_sigma, n_policy, "initial_sigma")
+            if settings.initial_sigma is None
+            else as_covariance(settings.initial_sigma, n_policy, "initial_sigma")
         )
         self.constraint = constraint
         self.feasible = feasible
@@ -171,6 +205,22 @@ class RWRSearch:
         self._goals = np.empty((0, n_goal))
         self._rewards = np.empty(0)
         self._step_scale = 1.0  # s, the factor on the regression step (module docstring)
+
+    @property
+    def settings(self) -> RWRSettings:
+        """The settings this search runs with, resolved: noise as covariances (P, P) and
+        (G, G), ``initial_sigma`` the initial covariance, M and the recovery factor filled in."""
+        return RWRSettings(
+            sigma0_policy=self.sigma0_policy.copy(),
+            sigma0_goal=self.sigma0_goal.copy(),
+            initial_sigma=self.initial_cov.copy(),
+            n_best=self.n_best,
+            n_initial=self.n_initial,
+            max_resample=self.max_resample,
+            backtrack=self.backtrack,
+            recovery=self.recovery,
+            max_step=self.max_step,
+        )
 
     # ------------------------------------------------------------------ sizes and records
     @property
@@ -286,18 +336,18 @@ class RWRSearch:
             raise ValueError(f"desired_goal must be a finite ({self.goal_dim},) vector")
         if self.n_samples == 0:
             raise ValueError("this search has no samples to start another goal from")
-        search = RWRSearch(
-            desired_goal=goal,
-            sigma0_policy=self.sigma0_policy,
+        settings = dataclasses.replace(
+            self.settings,
             sigma0_goal=self.sigma0_goal if sigma0_goal is None else sigma0_goal,
-            n_best=self.n_best,
+            initial_sigma=None,  # no initial batch: its covariance is Sigma0_policy
             n_initial=0,
+            max_step=self.max_step if max_step == "same" else max_step,
+        )
+        search = RWRSearch(
+            goal,
+            settings,
             constraint=self.constraint,
             feasible=self.feasible,
-            max_resample=self.max_resample,
-            backtrack=self.backtrack,
-            recovery=self.recovery,
-            max_step=self.max_step if max_step == "same" else max_step,
             reward_fn=reward_fn,
             seed=seed,
         )
@@ -371,20 +421,23 @@ class RWRSearch:
         reward_fn: Callable[[np.ndarray], float] | None = None,
     ) -> RWRSearch:
         """Resume from ``state_dict()``; pass the callables again (they are not stored)."""
-        search = cls(
-            desired_goal=state["desired_goal"],
+        settings = RWRSettings(
             sigma0_policy=state["sigma0_policy"],
             sigma0_goal=state["sigma0_goal"],
-            n_best=int(state["n_best"]),
-            initial_policy=state["initial_policy"],
             initial_sigma=state["initial_cov"],
+            n_best=int(state["n_best"]),
             n_initial=int(state["n_initial"]),
-            constraint=constraint,
-            feasible=feasible,
             max_resample=int(state["max_resample"]),
             backtrack=float(state["backtrack"]),
             recovery=float(state["recovery"]),
             max_step=state["max_step"],
+        )
+        search = cls(
+            state["desired_goal"],
+            settings,
+            initial_policy=state["initial_policy"],
+            constraint=constraint,
+            feasible=feasible,
             reward_fn=reward_fn,
         )
         search._policies = np.array(state["policies"], dtype=float).reshape(-1, search.policy_dim)

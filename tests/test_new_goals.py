@@ -66,7 +66,7 @@ def test_joint_gaussian_is_the_reward_weighted_fit_of_the_best_m():
 
 def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
     rng = np.random.default_rng(4)
-    old = rwr.RWRSearch(desired_goal=np.zeros(G), sigma0_policy=0.02 * np.ones(P), seed=0)
+    old = rwr.RWRSearch(np.zeros(G), rwr.RWRSettings(sigma0_policy=0.02 * np.ones(P)), seed=0)
     for _ in range(30):
         old.tell(rng.normal(size=P), rng.normal(size=G), float(rng.random()))
     new_goal = np.full(G, 0.5)
@@ -92,7 +92,7 @@ def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
 
 
 def test_for_goal_keeps_the_trust_region_unless_told_and_the_conditioned_search_has_none():
-    old = rwr.RWRSearch(desired_goal=np.zeros(G), sigma0_policy=0.02 * np.ones(P), max_step=4.0)
+    old = rwr.RWRSearch(np.zeros(G), rwr.RWRSettings(sigma0_policy=0.02 * np.ones(P), max_step=4.0))
     old.tell(np.zeros(P), np.zeros(G), 1.0)
     assert old.for_goal(np.ones(G), lambda g: 1.0).max_step == 4.0
     assert old.for_goal(np.ones(G), lambda g: 1.0, max_step=None).max_step is None

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import pickle
+import re
 
 import numpy as np
 import pytest
 
-from stiffflop_learning.rwr import RWRSearch
+from stiffflop_learning.rwr import RWRSearch, RWRSettings
 from stiffflop_learning.rwr_regression import default_n_best, reward_from_distances
 
 POLICY_DIM, GOAL_DIM, DELTA = 6, 3, 3.0
@@ -30,14 +31,18 @@ def reward_of(goal: np.ndarray, desired: np.ndarray) -> float:
     return float(reward_from_distances(np.abs(goal - desired), DELTA))
 
 
-def new_search(desired: np.ndarray, seed: int, **kwargs) -> RWRSearch:
+def new_search(
+    desired: np.ndarray, seed: int, *, constraint=None, feasible=None, reward_fn=None, **settings
+) -> RWRSearch:
+    """The synthetic problem's search; ``settings`` are ``RWRSettings`` fields over these."""
     return RWRSearch(
-        desired_goal=desired,
-        sigma0_policy=0.02,
+        desired,
+        RWRSettings(sigma0_policy=0.02, initial_sigma=1.0, **settings),  # initial: N(0, I)
         initial_policy=np.zeros(POLICY_DIM),
-        initial_sigma=1.0,  # 20 random initial policies from N(0, I)
+        constraint=constraint,
+        feasible=feasible,
+        reward_fn=reward_fn,
         seed=seed,
-        **kwargs,
     )
 
 
@@ -96,6 +101,32 @@ def test_resume_from_state_dict_continues_bit_identically():
     assert np.array_equal(original.rewards, resumed.rewards)
 
 
+def test_a_search_made_from_another_ones_settings_draws_the_same_policies():
+    achieved_goal, desired = make_problem(1005)
+    first = new_search(desired, 4)
+    second = RWRSearch(desired, first.settings, initial_policy=np.zeros(POLICY_DIM), seed=4)
+    run(first, achieved_goal, desired, 30)
+    run(second, achieved_goal, desired, 30)
+    assert np.array_equal(first.policies, second.policies)
+    assert first.settings.recovery == 0.5**-0.5 and first.settings.n_best == 6  # resolved
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("n_best", 0, "n_best=0; must be an int >= 1"),
+        ("n_initial", -1, "n_initial=-1; must be an int >= 0"),
+        ("max_resample", 1.5, "max_resample=1.5; must be an int >= 0"),
+        ("backtrack", 0.0, "backtrack=0.0; allowed 0 < backtrack <= 1"),
+        ("recovery", 0.5, "recovery=0.5; allowed: a finite factor >= 1"),
+        ("max_step", np.inf, "max_step=inf; allowed: None or a finite value > 0"),
+    ],
+)
+def test_settings_refuse_a_bad_value_in_one_line(field, value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        RWRSettings(sigma0_policy=0.01, **{field: value})
+
+
 def test_constraint_holds_for_every_asked_policy():
     achieved_goal, desired = make_problem(1004)
     search = new_search(desired, 0, constraint=lambda p: np.clip(p, -0.5, 0.5))
@@ -136,9 +167,8 @@ def test_regression_targets_the_desired_goal_on_linear_data():
     rng = np.random.default_rng(5)
     matrix, offset = rng.normal(size=(GOAL_DIM, POLICY_DIM)), rng.normal(size=GOAL_DIM)
     desired = np.array([0.3, -0.2, 0.1])
-    search = RWRSearch(
-        desired_goal=desired, sigma0_policy=np.full(6, 0.01), n_initial=0, backtrack=1.0, seed=0
-    )
+    settings = RWRSettings(sigma0_policy=np.full(6, 0.01), n_initial=0, backtrack=1.0)
+    search = RWRSearch(desired, settings, seed=0)
     for policy in rng.normal(size=(12, POLICY_DIM)):
         search.tell(policy, matrix @ policy + offset, 1.0)
     mean, cov = search.search_distribution()
@@ -149,7 +179,7 @@ def test_regression_targets_the_desired_goal_on_linear_data():
 def test_misses_shrink_the_regression_step():
     rng = np.random.default_rng(6)
     desired = np.array([5.0, 5.0, 5.0])
-    plain = RWRSearch(desired_goal=desired, sigma0_policy=np.full(6, 0.01), n_initial=0, seed=0)
+    plain = RWRSearch(desired, RWRSettings(sigma0_policy=np.full(6, 0.01), n_initial=0), seed=0)
     for reward, policy in enumerate(rng.normal(size=(6, POLICY_DIM)), start=1):
         plain.tell(policy, policy[:GOAL_DIM], float(reward))  # each one enters the best M
     full_step_mean, _ = plain.search_distribution()
@@ -204,16 +234,15 @@ def test_reward_fn_is_used_when_no_reward_is_told():
 
 
 def test_ask_without_samples_or_initial_policy_is_an_error():
-    search = RWRSearch(desired_goal=np.zeros(3), sigma0_policy=np.full(6, 0.1), seed=0)
+    search = RWRSearch(np.zeros(3), RWRSettings(sigma0_policy=np.full(6, 0.1)), seed=0)
     with pytest.raises(ValueError, match="tell at least one sample"):
         search.ask()
 
 
 def test_a_sample_worse_than_all_kept_is_a_miss_even_while_the_kept_set_fills():
     rng = np.random.default_rng(8)
-    search = RWRSearch(
-        desired_goal=np.ones(3), sigma0_policy=np.full(6, 0.01), n_best=20, n_initial=0, seed=0
-    )
+    settings = RWRSettings(sigma0_policy=np.full(6, 0.01), n_best=20, n_initial=0)
+    search = RWRSearch(np.ones(3), settings, seed=0)
     for reward, policy in enumerate(rng.normal(size=(6, POLICY_DIM)), start=1):
         search.tell(policy, policy[:GOAL_DIM], float(reward))  # each a new best: entries
     assert search.state_dict()["step_scale"] == 1.0
@@ -232,18 +261,17 @@ def test_max_step_limits_the_goal_step_of_the_regression():
     policies = rng.normal(size=(12, POLICY_DIM))
     means = {}
     for max_step in (None, 1e9, 1e-9):
-        search = RWRSearch(
-            desired_goal=offset + 10.0,  # far outside the spread of the samples' goals
+        settings = RWRSettings(
             sigma0_policy=np.full(6, 0.01),
             n_best=12,  # all samples kept: mu_p is their mean
             n_initial=0,
             max_step=max_step,
-            seed=0,
         )
+        search = RWRSearch(offset + 10.0, settings, seed=0)  # far outside the samples' goals
         for policy in policies:
             search.tell(policy, matrix @ policy + offset, 1.0)
         means[max_step] = search.search_distribution()[0]
     np.testing.assert_allclose(means[1e9], means[None], atol=1e-12)  # a loose limit: no change
     np.testing.assert_allclose(means[1e-9], policies.mean(axis=0), atol=1e-6)  # no step at all
     with pytest.raises(ValueError, match="max_step"):
-        RWRSearch(desired_goal=np.zeros(3), sigma0_policy=np.full(6, 0.01), max_step=0.0)
+        RWRSettings(sigma0_policy=np.full(6, 0.01), max_step=0.0)

@@ -28,13 +28,13 @@ import abc
 import numpy as np
 
 from stiffflop_learning import pipeline
-from stiffflop_learning.rwr import RWRSearch
+from stiffflop_learning.rwr import RWRSearch, RWRSettings
 from stiffflop_learning.rwr_regression import reward_from_distances
 
 from .config import ExperimentConfig
 from .evaluators import Rollout
 
-__all__ = ["CMAES", "RWR", "ConditionedRWR", "Search", "make_search"]
+__all__ = ["CMAES", "RWR", "ConditionedRWR", "Search", "make_search", "rwr_settings"]
 
 
 class Search(abc.ABC):
@@ -59,6 +59,20 @@ class Search(abc.ABC):
         """Continue from ``state_dict()``; ``history_policies`` are the policies on record."""
 
 
+def rwr_settings(config: ExperimentConfig, natural_scale: np.ndarray) -> RWRSettings:
+    """The experiment's RWR hyper-parameters: ``config``'s, with its noise stds (in units of
+    each policy dimension's natural scale) times ``natural_scale`` (P,)."""
+    return RWRSettings(
+        sigma0_policy=config.sigma0 * natural_scale,
+        initial_sigma=config.initial_spread * natural_scale,
+        n_best=config.n_best,
+        n_initial=config.n_initial,
+        backtrack=config.rwr_backtrack,
+        recovery=config.rwr_recovery,
+        max_step=config.rwr_max_step,
+    )
+
+
 class RWR(Search):
     """Reward-weighted regression, eq. (5) of the paper (module docstring)."""
 
@@ -72,16 +86,7 @@ class RWR(Search):
         self.fallback_goal = goal.copy()
         self.n_initial = config.n_initial
         self.search = RWRSearch(
-            desired_goal=goal,
-            sigma0_policy=config.sigma0 * demo.natural_scale,
-            n_best=config.n_best,
-            initial_policy=demo.policy,
-            initial_sigma=config.initial_spread * demo.natural_scale,
-            n_initial=config.n_initial,
-            backtrack=config.rwr_backtrack,
-            recovery=config.rwr_recovery,
-            max_step=config.rwr_max_step,
-            seed=seed,
+            goal, rwr_settings(config, demo.natural_scale), initial_policy=demo.policy, seed=seed
         )
         self._asked = 0
 
