@@ -159,7 +159,8 @@ def search_efficiency(config: ExperimentConfig, model) -> dict:
     before_cpu = (time.process_time() - cpu) / n_expected
     with tempfile.TemporaryDirectory() as out:
         started, cpu = time.perf_counter(), time.process_time()
-        summary = runner.reproduce(out, config, workers=1, force=True, video=False, progress=False)
+        options = runner.ReproduceOptions(workers=1, force=True, video=None, progress=False)
+        summary = runner.reproduce(config, out, options)
         total_wall, total_cpu = time.perf_counter() - started, time.process_time() - cpu
     cpu = time.process_time()
     after = bare_seconds(model, n_expected) / n_expected

@@ -29,7 +29,7 @@ import sys
 
 import numpy as np
 
-from stiffflop_learning.experiment import ExperimentConfig, reproduce
+from stiffflop_learning.experiment import ExperimentConfig, ReproduceOptions, reproduce
 from stiffflop_learning.experiment.report import numbers
 from stiffflop_sim.errors import UserInputError
 
@@ -109,11 +109,9 @@ def main(argv: list[str] | None = None) -> int:
                 runs=args.runs, iterations=args.iterations, seed=args.seed, method="both"
             )
             reports[workers] = reproduce(
-                args.out / f"workers{workers}",
                 config,
-                workers=workers,
-                resume=args.resume,
-                video=False,
+                args.out / f"workers{workers}",
+                ReproduceOptions(workers=workers, resume=args.resume, video=None),
             )
     except UserInputError as error:
         print(f"error: {error}", file=sys.stderr)

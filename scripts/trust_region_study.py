@@ -22,7 +22,7 @@ import sys
 import numpy as np
 
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_text
 from stiffflop_sim.errors import UserInputError
 
@@ -101,9 +101,10 @@ def main(argv=None) -> int:
             config = ExperimentConfig(runs=args.runs, seed=seed, rwr_max_step=step)
             folder = args.out / f"seed{seed}_max_step_{step}"
             started = (folder / "config.json").is_file()
-            report = reproduce(
-                folder, config, workers=args.workers, resume=started, video=False, progress=False
+            options = ReproduceOptions(
+                workers=args.workers, resume=started, video=None, progress=False
             )
+            report = reproduce(config, folder, options)
             rows.append({"seed": seed, "rwr_max_step": step, "summary": summarise(report)})
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     atomic_write_json(args.out / "trust_region.json", rows)

@@ -17,7 +17,7 @@ from stiffflop_learning.experiment import figures, task
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evaluator
 from stiffflop_learning.experiment.report import PAPER_CONVERGENCE_ITERATIONS, summary_text
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_sim.probes.tip_error_figures import log_bins, write_tip_error_figures
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -25,7 +25,7 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 def _experiment(out, runs: int) -> dict:
     config = ExperimentConfig(runs=runs, iterations=3, evaluator="kinematic", method="both")
-    return reproduce(out, config, workers=1, video=False, progress=False)
+    return reproduce(config, out, ReproduceOptions(workers=1, video=None, progress=False))
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ import pytest
 
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ROBOT_LENGTH_PER_MODULE, ExperimentConfig
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_sim import cli
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model import generator as model_lib
@@ -98,7 +98,7 @@ def test_the_demonstration_is_retargeted_to_three_modules_with_the_same_policy_s
 
 
 def test_imitation_and_rwr_run_on_three_modules(tmp_path):
-    report = reproduce(tmp_path, K3, workers=1, video=False, progress=False)
+    report = reproduce(K3, tmp_path, ReproduceOptions(workers=1, video=None, progress=False))
     assert report["demonstration"]["n_modules"] == 3
     assert report["config"]["n_modules"] == 3
     assert not any(report["demonstration"]["goal_workspace"]["outside"])

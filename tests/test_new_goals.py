@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from stiffflop_learning import rwr, rwr_regression
-from stiffflop_learning.experiment import ExperimentConfig, reproduce
+from stiffflop_learning.experiment import ExperimentConfig, ReproduceOptions, reproduce
 from stiffflop_learning.experiment.history import load_rwr_search
 from stiffflop_learning.experiment.new_goals import (
     measure_new_goals,
@@ -106,7 +106,7 @@ def refined(tmp_path_factory):
     and the goals file of the octopus goal's variants."""
     folder = tmp_path_factory.mktemp("refined")
     config = ExperimentConfig(evaluator="kinematic", runs=2)
-    reproduce(folder / "source", config, workers=1, video=False, progress=False)
+    reproduce(config, folder / "source", ReproduceOptions(workers=1, video=None, progress=False))
     names, goals = octopus_goal_variants(demonstration(config).goal)
     write_goals(folder / "goals.npz", goals, names)
     return folder

@@ -134,14 +134,15 @@ def test_a_recording_in_one_plane_encodes_and_decodes(plane_angle):
 
 
 def test_a_planar_recording_refines(tmp_path):
-    from stiffflop_learning.experiment.runner import reproduce
+    from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
     from stiffflop_learning.octopus import save_recording
 
     save_recording(tmp_path / "planar.npz", planar_bend())
     config = ExperimentConfig(
         demo=str(tmp_path / "planar.npz"), runs=1, iterations=5, evaluator="kinematic"
     )
-    report = reproduce(tmp_path / "out", config, workers=1, video=False, progress=False)
+    options = ReproduceOptions(workers=1, video=None, progress=False)
+    report = reproduce(config, tmp_path / "out", options)
     summary = report["methods"]["rwr"]["summary"]
     assert (
         report["imitation"]["ok"] and summary["final_reward_mean"] > report["imitation"]["reward"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pathlib
@@ -20,7 +21,7 @@ from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import KinematicEvaluator, make_evaluator
 from stiffflop_learning.experiment.pool import RolloutPool, WorkersKeepDying
 from stiffflop_learning.experiment.report import numbers
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -116,9 +117,9 @@ def test_resume_after_ctrl_c_gives_the_numbers_of_an_uninterrupted_run(tmp_path)
     process.communicate(timeout=30)
     assert process.returncode == 130
     config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=400)
-    options = {"workers": 1, "video": False, "progress": False}
-    resumed = reproduce(out, config, resume=True, **options)
-    fresh = reproduce(tmp_path / "fresh", config, **options)
+    options = ReproduceOptions(workers=1, video=None, progress=False)
+    resumed = reproduce(config, out, dataclasses.replace(options, resume=True))
+    fresh = reproduce(config, tmp_path / "fresh", options)
     for name in ("methods", "imitation", "best"):
         assert resumed[name] == fresh[name]
 
@@ -178,8 +179,8 @@ def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
     from stiffflop_learning.experiment import runner, schedule
 
     config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12)
-    options = {"workers": 1, "video": False, "progress": False}
-    fresh = reproduce(tmp_path / "fresh", config, **options)
+    options = ReproduceOptions(workers=1, video=None, progress=False)
+    fresh = reproduce(config, tmp_path / "fresh", options)
     monkeypatch.setattr(schedule, "CHECKPOINT_EVERY_S", 3600.0)  # only the last flush writes
     monkeypatch.setattr(_StopsAfter, "limit", limit)
     monkeypatch.setattr(
@@ -188,12 +189,12 @@ def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
         lambda decoder, evaluator, workers, **kw: _StopsAfter(decoder, evaluator, workers, **kw),
     )
     with pytest.raises(KeyboardInterrupt):
-        reproduce(tmp_path / "run", config, **options)
+        reproduce(config, tmp_path / "run", options)
     monkeypatch.undo()
     on_disk = [
         len(json.loads(p.read_text())["history"]["rewards"])
         for p in sorted((tmp_path / "run" / "checkpoints").glob("rwr_run*.json"))
     ]
     assert 0 < sum(on_disk) < 2 * config.budget  # the run stopped midway, its state written
-    resumed = reproduce(tmp_path / "run", config, resume=True, **options)
+    resumed = reproduce(config, tmp_path / "run", dataclasses.replace(options, resume=True))
     assert numbers(resumed) == numbers(fresh)

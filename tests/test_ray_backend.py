@@ -25,7 +25,7 @@ import pytest
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.history import CHECKPOINT_DIR
 from stiffflop_learning.experiment.report import numbers
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 
 ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
 
@@ -43,7 +43,7 @@ def local_ray():
 
 
 def _run(out, config, **options):
-    return reproduce(out, config, video=False, progress=False, **options)
+    return reproduce(config, out, ReproduceOptions(video=None, progress=False, **options))
 
 
 def _checkpoints(out: pathlib.Path) -> dict:

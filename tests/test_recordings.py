@@ -13,14 +13,15 @@ import pytest
 from stiffflop_learning import octopus, pipeline
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_sim.errors import UserInputError
 
 SHORT = {"evaluator": "kinematic", "iterations": 2, "n_initial": 4, "n_best": 3}
 
 
 def run(out, config, **kwargs) -> dict:
-    return reproduce(out, config, **{"workers": 1, "video": False, "progress": False, **kwargs})
+    plain = {"workers": 1, "video": None, "progress": False}
+    return reproduce(config, out, ReproduceOptions(**{**plain, **kwargs}))
 
 
 def _other_reach() -> np.ndarray:

@@ -4,6 +4,7 @@ errors."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from stiffflop_learning.experiment.evaluators import (
 )
 from stiffflop_learning.experiment.history import checkpoint_path
 from stiffflop_learning.experiment.report import numbers, summary_text
-from stiffflop_learning.experiment.runner import reproduce
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_learning.experiment.search import make_search
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.run import trajectory as trajectory_module
@@ -29,8 +30,10 @@ from stiffflop_sim.video.options import VideoOptions
 KINEMATIC = ExperimentConfig(runs=2, iterations=4, evaluator="kinematic", method="both")
 
 
-def run(out, config=KINEMATIC, **kwargs) -> dict:
-    return reproduce(out, config, **{"workers": 1, "video": False, "progress": False, **kwargs})
+def run(out, config=KINEMATIC, **options) -> dict:
+    """``reproduce`` on one worker, no video, no progress bars (``options``: over these)."""
+    plain = {"workers": 1, "video": None, "progress": False}
+    return reproduce(config, out, ReproduceOptions(**{**plain, **options}))
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +139,7 @@ def test_physics_run_writes_every_output_and_policy_npz_replays_with_no_flags(tm
 
     config = ExperimentConfig(runs=1, iterations=2, n_initial=4)  # 6 physics rollouts
     small = VideoOptions(fps=5, width=160, height=120)
-    report = run(tmp_path / "exp", config, workers=2, video=True, video_settings=small)
+    report = run(tmp_path / "exp", config, workers=2, video=small)
     out = tmp_path / "exp"
     for name in ("report.json", "convergence.png", "tips.png", "reach.mp4", "policy.npz"):
         assert (out / name).stat().st_size > 0, name
@@ -255,6 +258,27 @@ def test_bad_settings_raise_a_user_input_error_naming_them(options, message):
 def test_bad_worker_count_is_refused(tmp_path):
     with pytest.raises(UserInputError, match="--workers 0"):
         run(tmp_path, workers=0)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"workers": True}, "--workers True; must be an integer >= 1"),
+        ({"backend": "mpi"}, "--backend 'mpi'; allowed: process, ray"),
+        ({"ray_tasks": "runs"}, "--ray-tasks runs schedules Ray tasks: add --backend ray"),
+        ({"address": "auto"}, "--address auto is the address of a Ray cluster"),
+        ({"resume": True, "force": True}, "--resume continues a folder and --force starts it"),
+        ({"video": True}, "video=True; allowed: a VideoOptions, or None for no video"),
+    ],
+)
+def test_bad_options_are_refused_when_made_before_anything_is_written(options, message):
+    with pytest.raises(UserInputError, match=re.escape(message)):
+        ReproduceOptions(**options)
+
+
+def test_the_config_comes_first(tmp_path):
+    with pytest.raises(TypeError, match="config must be an ExperimentConfig"):
+        reproduce(tmp_path, KINEMATIC)
 
 
 def test_non_empty_folder_without_resume_is_refused(tmp_path):

@@ -10,7 +10,8 @@ this subpackage runs its imitation and self-refinement against ``stiffflop_sim``
 - ``pool.RolloutPool``: rollouts in worker processes, robust to dead workers and Ctrl-C;
 - ``search``: RWR (eq. 5) and the CMA-ES baseline behind one ask/tell interface;
 - ``history``: every rollout of a run, and its JSON checkpoint;
-- ``runner.reproduce``: the experiment (``stiffflop reproduce``);
+- ``runner.reproduce``: the experiment (``stiffflop reproduce``), run as ``ReproduceOptions``
+  say (workers, backend, resume, video);
 - ``report``, ``figures``, ``video``: its outputs; ``cli``: its options.
 
 Its names are imported on first use (PEP 562), not with the package: a rollout worker
@@ -20,11 +21,12 @@ the figures' matplotlib (0.3 s of every worker's start).
 
 import importlib
 
-__all__ = ["ExperimentConfig", "ExperimentInterrupted", "reproduce"]
+__all__ = ["ExperimentConfig", "ExperimentInterrupted", "ReproduceOptions", "reproduce"]
 
 _WHERE = {
     "ExperimentConfig": "config",
     "ExperimentInterrupted": "runner",
+    "ReproduceOptions": "runner",
     "reproduce": "runner",
 }
 

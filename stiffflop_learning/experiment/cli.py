@@ -8,7 +8,7 @@ import sys
 from argparse import SUPPRESS
 
 from stiffflop_sim.choices import FEASIBILITY_MODES
-from stiffflop_sim.video.options import VideoOptions
+from stiffflop_sim.video.options import DEFAULT_VIDEO
 
 from .config import (
     EVALUATORS,
@@ -21,7 +21,6 @@ from .runner import BACKENDS, RAY_TASKS
 __all__ = ["add_arguments", "main"]
 
 _DEFAULT = ExperimentConfig()
-_VIDEO = VideoOptions()
 EXIT_INTERRUPTED = {2: 130, 15: 143}  # 128 + signal number, as a shell reports it
 
 
@@ -145,23 +144,21 @@ def main(args: argparse.Namespace) -> int:
     """
     from .pool import WorkersKeepDying
     from .report import summary_text
-    from .runner import ExperimentInterrupted, reproduce
+    from .runner import ExperimentInterrupted, ReproduceOptions, reproduce
 
     config = config_from_args(args)
+    options = ReproduceOptions(
+        workers=args.workers,
+        resume=args.resume,
+        force=args.force,
+        video=DEFAULT_VIDEO if args.video else None,
+        progress=args.progress,
+        backend=args.backend,
+        address=args.address,
+        ray_tasks=args.ray_tasks,
+    )
     try:
-        report = reproduce(
-            args.out,
-            config,
-            workers=args.workers,
-            resume=args.resume,
-            force=args.force,
-            video=args.video,
-            video_settings=_VIDEO,
-            progress=args.progress,
-            backend=args.backend,
-            address=args.address,
-            ray_tasks=args.ray_tasks,
-        )
+        report = reproduce(config, args.out, options)
     except ExperimentInterrupted as interrupted:
         print(f"stiffflop: {interrupted}", file=sys.stderr)
         return EXIT_INTERRUPTED.get(interrupted.signum, 1)

@@ -14,11 +14,12 @@ start, then one) as soon as its last one is back, so the workers always have rol
 the imitation rollout is simulated once and stands for rollout 0 of every run (it is
 deterministic).  Each run's checkpoint is written (atomically) after its first batch, then
 every ``schedule.CHECKPOINT_EVERY_S`` at most and at the end, so an interrupt loses at most
-that much work, and ``resume=True`` continues bit-identically.  Rollouts run in worker
-processes (``pool.RolloutPool``) or as Ray tasks (``backend="ray"``, ``ray_backend``), or each
-whole run is one Ray task (``ray_tasks="runs"``, ``ray_runs``: the driver writes the snapshots
-it streams back); workers send back slim rollouts, and the one physics record the outputs need
-(the best rollout's, for the video) is simulated again here, with the same numbers.
+that much work, and ``ReproduceOptions(resume=True)`` continues bit-identically.  Rollouts
+run in worker processes (``pool.RolloutPool``) or as Ray tasks (``backend="ray"``,
+``ray_backend``), or each whole run is one Ray task (``ray_tasks="runs"``, ``ray_runs``: the
+driver writes the snapshots it streams back); workers send back slim rollouts, and the one
+physics record the outputs need (the best rollout's, for the video) is simulated again here,
+with the same numbers.
 
 This process's own costs compete with the workers for the cores: its rollouts are slim too,
 and the workers start before them (``RolloutPool.start``).  The report's two fixed figures
@@ -29,13 +30,14 @@ setting the main thread's ``threadpool_limits`` also changes), so the report was
 bit-identical from run to run.
 
 Outputs in ``out_dir``: config.json, report.json, convergence.png, tips.png, policy.npz,
-reach.mp4 with reach_run/ (the rollout it renders; unless video=False),
+reach.mp4 with reach_run/ (the rollout it renders; unless ``video`` is None),
 sample_efficiency.png (method="both"), and checkpoints/ (one JSON file per run).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import pathlib
 import shutil
@@ -47,7 +49,7 @@ from threadpoolctl import threadpool_limits
 
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import check_writable
-from stiffflop_sim.video.options import VideoOptions
+from stiffflop_sim.video.options import DEFAULT_VIDEO, VideoOptions
 
 from . import figures, schedule, task
 from . import report as reporting
@@ -56,7 +58,7 @@ from .evaluators import PhysicsEvaluator, evaluate_policy, make_evaluator
 from .history import CHECKPOINT_DIR
 from .pool import RolloutPool
 
-__all__ = ["BACKENDS", "RAY_TASKS", "ExperimentInterrupted", "reproduce"]
+__all__ = ["BACKENDS", "RAY_TASKS", "ExperimentInterrupted", "ReproduceOptions", "reproduce"]
 
 BACKENDS = ("process", "ray")  # where rollouts run: worker processes, or Ray tasks
 RAY_TASKS = ("rollouts", "runs")  # what one Ray task is: a rollout, or a whole run
@@ -138,11 +140,11 @@ def _holds_files(out_dir: pathlib.Path) -> bool:
     )
 
 
-def _prepare_out_dir(out_dir: pathlib.Path, resume: bool, force: bool = False) -> None:
+def _prepare_out_dir(out_dir: pathlib.Path, resume: bool, force: bool) -> None:
+    """Refuse an output folder that cannot take this run (``ReproduceOptions`` has refused
+    resume and force together); with ``force``, delete an earlier experiment's files first."""
     if out_dir.exists() and not out_dir.is_dir():
         raise UserInputError(f"--out {out_dir} exists and is not a folder")
-    if resume and force:
-        raise UserInputError("--resume continues a folder and --force starts it afresh: pick one")
     if force and out_dir.is_dir():
         for name in OUTPUTS:
             (out_dir / name).unlink(missing_ok=True)
@@ -200,57 +202,89 @@ def _add_timing(out_dir: pathlib.Path, seconds: float, rollouts: int) -> dict:
     return totals
 
 
-def reproduce(
-    out_dir,
-    config: ExperimentConfig | None = None,
-    *,
-    workers: int | None = None,
-    resume: bool = False,
-    force: bool = False,
-    video: bool = True,
-    video_settings: VideoOptions | None = None,
-    progress: bool = True,
-    backend: str = "process",
-    address: str | None = None,
-    ray_tasks: str = "rollouts",
-) -> dict:
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ReproduceOptions:
+    """How ``reproduce`` runs an experiment, as opposed to what it runs (``ExperimentConfig``):
+    none of these is in config.json, and each may change on resume.  Checked when made (one
+    ``UserInputError`` line each, naming the command line's option).
+
+    Fields (keyword-only)
+    ---------------------
+    workers : processes, or the CPUs of a local Ray (default None: os.cpu_count(); with an
+        ``address``, the cluster's CPUs).
+    resume : continue the checkpoints in the output folder.
+    force : delete an earlier experiment's files there first (``OUTPUTS``, checkpoints).
+    video : the options of reach.mp4, or None for no video (default: ``DEFAULT_VIDEO``).
+    progress : show progress bars.
+    backend : where rollouts run (``BACKENDS``): worker processes, or Ray tasks.
+    address : with backend "ray": the cluster's head node (default None: a local Ray).
+    ray_tasks : with backend "ray": what one Ray task is (``RAY_TASKS``), a rollout or a run.
+    """
+
+    workers: int | None = None
+    resume: bool = False
+    force: bool = False
+    video: VideoOptions | None = DEFAULT_VIDEO
+    progress: bool = True
+    backend: str = "process"
+    address: str | None = None
+    ray_tasks: str = "rollouts"
+
+    def __post_init__(self) -> None:
+        workers, backend, ray_tasks = self.workers, self.backend, self.ray_tasks
+        if workers is not None and (
+            isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+        ):
+            raise UserInputError(f"--workers {workers!r}; must be an integer >= 1")
+        if backend not in BACKENDS:
+            raise UserInputError(f"--backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+        if ray_tasks not in RAY_TASKS:
+            raise UserInputError(f"--ray-tasks {ray_tasks!r}; allowed: {', '.join(RAY_TASKS)}")
+        if ray_tasks != "rollouts" and backend != "ray":
+            raise UserInputError(f"--ray-tasks {ray_tasks} schedules Ray tasks: add --backend ray")
+        if self.address is not None and backend != "ray":
+            raise UserInputError(
+                f"--address {self.address} is the address of a Ray cluster: add --backend ray"
+            )
+        if self.resume and self.force:
+            raise UserInputError(
+                "--resume continues a folder and --force starts it afresh: pick one"
+            )
+        if self.video is not None and not isinstance(self.video, VideoOptions):
+            raise UserInputError(
+                f"video={self.video!r}; allowed: a VideoOptions, or None for no video"
+            )
+
+
+def reproduce(config: ExperimentConfig, out_dir, options: ReproduceOptions | None = None) -> dict:
     """Imitation + self-refinement of the octopus reach; writes the outputs, returns the report.
 
-    ``workers`` defaults to os.cpu_count(); ``force`` deletes an earlier experiment's files in
-    ``out_dir`` (``OUTPUTS``, checkpoints) first.  ``backend`` "ray" runs the rollouts as Ray
-    tasks, on the cluster at ``address`` or on a local Ray with ``workers`` CPUs;
-    ``ray_tasks`` "runs" makes each run one Ray task instead (``ray_runs``).  Raises
-    ``UserInputError`` for bad options and ``ExperimentInterrupted`` after Ctrl-C or SIGTERM
-    (its checkpoints are kept).
+    ``config`` is what runs (stored in ``out_dir``/config.json, compared on resume), ``options``
+    how (default ``ReproduceOptions()``: all cores, a video, progress bars, worker processes).
+    Raises ``UserInputError`` for bad options or folders and ``ExperimentInterrupted`` after
+    Ctrl-C or SIGTERM (its checkpoints are kept).
     """
     from tqdm import tqdm
 
-    config = ExperimentConfig() if config is None else config
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
-    ):
-        raise UserInputError(f"--workers {workers!r}; must be an integer >= 1")
-    if backend not in BACKENDS:
-        raise UserInputError(f"--backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-    if ray_tasks not in RAY_TASKS:
-        raise UserInputError(f"--ray-tasks {ray_tasks!r}; allowed: {', '.join(RAY_TASKS)}")
-    if ray_tasks != "rollouts" and backend != "ray":
-        raise UserInputError(f"--ray-tasks {ray_tasks} schedules Ray tasks: add --backend ray")
-    if address is not None and backend != "ray":
-        raise UserInputError(
-            f"--address {address} is the address of a Ray cluster: add --backend ray"
+    if not isinstance(config, ExperimentConfig):
+        raise TypeError(
+            f"reproduce(config, out_dir, options): config must be an ExperimentConfig; got "
+            f"{type(config).__name__}"
         )
+    options = ReproduceOptions() if options is None else options
+    workers, backend, address = options.workers, options.backend, options.address
+    ray_tasks, progress = options.ray_tasks, options.progress
     if backend == "ray":  # ray installed, the cluster answers: before anything is written
         from .ray_backend import check_address
 
         check_address(address)
     out_dir = pathlib.Path(out_dir)
-    _prepare_out_dir(out_dir, resume, force)
+    _prepare_out_dir(out_dir, options.resume, options.force)
     stored = read_config(out_dir)
     if stored is not None:
         config = config.settled_for(stored)
         config.check_resume(stored)
-        finished = _finished_report(out_dir, config, video)
+        finished = _finished_report(out_dir, config, options.video is not None)
         if finished is not None:
             return finished
 
@@ -331,7 +365,7 @@ def reproduce(
     )
     if config.method == "both":
         figures.plot_sample_efficiency(out_dir / "sample_efficiency.png", summary)
-    if video:
+    if options.video is not None:
         from .video import write_video
 
         # the one physics record: the refined rollout again (the search's numbers, bit for
@@ -342,7 +376,7 @@ def reproduce(
             record = physics.run(best_cc, demo.t, record=True)
         markers = demo.goal.reshape(3, 3)
         write_video(
-            out_dir / "reach.mp4", record, markers, config, video_settings, progress=progress
+            out_dir / "reach.mp4", record, markers, config, options.video, progress=progress
         )
     summary["total_wall_time_s"] = time.perf_counter() - wall
     reporting.write_report(out_dir / "report.json", summary)
