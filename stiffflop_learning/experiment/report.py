@@ -11,6 +11,7 @@ distances of that goal cannot fall below that distance.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import pathlib
@@ -124,24 +125,41 @@ def _method_summary(run_reports: list[dict], imitation_reward: float) -> dict:
     }
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RunCost:
+    """What an experiment cost, for its report (``TIMING_KEYS``: not its numbers).
+
+    Fields (keyword-only)
+    ---------------------
+    workers : processes (or Ray CPUs) of this invocation.
+    wall_time_s : s, the search's wall time over every invocation on the folder.
+    simulated_rollouts : rollouts simulated over every invocation on the folder (fewer than
+        those on record: the imitation's rollout 0 is simulated once for all runs).
+    """
+
+    workers: int
+    wall_time_s: float
+    simulated_rollouts: int
+
+
 def build_report(
     *,
     config: ExperimentConfig,
-    workers: int,
     demo: pipeline.Demonstration,
     imitation: Rollout,
     retargeted: Rollout,
     results: dict,
-    wall_time_s: float,
-    n_simulated: int,
     best: dict,
+    cost: RunCost,
 ) -> dict:
-    """The report of a finished experiment; ``results`` maps a method to its runs' histories.
+    """The report of a finished experiment; ``results`` maps a method to its runs' histories,
+    ``best`` names the best rollout (method, run, rollout), ``cost`` is what it took.
 
     ``rollouts`` counts the rollouts on record, ``budget`` per run and method (what the progress
-    bar, ``timing`` and ``reward_per_rollout`` count); ``simulated_rollouts`` (``n_simulated``)
-    those simulated over every invocation on the folder: fewer, since the imitation's rollout 0
-    is simulated once for all runs, and ``rollouts_per_second`` is theirs."""
+    bar, ``timing`` and ``reward_per_rollout`` count); ``simulated_rollouts``
+    (``cost.simulated_rollouts``) those simulated over every invocation on the folder, and
+    ``rollouts_per_second`` is theirs."""
+    wall_time_s, n_simulated = cost.wall_time_s, cost.simulated_rollouts
     methods = {}
     for name, histories in results.items():
         run_reports = [_run_report(i, h, config.n_initial) for i, h in enumerate(histories)]
@@ -154,7 +172,7 @@ def build_report(
         "evaluator": config.evaluator,
         "seed": config.seed,
         "config": config.to_json(),
-        "workers": int(workers),
+        "workers": int(cost.workers),
         "demonstration": {
             "demo": config.demo,
             "demo_sha256": config.demo_sha256,

@@ -347,14 +347,16 @@ def reproduce(config: ExperimentConfig, out_dir, options: ReproduceOptions | Non
             refined = evaluate_policy(best_policy, demo.decoder, evaluator)
     summary = reporting.build_report(
         config=config,
-        workers=workers,
         demo=demo,
         imitation=imitation,
         retargeted=retargeted,
         results=results,
-        wall_time_s=totals["wall_time_s"],
-        n_simulated=totals["rollouts"],
         best={"method": config.methods[0], "run": best_run, "rollout": history.best_index},
+        cost=reporting.RunCost(
+            workers=workers,
+            wall_time_s=totals["wall_time_s"],
+            simulated_rollouts=totals["rollouts"],
+        ),
     )
     summary["timing"] = timing  # per method, this invocation only (the totals: every one)
     summary["worker_restarts"] = restarts
