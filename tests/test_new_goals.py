@@ -11,6 +11,7 @@ from stiffflop_learning import rwr, rwr_regression
 from stiffflop_learning.experiment import ExperimentConfig, ReproduceOptions, reproduce
 from stiffflop_learning.experiment.history import load_rwr_search
 from stiffflop_learning.experiment.new_goals import (
+    NewGoalsSettings,
     measure_new_goals,
     octopus_goal_variants,
     read_goals,
@@ -114,9 +115,9 @@ def refined(tmp_path_factory):
 
 @pytest.mark.parametrize("run", [0, 1])
 def test_conditioning_beats_a_fresh_start_at_an_equal_budget(refined, run, tmp_path):
-    report = measure_new_goals(
-        refined / "source", refined / "goals.npz", tmp_path / "out", run=run, seed=run
-    )
+    settings = NewGoalsSettings(run=run, seed=run)
+    goals = refined / "goals.npz"
+    report = measure_new_goals(refined / "source", goals, tmp_path / "out", settings)
     rows = report["goals"]
     assert len(rows) == 5 and all(r["conditioned"]["rollouts"] == 11 for r in rows)
     assert all(r["fresh_equal_budget"]["rollouts"] == 11 for r in rows)
@@ -137,16 +138,15 @@ def test_a_resumed_measurement_keeps_the_finished_goals(refined, tmp_path):
     goals = tmp_path / "two.npz"
     names, all_goals = read_goals(refined / "goals.npz", 1.0)
     write_goals(goals, all_goals[:2], names[:2])
-    first = measure_new_goals(refined / "source", goals, tmp_path / "out", iterations=2)
+    two = NewGoalsSettings(iterations=2)
+    first = measure_new_goals(refined / "source", goals, tmp_path / "out", two)
     finished = tmp_path / "out" / "goals" / "000.json"
     stamp = finished.stat().st_mtime_ns
-    again = measure_new_goals(
-        refined / "source", goals, tmp_path / "out", iterations=2, resume=True
-    )
+    again = measure_new_goals(refined / "source", goals, tmp_path / "out", two, resume=True)
     assert again == first and finished.stat().st_mtime_ns == stamp
     assert json.loads((tmp_path / "out" / "report.json").read_text()) == first
     with pytest.raises(UserInputError, match="not empty"):
-        measure_new_goals(refined / "source", goals, tmp_path / "out", iterations=2)
+        measure_new_goals(refined / "source", goals, tmp_path / "out", two)
 
 
 def test_conditioned_search_state_round_trips(refined):
@@ -194,3 +194,16 @@ def test_a_goals_file_without_goals_or_a_source_without_config_is_refused(tmp_pa
         read_goals(tmp_path / "missing.npz", 0.2)
     with pytest.raises(UserInputError, match="no config.json"):
         measure_new_goals(tmp_path, tmp_path / "bad.npz", tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"iterations": -1}, "--iterations -1; must be an integer >= 0"),
+        ({"iterations": True}, "--iterations True; must be an integer >= 0"),
+        ({"goal_ridge": float("nan")}, "--goal-ridge-mm nan; must be finite and >= 0"),
+    ],
+)
+def test_bad_settings_are_refused_when_made(settings, message):
+    with pytest.raises(UserInputError, match=message):
+        NewGoalsSettings(**settings)

@@ -35,6 +35,7 @@ a rerun with ``--resume`` keeps those whose settings match and measures the rest
 
 from __future__ import annotations
 
+import dataclasses
 import pathlib
 import shutil
 
@@ -55,6 +56,7 @@ from .search import RWR, ConditionedRWR
 
 __all__ = [
     "GOAL_RIDGE",
+    "NewGoalsSettings",
     "measure_new_goals",
     "octopus_goal_variants",
     "read_goals",
@@ -145,8 +147,6 @@ def max_reach(n_modules: int) -> float:
 # ---- measurement ---------------------------------------------------------------------------
 def rescore(rollout: Rollout, goal: np.ndarray, delta: float) -> Rollout:
     """The same rollout scored against another desired goal (a failed one stays failed)."""
-    import dataclasses
-
     if not rollout.ok:
         return rollout
     distances = np.linalg.norm(rollout.goal.reshape(3, 3) - goal.reshape(3, 3), axis=-1)
@@ -168,11 +168,12 @@ def _summary(rollouts: list[Rollout]) -> dict:
     }
 
 
-def _one_goal(goal, source, demo, config, pool, imitation, iterations, seed, ridge) -> dict:
+def _one_goal(goal, seed, source, demo, config, pool, imitation, settings) -> dict:
     """Both searches for one goal, in lockstep (their rollouts share the pool's batches)."""
     seed_cond, seed_fresh = seed.spawn(2)
+    iterations = settings.iterations
     arms = {
-        "conditioned": ConditionedRWR(source, goal, config.delta, ridge, seed_cond),
+        "conditioned": ConditionedRWR(source, goal, config.delta, settings.goal_ridge, seed_cond),
         "fresh": RWR(demo, config, seed_fresh, desired_goal=goal),
     }
     budget = config.n_initial + iterations  # both: the fresh search's usual budget
@@ -237,56 +238,81 @@ def _prepare(out_dir: pathlib.Path, resume: bool, force: bool) -> None:
     check_writable(out_dir)
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class NewGoalsSettings:
+    """What ``measure_new_goals`` measures, besides the goals: recorded in every goal's file
+    and its report (``settings``), and compared on resume.  ``iterations`` and ``goal_ridge``
+    are checked when made, ``run`` and ``evaluator`` against the source folder (one
+    ``UserInputError`` line each, naming the command line's option).
+
+    Fields (keyword-only)
+    ---------------------
+    iterations : RWR iterations after the zero-rollout policy (default 10).
+    run : which RWR run of the source folder (default None: its best).
+    seed : seed of the new searches' ``SeedSequence`` (default 0).
+    evaluator : "physics" or "kinematic" rollouts (default None: the source folder's).
+    goal_ridge : m, std of the goal-block ridge (default ``GOAL_RIDGE``; module docstring).
+    """
+
+    iterations: int = 10
+    run: int | None = None
+    seed: int = 0
+    evaluator: str | None = None
+    goal_ridge: float = GOAL_RIDGE
+
+    def __post_init__(self) -> None:
+        iterations, goal_ridge = self.iterations, self.goal_ridge
+        if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
+            raise UserInputError(f"--iterations {iterations!r}; must be an integer >= 0")
+        if not (np.isfinite(goal_ridge) and goal_ridge >= 0.0):
+            raise UserInputError(f"--goal-ridge-mm {1e3 * goal_ridge!r}; must be finite and >= 0")
+
+
 def measure_new_goals(
     source_dir,
     goals_path,
     out_dir,
+    settings: NewGoalsSettings | None = None,
     *,
-    iterations: int = 10,
-    run: int | None = None,
-    seed: int = 0,
     workers: int = 1,
-    evaluator: str | None = None,
-    goal_ridge: float = GOAL_RIDGE,
     resume: bool = False,
     force: bool = False,
     progress: bool = False,
 ) -> dict:
-    """Measure every goal of ``goals_path`` from the refined RWR run ``run`` (default: the best
-    run) of the experiment in ``source_dir``; writes ``out_dir``/report.json, returns it.
-    ``evaluator`` overrides the folder's ("physics" / "kinematic"); ``goal_ridge`` (m) is the
-    std of the goal-block ridge (module docstring)."""
+    """Measure every goal of ``goals_path`` from a refined RWR run of the experiment in
+    ``source_dir`` as ``settings`` say (default ``NewGoalsSettings()``); writes
+    ``out_dir``/report.json, returns it.  ``workers`` processes run the rollouts; ``resume``
+    keeps the finished goals in ``out_dir``, ``force`` starts it afresh; ``progress`` prints a
+    line per goal."""
+    settings = NewGoalsSettings() if settings is None else settings
     source_dir, out_dir = pathlib.Path(source_dir), pathlib.Path(out_dir)
     config = read_config(source_dir)
     if config is None:
         raise UserInputError(f"{source_dir} holds no config.json: not a reproduce output folder")
     if "rwr" not in config.methods:
         raise UserInputError(f"{source_dir} ran method {config.method!r}; new goals need RWR")
-    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
-        raise UserInputError(f"--iterations {iterations!r}; must be an integer >= 0")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise UserInputError(f"--workers {workers!r}; must be an integer >= 1")
+    run = settings.run
     if run is not None and not (isinstance(run, int) and 0 <= run < config.runs):
         raise UserInputError(f"--run {run!r}; allowed: 0 .. {config.runs - 1} ({source_dir})")
-    if not (np.isfinite(goal_ridge) and goal_ridge >= 0.0):
-        raise UserInputError(f"--goal-ridge-mm {1e3 * goal_ridge!r}; must be finite and >= 0")
-    if evaluator is not None:
-        config = config.replace(evaluator=evaluator)  # checked by ExperimentConfig
+    if settings.evaluator is not None:
+        config = config.replace(evaluator=settings.evaluator)  # checked by ExperimentConfig
     names, goals = read_goals(goals_path, max_reach(config.n_modules))
     run = _best_run(source_dir, config) if run is None else run
     source = load_rwr_search(source_dir, run)
     _prepare(out_dir, resume, force)
-    settings = {
+    recorded = {  # the settings, as each goal's file and the report record them
         "source": str(source_dir.resolve()),
         "run": run,
         "source_samples": source.n_samples,
-        "iterations": iterations,
-        "seed": seed,
-        "goal_ridge_m": goal_ridge,
+        "iterations": settings.iterations,
+        "seed": settings.seed,
+        "goal_ridge_m": settings.goal_ridge,
         "config": config.to_json(),
     }
     demo = task.demonstration(config)
-    seeds = np.random.SeedSequence(seed).spawn(len(goals))
+    seeds = np.random.SeedSequence(settings.seed).spawn(len(goals))
     rows = []
     with RolloutPool(
         demo.decoder, make_evaluator(config, demo.goal), workers, keep_records=False
@@ -294,15 +320,13 @@ def measure_new_goals(
         imitation = pool.map([demo.policy])[0]
         for i, (name, goal) in enumerate(zip(names, goals, strict=True)):
             path = out_dir / GOALS_DIR / f"{i:03d}.json"
-            key = {"settings": settings, "name": name, "goal_m": goal.tolist()}
+            key = {"settings": recorded, "name": name, "goal_m": goal.tolist()}
             if path.is_file():
                 stored = read_json(path)
                 if {k: stored.get(k) for k in key} == key:
                     rows.append(stored)
                     continue
-            row = key | _one_goal(
-                goal, source, demo, config, pool, imitation, iterations, seeds[i], goal_ridge
-            )
+            row = key | _one_goal(goal, seeds[i], source, demo, config, pool, imitation, settings)
             atomic_write_json(path, row)
             rows.append(row)
             if progress:
@@ -310,7 +334,7 @@ def measure_new_goals(
     report = {
         "format": REPORT_FORMAT,
         "version": REPORT_VERSION,
-        "settings": settings,
+        "settings": recorded,
         "goals": [{k: v for k, v in row.items() if k != "settings"} for row in rows],
         "summary": _overall(rows),
     }
@@ -425,16 +449,19 @@ def main(args) -> int:
         return 0
     if args.goals is None or args.out is None:
         raise UserInputError("new-goals needs --goals FILE and --out DIR (or --write-goals FILE)")
+    settings = NewGoalsSettings(
+        iterations=args.iterations,
+        run=args.run,
+        seed=args.seed,
+        evaluator=args.evaluator,
+        goal_ridge=1e-3 * args.goal_ridge_mm,
+    )
     report = measure_new_goals(
         args.source,
         args.goals,
         args.out,
-        iterations=args.iterations,
-        run=args.run,
-        seed=args.seed,
+        settings,
         workers=args.workers,
-        evaluator=args.evaluator,
-        goal_ridge=1e-3 * args.goal_ridge_mm,
         resume=args.resume,
         force=args.force,
         progress=args.progress,
