@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from stiffflop_learning import rwr, rwr_regression
-from stiffflop_learning.experiment import ExperimentConfig, reproduce
+from stiffflop_learning.experiment import ExperimentConfig, ReproduceOptions, reproduce
 from stiffflop_learning.experiment.history import load_rwr_search
 from stiffflop_learning.experiment.new_goals import (
+    NewGoalsSettings,
     measure_new_goals,
     octopus_goal_variants,
     read_goals,
@@ -66,7 +67,7 @@ def test_joint_gaussian_is_the_reward_weighted_fit_of_the_best_m():
 
 def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
     rng = np.random.default_rng(4)
-    old = rwr.RWRSearch(desired_goal=np.zeros(G), sigma0_policy=0.02 * np.ones(P), seed=0)
+    old = rwr.RWRSearch(np.zeros(G), rwr.RWRSettings(sigma0_policy=0.02 * np.ones(P)), seed=0)
     for _ in range(30):
         old.tell(rng.normal(size=P), rng.normal(size=G), float(rng.random()))
     new_goal = np.full(G, 0.5)
@@ -92,7 +93,7 @@ def test_for_goal_rescores_the_samples_and_conditions_on_the_new_goal():
 
 
 def test_for_goal_keeps_the_trust_region_unless_told_and_the_conditioned_search_has_none():
-    old = rwr.RWRSearch(desired_goal=np.zeros(G), sigma0_policy=0.02 * np.ones(P), max_step=4.0)
+    old = rwr.RWRSearch(np.zeros(G), rwr.RWRSettings(sigma0_policy=0.02 * np.ones(P), max_step=4.0))
     old.tell(np.zeros(P), np.zeros(G), 1.0)
     assert old.for_goal(np.ones(G), lambda g: 1.0).max_step == 4.0
     assert old.for_goal(np.ones(G), lambda g: 1.0, max_step=None).max_step is None
@@ -106,7 +107,7 @@ def refined(tmp_path_factory):
     and the goals file of the octopus goal's variants."""
     folder = tmp_path_factory.mktemp("refined")
     config = ExperimentConfig(evaluator="kinematic", runs=2)
-    reproduce(folder / "source", config, workers=1, video=False, progress=False)
+    reproduce(config, folder / "source", ReproduceOptions(workers=1, video=None, progress=False))
     names, goals = octopus_goal_variants(demonstration(config).goal)
     write_goals(folder / "goals.npz", goals, names)
     return folder
@@ -114,9 +115,9 @@ def refined(tmp_path_factory):
 
 @pytest.mark.parametrize("run", [0, 1])
 def test_conditioning_beats_a_fresh_start_at_an_equal_budget(refined, run, tmp_path):
-    report = measure_new_goals(
-        refined / "source", refined / "goals.npz", tmp_path / "out", run=run, seed=run
-    )
+    settings = NewGoalsSettings(run=run, seed=run)
+    goals = refined / "goals.npz"
+    report = measure_new_goals(refined / "source", goals, tmp_path / "out", settings)
     rows = report["goals"]
     assert len(rows) == 5 and all(r["conditioned"]["rollouts"] == 11 for r in rows)
     assert all(r["fresh_equal_budget"]["rollouts"] == 11 for r in rows)
@@ -137,16 +138,15 @@ def test_a_resumed_measurement_keeps_the_finished_goals(refined, tmp_path):
     goals = tmp_path / "two.npz"
     names, all_goals = read_goals(refined / "goals.npz", 1.0)
     write_goals(goals, all_goals[:2], names[:2])
-    first = measure_new_goals(refined / "source", goals, tmp_path / "out", iterations=2)
+    two = NewGoalsSettings(iterations=2)
+    first = measure_new_goals(refined / "source", goals, tmp_path / "out", two)
     finished = tmp_path / "out" / "goals" / "000.json"
     stamp = finished.stat().st_mtime_ns
-    again = measure_new_goals(
-        refined / "source", goals, tmp_path / "out", iterations=2, resume=True
-    )
+    again = measure_new_goals(refined / "source", goals, tmp_path / "out", two, resume=True)
     assert again == first and finished.stat().st_mtime_ns == stamp
     assert json.loads((tmp_path / "out" / "report.json").read_text()) == first
     with pytest.raises(UserInputError, match="not empty"):
-        measure_new_goals(refined / "source", goals, tmp_path / "out", iterations=2)
+        measure_new_goals(refined / "source", goals, tmp_path / "out", two)
 
 
 def test_conditioned_search_state_round_trips(refined):
@@ -194,3 +194,16 @@ def test_a_goals_file_without_goals_or_a_source_without_config_is_refused(tmp_pa
         read_goals(tmp_path / "missing.npz", 0.2)
     with pytest.raises(UserInputError, match="no config.json"):
         measure_new_goals(tmp_path, tmp_path / "bad.npz", tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"iterations": -1}, "--iterations -1; must be an integer >= 0"),
+        ({"iterations": True}, "--iterations True; must be an integer >= 0"),
+        ({"goal_ridge": float("nan")}, "--goal-ridge-mm nan; must be finite and >= 0"),
+    ],
+)
+def test_bad_settings_are_refused_when_made(settings, message):
+    with pytest.raises(UserInputError, match=message):
+        NewGoalsSettings(**settings)
