@@ -1,7 +1,8 @@
-"""The learning package's public functions stay narrow: at most ``MAX_PARAMETERS`` parameters
-each (``__init__`` included, ``self``/``cls`` not); more configuration travels in frozen
-dataclasses with keyword-only fields (``RWRSettings``, ``ReproduceOptions``,
-``NewGoalsSettings``, ``RunCost``), as ``ExperimentConfig`` does for the experiment.
+"""Both packages' public functions stay narrow: at most ``MAX_PARAMETERS`` parameters each
+(``__init__`` included, ``self``/``cls`` not); more configuration travels in frozen dataclasses
+with keyword-only fields (``RunOptions``, ``ReferenceSettings``, ``RWRSettings``,
+``ReproduceOptions``, ``NewGoalsSettings``, ``RunCost``), as ``ExperimentConfig`` does for the
+experiment.
 
 Read from the source, so a function that is never imported by a test is checked too.
 """
@@ -12,12 +13,16 @@ import ast
 import dataclasses
 import pathlib
 
+import pytest
+
 from stiffflop_learning.experiment.new_goals import NewGoalsSettings
 from stiffflop_learning.experiment.report import RunCost
 from stiffflop_learning.experiment.runner import ReproduceOptions
 from stiffflop_learning.rwr import RWRSettings
+from stiffflop_sim.control import ReferenceSettings
+from stiffflop_sim.run import RunOptions
 
-PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "stiffflop_learning"
+ROOT = pathlib.Path(__file__).resolve().parent.parent
 MAX_PARAMETERS = 8
 
 
@@ -39,7 +44,8 @@ def wide_functions(path: pathlib.Path) -> list[str]:
     def check(function, method: bool, owner: str = "") -> None:
         n = _count(function, method)
         if _public(function.name) and n > MAX_PARAMETERS:
-            found.append(f"{path.name}:{function.lineno} {owner}{function.name} ({n} parameters)")
+            where = f"{path.relative_to(ROOT)}:{function.lineno}"
+            found.append(f"{where} {owner}{function.name} ({n} parameters)")
 
     functions = (ast.FunctionDef, ast.AsyncFunctionDef)
     for node in ast.parse(path.read_text()).body:
@@ -52,13 +58,21 @@ def wide_functions(path: pathlib.Path) -> list[str]:
     return found
 
 
-def test_no_public_function_takes_more_than_eight_parameters():
-    modules = sorted(PACKAGE.rglob("*.py"))
+@pytest.mark.parametrize("package", ["stiffflop_sim", "stiffflop_learning"])
+def test_no_public_function_takes_more_than_eight_parameters(package):
+    modules = sorted((ROOT / package).rglob("*.py"))
     assert len(modules) > 30
     assert [line for path in modules for line in wide_functions(path)] == []
 
 
 def test_the_configuration_dataclasses_are_frozen_and_keyword_only():
-    for cls in (RWRSettings, ReproduceOptions, NewGoalsSettings, RunCost):
+    for cls in (
+        RunOptions,
+        ReferenceSettings,
+        RWRSettings,
+        ReproduceOptions,
+        NewGoalsSettings,
+        RunCost,
+    ):
         assert cls.__dataclass_params__.frozen, cls.__name__
         assert all(field.kw_only for field in dataclasses.fields(cls)), cls.__name__
