@@ -53,7 +53,8 @@ from stiffflop_sim.run import RunOptions, simulate, trajectory
 POSES = {
     # 1.2 L0 per module, unbent: the chambers pre-load the arm only along its axis
     "straight": np.array([[0.060, 0.0, 0.0], [0.060, 0.0, 0.0]]),
-    # a two-plane bend held by its chambers (the bent pose of tests/physics/test_stiffflop_physics.py)
+    # a two-plane bend held by its chambers (the bent pose of
+    # tests/physics/test_stiffflop_physics.py)
     "bent": np.array([[0.062, 0.4, 0.6], [0.066, 2.1, 0.8]]),
     # the same bend at 1.5 and 1.6 L0: every chamber more inflated, a larger pre-load
     "elongated bent": np.array([[0.075, 0.4, 0.6], [0.080, 2.1, 0.8]]),

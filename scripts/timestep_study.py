@@ -41,6 +41,7 @@ import numpy as np
 from stiffflop_learning import pipeline
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.evaluators import experiment_run
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from stiffflop_sim.control.controller import CCController
@@ -50,7 +51,6 @@ from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.physics import identify as identify_module
 from stiffflop_sim.physics.layout import ArmLayout
 from stiffflop_sim.probes import tip_errors as regression
-from stiffflop_sim.run import RunOptions, Trajectory, simulate
 from stiffflop_sim.run.record import replay_tips
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -133,18 +133,14 @@ def on_grid(record, duration: float) -> np.ndarray:
 
 
 def imitation(m: mujoco.MjModel, ctl: CCController) -> tuple[object, dict]:
-    """The demonstration's policy, run as ``PhysicsEvaluator.run`` and scored as ``_score``."""
+    """The demonstration's policy, run as the experiment runs it (``evaluators.experiment_run``,
+    on this arm) and scored as ``_score``."""
     config = ExperimentConfig()
     demo = task.demonstration(config)
     t = demo.t
     cc = demo.decoder.cc(demo.policy)
     start = time.perf_counter()
-    options = RunOptions(
-        duration=config.motion_duration + config.tail,
-        settle=config.settle,
-        initial=config.initial,
-    )
-    record = simulate.run(ctl, Trajectory(config.motion_duration * t, cc), options)
+    record = experiment_run((m, ctl, None), config, cc, t)
     wall = time.perf_counter() - start
     times = config.motion_duration * t
     tips = np.stack([np.interp(times, record.time, record.tip[:, i]) for i in range(3)], -1)

@@ -51,8 +51,9 @@ DEFAULT_CHUNK = 8
 _RETARGET_CHUNK = 24
 _LOG_2PI = np.log(2.0 * np.pi)
 # Where the batched arithmetic could part from the one-at-a-time one by more than round-off,
-# the policy is decoded one at a time instead (none of 37 policies up to 1 natural scale from the
-# demonstration in tests/experiment/test_kinematic_stack.py, nor bench_learning's 500: decoded_alone):
+# the policy is decoded one at a time instead (none of 37 policies up to 1 natural scale from
+# the demonstration in tests/experiment/test_kinematic_stack.py, nor bench_learning's 500:
+# decoded_alone):
 # - the sum of the GMR weights shifted per t (``_gmr_terms``) below exp(-92) somewhere: the
 #   log-weights are then < -92, whose round-off (1e-14) would reach the means;
 # - a coefficient of the GMR mean beyond 1e3 (``_gmr_terms``: alpha_i, beta_i, g_i, in the scaled

@@ -89,8 +89,8 @@ def _read(path: pathlib.Path, *, missing_ok: bool) -> ChamberMap | None:
 # differs from models/stiffflop/calibration.json by 1.3e-16 (bend_stiffness) and 2.4e-13
 # (bend_stiffness3, the small cubic coefficient of a two-term fit) relative, the rest bit for
 # bit.  SAME_RTOL = 1e-9 is 4000x that spread and 1000x below the 1e-6 by which the test of
-# the committed file calls a fresh map current (tests/control/test_controller.py), so a change of the
-# identification itself still rewrites the file.  SAME_ATOL = 1e-15 (in each field's SI unit)
+# the committed file calls a fresh map current (tests/control/test_controller.py), so a change
+# of the identification itself still rewrites the file.  SAME_ATOL = 1e-15 (in each field's SI unit)
 # is for values that are rounding noise themselves: the axial fit is exact on a linear spring
 # and its rms residual, 6e-18 m, is noise (1e-15 m is a femtometre; every other nonzero value
 # of the map is >= 1e-5).  Compared as |a - b| <= SAME_ATOL + SAME_RTOL |b| (np.allclose).
