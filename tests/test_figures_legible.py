@@ -104,7 +104,8 @@ def test_a_label_near_the_edge_moves_inside_the_frame_and_one_behind_the_camera_
 
 def test_draw_labels_writes_each_label_inside_its_box_with_a_line_to_its_marker():
     image = np.zeros((VIDEO_H, VIDEO_W, 3), np.uint8)
-    boxes = overlay.draw_labels(image, LABELS, CROWDED, TEXT_PX, offset=LABEL_OFFSET_PX)
+    style = overlay.LabelStyle(pixels=TEXT_PX, offset=LABEL_OFFSET_PX)
+    boxes = overlay.draw_labels(image, LABELS, CROWDED, style)
     lit = image.max(axis=-1) > 40  # the white glyphs and the (thin, anti-aliased) lines
     inside = np.zeros_like(lit)
     for box in boxes:

@@ -11,13 +11,15 @@ Two stages, both per frame, neither touching the model:
   scene's own GL camera (``project``: the frustum of ``mjvGLCamera``).  Text is rasterised by
   FreeType through matplotlib's ``ft2font`` (matplotlib is a dependency; a short string costs
   well under a millisecond) and cached per string.  Marker labels are laid out together
-  (``place_labels``, drawn by ``draw_labels``): markers a few pixels apart would otherwise
-  stack their labels on one another, so each label whose preferred place (up and right of its
-  marker) is taken moves to the nearest free one and a thin leader line joins it to its marker.
+  (``place_labels``, drawn by ``draw_labels`` as a ``LabelStyle`` says): markers a few pixels
+  apart would otherwise stack their labels on one another, so each label whose preferred place
+  (up and right of its marker) is taken moves to the nearest free one and a thin leader line
+  joins it to its marker.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 
@@ -27,6 +29,7 @@ import numpy as np
 __all__ = [
     "ARROW_M_PER_N",
     "FORCE_THRESHOLD_N",
+    "LabelStyle",
     "add_arrow",
     "add_drop_line",
     "add_spheres",
@@ -394,25 +397,37 @@ def draw_line(image: np.ndarray, start, end, thickness: float, rgb) -> None:
     )
 
 
-def draw_labels(
-    image: np.ndarray,
-    labels,
-    anchors,
-    pixels: int,
-    *,
-    offset: float,
-    keep_clear=(),
-    anchor_clearance: float = 0.0,
-    line_width: float = 1.0,
-    rgb=(255, 255, 255),
-) -> list[tuple[int, int, int, int] | None]:
-    """``labels`` (M strings) of the pixel ``anchors`` (M, 2), ``pixels`` high, in place.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class LabelStyle:
+    """How ``draw_labels`` sets marker labels, in px of the image.
 
-    Laid out by ``place_labels`` (no two overlap, none covers a ``keep_clear`` box or comes
-    within ``anchor_clearance`` px of an anchor; ``offset`` as there) and drawn
-    by ``draw_text``; a leader line ``line_width`` px wide (``LEADER_RGB``) joins each anchor
-    to the nearest point of its label's box.  Returns each label's box (None: not drawn: an
-    empty label or an anchor that is not finite).
+    - ``pixels``: text height (glyphs set ``pixels`` high, ``draw_text``);
+    - ``offset``: a label's preferred box has its bottom-left corner this far up and right of
+      its anchor (``place_labels``);
+    - ``anchor_clearance``: no label comes within this of another anchor (a square of this
+      half-side round it);
+    - ``line_width``: of the leader line from an anchor to its label (``LEADER_RGB``);
+    - ``rgb``: the text colour, 0-255.
+    """
+
+    pixels: int
+    offset: float
+    anchor_clearance: float = 0.0
+    line_width: float = 1.0
+    rgb: tuple[int, int, int] = (255, 255, 255)
+
+
+def draw_labels(
+    image: np.ndarray, labels, anchors, style: LabelStyle, *, keep_clear=()
+) -> list[tuple[int, int, int, int] | None]:
+    """``labels`` (M strings) of the pixel ``anchors`` (M, 2) (column, row), in ``image``
+    (H, W, 3) uint8, in place, as ``style`` says.
+
+    Laid out by ``place_labels`` (no two overlap, none covers a ``keep_clear`` box (col0,
+    row0, col1, row1), e.g. the clock's, or comes within ``style.anchor_clearance`` px of an
+    anchor) and drawn by ``draw_text``; a leader line joins each anchor to the nearest point of
+    its label's box.  Returns each label's box (None: not drawn: an empty label or an anchor
+    that is not finite).
     """
     labels = [str(label) for label in labels]
     anchors = np.asarray(anchors, dtype=float).reshape(-1, 2)
@@ -421,7 +436,7 @@ def draw_labels(
     shown = [k for k, label in enumerate(labels) if label]
     sizes = []
     for k in shown:
-        c0, r0, c1, r1 = text_box(labels[k], (0, 0), pixels)
+        c0, r0, c1, r1 = text_box(labels[k], (0, 0), style.pixels)
         sizes.append((c1 - c0, r1 - r0))
     height, width = image.shape[:2]
     placed = place_labels(
@@ -429,12 +444,12 @@ def draw_labels(
         anchors[shown],
         width,
         height,
-        offset=offset,
+        offset=style.offset,
         keep_clear=keep_clear,
-        anchor_clearance=anchor_clearance,
+        anchor_clearance=style.anchor_clearance,
     )
     boxes: list[tuple[int, int, int, int] | None] = [None] * len(labels)
-    pad = _pad(pixels)
+    pad = _pad(style.pixels)
     for k, box in zip(shown, placed, strict=True):
         if box is None:
             continue
@@ -444,6 +459,7 @@ def draw_labels(
             np.clip(anchor[1], box[1], box[3] - 1),
         )
         if np.hypot(nearest[0] - anchor[0], nearest[1] - anchor[1]) > 1.0:
-            draw_line(image, anchor, nearest, line_width, LEADER_RGB)
-        boxes[k] = draw_text(image, labels[k], (box[0] + pad, box[1] + pad), pixels, rgb)
+            draw_line(image, anchor, nearest, style.line_width, LEADER_RGB)
+        corner = (box[0] + pad, box[1] + pad)
+        boxes[k] = draw_text(image, labels[k], corner, style.pixels, style.rgb)
     return boxes

@@ -392,15 +392,14 @@ def _annotate(image, scene, run: _Run, idx, view: _View, px, text_px, origin, ro
     clock = overlay.draw_text(image, f"t = {run.times[idx]:.2f} s", (margin, margin), text_px)
     if run.labels is not None:
         pixels = overlay.project(scene, origin + run.markers @ rot.T, view.width, view.height)
-        overlay.draw_labels(  # laid out together: none on another, on a marker or the clock
-            image,
-            run.labels,
-            pixels,
-            text_px,
+        style = overlay.LabelStyle(
+            pixels=text_px,
             offset=LABEL_OFFSET * px,
-            keep_clear=[] if clock is None else [clock],
             anchor_clearance=LABEL_MARKER_CLEARANCE * px,
             line_width=max(1.0, px),
+        )
+        overlay.draw_labels(  # laid out together: none on another, on a marker or the clock
+            image, run.labels, pixels, style, keep_clear=[] if clock is None else [clock]
         )
     centre = overlay.project(scene, tip_world, view.width, view.height)[0]
     overlay.draw_ring(image, centre, TIP_RING_RADIUS * px, TIP_RING_WIDTH * px, TIP_RING_RGB)
