@@ -128,20 +128,17 @@ def _cmd_simulate(args) -> int:
 
 
 def _render(run_dir, out, args, *, trail: bool, model=None) -> int:
-    from stiffflop_sim.video import render
+    from stiffflop_sim.video import RenderOptions, VideoOptions, render_run
 
-    info = render.render_run(
-        run_dir,
-        out,
-        model_path=model,
+    video = VideoOptions(
         fps=args.fps,
         width=args.width,
         height=args.height,
         camera=args.camera,
-        trail=trail,
-        progress=sys.stderr.isatty(),
         overlay=not args.no_overlay,
     )
+    options = RenderOptions(video=video, trail=trail)
+    info = render_run(run_dir, out, options, model_path=model, progress=sys.stderr.isatty())
     print(f"wrote {info['path']}: {info['frames']} frames at {info['fps']:g} fps")
     return 0
 

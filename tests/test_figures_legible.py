@@ -23,7 +23,7 @@ from stiffflop_learning.experiment import primitives as command
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.evaluators import Rollout
 from stiffflop_sim.video import overlay
-from stiffflop_sim.video.options import DEFAULT_VIDEO
+from stiffflop_sim.video.options import DEFAULT_VIDEO, VideoOptions
 
 VIDEO_W, VIDEO_H = DEFAULT_VIDEO.width, DEFAULT_VIDEO.height  # every video's default frame
 TEXT_PX = 17  # render.TEXT_HEIGHT of 480 rows
@@ -131,11 +131,11 @@ def test_reach_video_labels_its_goals_in_seconds_of_the_movement(monkeypatch, tm
     from stiffflop_sim.video import render
 
     seen = {}
-    monkeypatch.setattr(render, "render_run", lambda *args, **kwargs: seen.update(kwargs))
+    monkeypatch.setattr(render, "render_run", lambda *args, **kwargs: seen.update(options=args[2]))
     config = ExperimentConfig(motion_duration=1.6)
     record = types.SimpleNamespace(save=lambda folder: None)
     video.write_video(tmp_path / "reach.mp4", record, np.zeros((3, 3)), config)
-    times = [_clock_seconds(label) for label in seen["marker_labels"]]
+    times = [_clock_seconds(label) for label in seen["options"].marker_labels]
     np.testing.assert_allclose(times, np.asarray(pipeline.GOAL_TIMES) * 1.6, atol=0.005)
 
 
@@ -187,19 +187,20 @@ def test_primitives_video_labels_its_markers_in_seconds_where_they_are(
 
     _, played, _, mj_model = primitives_at_rest
     calls = []
-    monkeypatch.setattr(render, "render_frames", lambda *args, **kwargs: calls.append(kwargs) or [])
+    monkeypatch.setattr(render, "render_frames", lambda *args, **kwargs: calls.append(args) or [])
     monkeypatch.setattr(render, "write_video", lambda frames, *args, **kwargs: len(list(frames)))
-    settings = types.SimpleNamespace(fps=30.0, width=VIDEO_W, height=VIDEO_H, camera="x")
+    settings = VideoOptions(fps=30.0, width=VIDEO_W, height=VIDEO_H, camera="x")
     primitive_figures.write_video(tmp_path / "p.mp4", mj_model, played, settings)
-    for name, kwargs in zip(played, calls, strict=True):
+    for name, (_, states, options) in zip(played, calls, strict=True):
         record = played[name]["record"]
-        labels = kwargs["marker_labels"]
+        assert states.qpos is record.qpos and options.video is settings
+        labels = options.marker_labels
         assert all(label.startswith(f"{name} ") for label in labels)
         times = np.array([_clock_seconds(label) for label in labels])
         np.testing.assert_allclose(times, np.asarray(primitive_figures.INSTANTS) * 2.0, atol=5e-3)
         # each marker is the target tip at the time its label gives, on the record's clock
         expected = [np.interp(times, record.time, record.tip_target[:, i]) for i in range(3)]
-        np.testing.assert_allclose(kwargs["markers"], np.stack(expected, -1), atol=1e-9)
+        np.testing.assert_allclose(options.marker_points(), np.stack(expected, -1), atol=1e-9)
 
 
 # ---- primitives.png: no text on text ------------------------------------------------------

@@ -1,5 +1,6 @@
 """Offscreen rendering of runs (software EGL here: Mesa llvmpipe)."""
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -13,8 +14,8 @@ from stiffflop_sim.control.gains import ControllerGains
 from stiffflop_sim.model import generator as model_lib
 from stiffflop_sim.model import resources
 from stiffflop_sim.run import simulate, trajectory
+from stiffflop_sim.video import RenderOptions, RunStates, VideoOptions, render
 from stiffflop_sim.video import framing as framing_module
-from stiffflop_sim.video import render
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +68,8 @@ def green_pixels(image: np.ndarray) -> int:
 
 def test_render_run_writes_one_frame_per_tick_at_the_requested_size(gl, run_dir, tmp_path):
     out = tmp_path / "video" / "run.mp4"
-    info = render.render_run(run_dir, out, fps=10, width=160, height=120, progress=False)
+    options = RenderOptions(video=VideoOptions(fps=10, width=160, height=120))
+    info = render.render_run(run_dir, out, options, progress=False)
     # 0.3 s at 10 fps: frames at t = 0, 0.1, 0.2 s
     assert info == {"frames": 3, "fps": 10.0, "seconds": 0.3, "path": str(out)}
     meta, frames = read_video(out)
@@ -79,13 +81,13 @@ def test_render_run_writes_one_frame_per_tick_at_the_requested_size(gl, run_dir,
 
 def test_target_marker_is_drawn_where_a_target_is_given_and_hidden_otherwise(gl, run_dir, scene):
     blob = np.load(run_dir / "run.npz")
-    common = dict(times=blob["time"], fps=10, width=320, height=240, camera="free")
-    with_target = list(
-        render.render_frames(
-            scene, blob["qpos"], tip_target=blob["tip_target"], tip=blob["tip"], **common
-        )
+    video = VideoOptions(fps=10, width=320, height=240, camera="free")
+    targeted = RunStates(
+        qpos=blob["qpos"], times=blob["time"], tip_target=blob["tip_target"], tip=blob["tip"]
     )
-    without = list(render.render_frames(scene, blob["qpos"], trail=False, **common))
+    with_target = list(render.render_frames(scene, targeted, RenderOptions(video=video)))
+    untargeted = RunStates(qpos=blob["qpos"], times=blob["time"])
+    without = list(render.render_frames(scene, untargeted, RenderOptions(video=video, trail=False)))
     assert len(with_target) == len(without) == 3
     # at t = 0 the arm is straight and the target 85 mm off its tip; later the arm hides it
     assert green_pixels(with_target[0]) >= 5
@@ -102,9 +104,11 @@ def test_markers_are_drawn_as_magenta_spheres(gl, run_dir, scene):
     qpos = np.load(run_dir / "run.npz")["qpos"][-1:]
     # overlay off: the time text is not what is compared; the marker sits on the axis of
     # the fully elongated arm, inside the framed workspace, so the framing is unchanged
-    common = dict(width=320, height=240, camera="free", trail=False, overlay=False)
-    plain = next(iter(render.render_frames(scene, qpos, **common)))
-    marked = next(iter(render.render_frames(scene, qpos, markers=[[0.0, 0.0, 0.17]], **common)))
+    video = VideoOptions(width=320, height=240, camera="free", overlay=False)
+    options = RenderOptions(video=video, trail=False)
+    marking = dataclasses.replace(options, markers=[[0.0, 0.0, 0.17]])
+    plain = next(iter(render.render_frames(scene, RunStates(qpos=qpos), options)))
+    marked = next(iter(render.render_frames(scene, RunStates(qpos=qpos), marking)))
     rgb = added_pixels(marked, plain)
     assert len(rgb) >= 10
     assert np.mean((rgb[:, 0] > rgb[:, 1]) & (rgb[:, 2] > rgb[:, 1])) > 0.5  # magenta
@@ -113,9 +117,11 @@ def test_markers_are_drawn_as_magenta_spheres(gl, run_dir, scene):
 def test_tip_trail_is_drawn_in_orange(gl, run_dir, scene):
     blob = np.load(run_dir / "run.npz")
     # the frame at t = 0.2 s: its trail is the tip's path over the first 0.2 s
-    common = dict(times=blob["time"], tip=blob["tip"], fps=10, width=320, height=240, camera="free")
-    without = list(render.render_frames(scene, blob["qpos"], trail=False, **common))[-1]
-    with_trail = list(render.render_frames(scene, blob["qpos"], **common))[-1]
+    states = RunStates(qpos=blob["qpos"], times=blob["time"], tip=blob["tip"])
+    trailing = RenderOptions(video=VideoOptions(fps=10, width=320, height=240, camera="free"))
+    untrailed = dataclasses.replace(trailing, trail=False)
+    without = list(render.render_frames(scene, states, untrailed))[-1]
+    with_trail = list(render.render_frames(scene, states, trailing))[-1]
     rgb = added_pixels(with_trail, without)
     assert len(rgb) >= 20
     assert np.mean((rgb[:, 0] > rgb[:, 1]) & (rgb[:, 1] > rgb[:, 2])) > 0.5  # orange
@@ -149,18 +155,41 @@ def test_missing_or_corrupt_run_is_a_value_error_naming_the_path(tmp_path):
 
 def test_bad_camera_size_and_fps_are_rejected_before_rendering(run_dir, tmp_path):
     out = tmp_path / "v.mp4"
+
+    def video(**options):
+        return RenderOptions(video=VideoOptions(**options))
+
     with pytest.raises(ValueError, match=r"unknown camera 'top'.*'front'.*'perspective'.*free"):
-        render.render_run(run_dir, out, camera="top")
+        render.render_run(run_dir, out, video(camera="top"))
     with pytest.raises(ValueError, match="offwidth.*offheight"):
-        render.render_run(run_dir, out, width=3840, height=2160)
+        render.render_run(run_dir, out, video(width=3840, height=2160))
     with pytest.raises(ValueError, match="even integer"):
-        render.render_run(run_dir, out, width=161, height=120)
+        render.render_run(run_dir, out, video(width=161, height=120))
     for fps in (0, -5, float("nan")):
         with pytest.raises(ValueError, match="fps"):
-            render.render_run(run_dir, out, fps=fps)
-    with pytest.raises(ValueError, match=r"markers has shape \(2,\)"):
-        render.render_run(run_dir, out, markers=[0.0, 0.1])
+            render.render_run(run_dir, out, video(fps=fps))
     assert not out.exists()
+
+
+def test_bad_markers_labels_and_trail_are_rejected_when_the_options_are_built():
+    with pytest.raises(ValueError, match=r"^markers has shape \(2,\); expected \(M, 3\)$"):
+        RenderOptions(markers=[0.0, 0.1])
+    with pytest.raises(ValueError, match="markers has non-finite values"):
+        RenderOptions(markers=[[0.0, float("nan"), 0.1]])
+    with pytest.raises(ValueError, match="^2 marker_labels given for 0 markers$"):
+        RenderOptions(marker_labels=["a", "b"])
+    for seconds in (-1.0, float("inf")):
+        with pytest.raises(ValueError, match="trail_seconds"):
+            RenderOptions(trail_seconds=seconds)
+    with pytest.raises(TypeError):
+        VideoOptions(30.0)  # keyword-only
+    # the markers are kept as the float64 values given, hashable and comparable
+    points = np.array([[0.1, 0.2, 1 / 3]])
+    options = RenderOptions(markers=points, marker_labels=np.array(["a"]))
+    assert np.array_equal(options.marker_points(), points) and options.marker_labels == ("a",)
+    assert options == RenderOptions(markers=points.tolist(), marker_labels=["a"])
+    assert hash(options) == hash(RenderOptions(markers=points.tolist(), marker_labels=["a"]))
+    assert RenderOptions(markers=np.zeros((0, 3))).marker_points().shape == (0, 3)
 
 
 def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
@@ -181,9 +210,10 @@ def test_renders_headless_even_when_mujoco_was_imported_first(gl):
     code = (
         "import mujoco, numpy as np\n"
         "from stiffflop_sim.model import generator as model\n"
-        "from stiffflop_sim.video import render\n"
+        "from stiffflop_sim.video import RenderOptions, RunStates, VideoOptions, render_frames\n"
         "m = model.load_model()\n"
-        "frame = next(iter(render.render_frames(m, m.qpos0[None], width=64, height=48)))\n"
+        "options = RenderOptions(video=VideoOptions(width=64, height=48))\n"
+        "frame = next(iter(render_frames(m, RunStates(qpos=m.qpos0[None]), options)))\n"
         "print(frame.shape, frame.std() > 5)\n"
     )
     result = _python(code, DISPLAY="")
@@ -197,10 +227,21 @@ def straight_pose(model, n=1):
     return np.tile(model.qpos0, (n, 1))
 
 
-def frame(model, qpos, **options):
-    common = dict(width=96, height=64, camera="front", trail=False, overlay=False)
-    common.update(options)
-    return next(iter(render.render_frames(model, qpos, **common)))
+SMALL = VideoOptions(width=96, height=64, camera="front", overlay=False)
+
+
+def still(video: VideoOptions = SMALL, **options) -> RenderOptions:
+    """RenderOptions without a trail: ``video`` (96 x 64 from the front, no overlay) and
+    ``options`` (markers, labels)."""
+    return RenderOptions(video=video, trail=False, **options)
+
+
+STILL = still()
+
+
+def frame(model, qpos, options: RenderOptions = STILL, **arrays):
+    """The first frame of ``qpos`` (N, nq) with the per-record ``arrays`` (``RunStates``)."""
+    return next(iter(render.render_frames(model, RunStates(qpos=qpos, **arrays), options)))
 
 
 def test_a_jammed_module_darkens_with_its_jamming_level(gl, scene):
@@ -223,19 +264,20 @@ def test_a_jammed_module_darkens_with_its_jamming_level(gl, scene):
 def test_contact_and_tip_forces_are_drawn_as_arrows_above_the_threshold(gl):
     tissue = model_lib.load_model(model_lib.scene_path("tissue"))
     qpos = straight_pose(tissue)
-    size = dict(width=320, height=240, camera="perspective")  # sees any direction side-on
-    none = frame(tissue, qpos, contact_force=[[0.0, 0.0, 0.0]], **size)
+    # the perspective camera sees any direction side-on
+    size = still(dataclasses.replace(SMALL, width=320, height=240, camera="perspective"))
+    none = frame(tissue, qpos, size, contact_force=[[0.0, 0.0, 0.0]])
     tiny = frame(
-        tissue, qpos, contact_force=[[0.0, 0.0, -0.5 * render.overlay.FORCE_THRESHOLD_N]], **size
+        tissue, qpos, size, contact_force=[[0.0, 0.0, -0.5 * render.overlay.FORCE_THRESHOLD_N]]
     )
     # the tissue pushes the arm up: in the base frame (z down the arm) that is -z
-    pushed = frame(tissue, qpos, contact_force=[[0.0, 0.0, -1.5]], **size)
+    pushed = frame(tissue, qpos, size, contact_force=[[0.0, 0.0, -1.5]])
     arrow = added_pixels(pushed, none)
     assert len(arrow) >= 20
     assert np.mean(arrow[:, 0] > arrow[:, 1] + arrow[:, 2]) > 0.5  # red (also under the tissue)
     assert np.array_equal(tiny, none)
-    loaded = frame(tissue, qpos, tip_force=[[1.5, 0.0, 0.0]], **size)
-    unloaded = frame(tissue, qpos, tip_force=[[0.0, 0.0, 0.0]], **size)
+    loaded = frame(tissue, qpos, size, tip_force=[[1.5, 0.0, 0.0]])
+    unloaded = frame(tissue, qpos, size, tip_force=[[0.0, 0.0, 0.0]])
     arrow = added_pixels(loaded, unloaded)
     assert len(arrow) >= 20
     assert np.mean(arrow[:, 2] > arrow[:, 0] + 60) > 0.5  # blue
@@ -262,7 +304,8 @@ def test_a_tissue_run_renders_with_its_own_scene_when_model_file_is_null(
     summary = json.loads((tissue_run_dir / "summary.json").read_text())
     assert summary["scene"] == "tissue" and summary["model_file"] is None
     out = tmp_path / "tissue.mp4"
-    info = render.render_run(tissue_run_dir, out, fps=50, width=96, height=64, progress=False)
+    options = RenderOptions(video=VideoOptions(fps=50, width=96, height=64))
+    info = render.render_run(tissue_run_dir, out, options, progress=False)
     assert info["frames"] == 1
     _, frames = read_video(out)
     # the tissue block (rgba 0.78 0.38 0.36), seen nearly edge-on from the front; the
@@ -272,13 +315,13 @@ def test_a_tissue_run_renders_with_its_own_scene_when_model_file_is_null(
     assert reddish.mean() > 0.01
 
 
-def arm_pixels(model, qpos, **options) -> float:
+def arm_pixels(model, qpos, options: RenderOptions) -> float:
     """Fraction of the frame covered by the arm's links (their colour against a uniform one)."""
     layout_geoms = np.concatenate(render.overlay.module_link_geoms(model))
-    base = frame(model, qpos, **options)
+    base = frame(model, qpos, options)
     recoloured = model_lib.load_model()
     recoloured.geom_rgba[layout_geoms] = (1.0, 0.0, 1.0, 1.0)  # a colour nothing else has
-    marked = frame(recoloured, qpos, **options)
+    marked = frame(recoloured, qpos, options)
     assert base.shape == marked.shape
     rgb = marked.astype(int)
     magenta = (rgb[..., 0] > 120) & (rgb[..., 2] > 120) & (rgb[..., 1] < 60)
@@ -289,7 +332,8 @@ def test_the_arm_fills_a_fair_part_of_a_wide_side_view(gl, scene):
     # the straight arm, 0.1 m x 16 mm, in a view framing the 0.18 m (+ margins) workspace
     # height covers 0.1/0.2 x 16/200 of the 720 rows, x 9/16 of the width: about 2.5 %;
     # the fixed camera 0.45 m away (0.37 m tall view) gave it about 0.7 %
-    fraction = arm_pixels(scene, straight_pose(scene), camera="side", width=1280, height=720)
+    side = still(dataclasses.replace(SMALL, camera="side", width=1280, height=720))
+    fraction = arm_pixels(scene, straight_pose(scene), side)
     assert fraction > 0.02
 
 
@@ -329,16 +373,21 @@ def project_free(cam, points, fovy, aspect):
 
 def test_the_default_and_free_views_differ(gl, scene):
     qpos = straight_pose(scene)
-    perspective = frame(scene, qpos, camera="perspective")
-    free = frame(scene, qpos, camera="free")
+    perspective = frame(scene, qpos, still(dataclasses.replace(SMALL, camera="perspective")))
+    free = frame(scene, qpos, still(dataclasses.replace(SMALL, camera="free")))
     assert np.abs(perspective.astype(int) - free.astype(int)).mean() > 5
 
 
 def test_the_time_overlay_writes_into_the_top_left_corner_only(gl, scene):
     qpos = straight_pose(scene, 2)
-    common = dict(times=np.array([0.0, 0.25]), fps=4, width=160, height=120, camera="front")
-    plain = list(render.render_frames(scene, qpos, overlay=False, **common))
-    timed = list(render.render_frames(scene, qpos, overlay=True, **common))
+    states = RunStates(qpos=qpos, times=np.array([0.0, 0.25]))
+    video = VideoOptions(fps=4, width=160, height=120, camera="front")
+    plain = list(
+        render.render_frames(
+            scene, states, RenderOptions(video=dataclasses.replace(video, overlay=False))
+        )
+    )
+    timed = list(render.render_frames(scene, states, RenderOptions(video=video)))
     corner = (slice(0, 20), slice(0, 60))
     for before, after in zip(plain, timed, strict=True):
         assert np.abs(after[corner].astype(int) - before[corner].astype(int)).sum(-1).max() > 100
@@ -349,12 +398,14 @@ def test_the_time_overlay_writes_into_the_top_left_corner_only(gl, scene):
 
 def test_marker_labels_and_drop_lines_are_drawn(gl, scene):
     qpos = straight_pose(scene)
-    common = dict(width=160, height=120, camera="front", markers=[[0.04, 0.0, 0.1]])
-    plain = frame(scene, qpos, **common)
-    labelled = frame(scene, qpos, marker_labels=["t = 1"], overlay=True, **common)
+    video = dataclasses.replace(SMALL, width=160, height=120)
+    markers = [[0.04, 0.0, 0.1]]
+    plain = frame(scene, qpos, still(video, markers=markers))
+    shown = dataclasses.replace(video, overlay=True)
+    labelled = frame(scene, qpos, still(shown, markers=markers, marker_labels=["t = 1"]))
     assert len(added_pixels(labelled, plain)) >= 20
     with pytest.raises(ValueError, match="1 marker_labels given for 2 markers"):
-        frame(scene, qpos, markers=np.zeros((2, 3)), marker_labels=["a"])
+        still(markers=np.zeros((2, 3)), marker_labels=["a"])
     # the drop line: magenta pixels below the marker, down toward the floor
     rgb = plain.astype(int)
     magenta = (rgb[..., 0] > rgb[..., 1] + 40) & (rgb[..., 2] > rgb[..., 1] + 40)
@@ -364,7 +415,8 @@ def test_marker_labels_and_drop_lines_are_drawn(gl, scene):
 
 def test_the_last_video_frame_has_no_dark_bottom_band(gl, run_dir, tmp_path):
     out = tmp_path / "last.mp4"
-    render.render_run(run_dir, out, fps=10, width=96, height=64, progress=False)
+    options = RenderOptions(video=VideoOptions(fps=10, width=96, height=64))
+    render.render_run(run_dir, out, options, progress=False)
     _, frames = read_video(out)
     last = frames[-1].astype(float).mean(axis=-1)
     # the bottom rows look like the rows just above them (floor), not black
@@ -381,8 +433,8 @@ def test_marker_labels_close_together_are_laid_out_apart(gl, scene, monkeypatch)
     )
     markers = [[0.04, 0.0, 0.100], [0.04, 0.0, 0.104], [0.04, 0.0, 0.108]]
     labels = [f"goal t = {t:.2f} s" for t in (0.4, 1.0, 2.0)]
-    size = dict(width=640, height=480)  # the videos' default
-    frame(scene, straight_pose(scene), markers=markers, marker_labels=labels, overlay=True, **size)
+    video = dataclasses.replace(SMALL, width=640, height=480, overlay=True)  # the videos' size
+    frame(scene, straight_pose(scene), still(video, markers=markers, marker_labels=labels))
     assert len(boxes) == 3 and all(box is not None for box in boxes)
     for a, b in [(0, 1), (0, 2), (1, 2)]:
         (a0, a1, a2, a3), (b0, b1, b2, b3) = boxes[a], boxes[b]

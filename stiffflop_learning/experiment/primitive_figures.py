@@ -226,8 +226,9 @@ def marker_labels(name: str, times_s) -> list[str]:
 
 
 def write_video(path, mj_model, played: dict, settings) -> dict:
-    """The physics runs of ``played`` back to back in one video (module docstring)."""
-    from stiffflop_sim.video import render
+    """The physics runs of ``played`` back to back in one video (module docstring);
+    ``settings``: the video's ``VideoOptions``."""
+    from stiffflop_sim.video import RenderOptions, RunStates, render
 
     segments = []
     for name, entry in played.items():
@@ -236,22 +237,17 @@ def write_video(path, mj_model, played: dict, settings) -> dict:
         markers = np.stack(
             [np.interp(times, record.time, record.tip_target[:, i]) for i in range(3)], -1
         )
-        segments.append(
-            render.render_frames(
-                mj_model,
-                record.qpos,
-                times=record.time,
-                fps=settings.fps,
-                tip=record.tip,
-                tip_target=record.tip_target,
-                markers=markers,
-                marker_labels=marker_labels(name, times),
-                stiffness=record.stiffness,
-                width=settings.width,
-                height=settings.height,
-                camera=settings.camera,
-            )
+        states = RunStates(
+            qpos=record.qpos,
+            times=record.time,
+            tip=record.tip,
+            tip_target=record.tip_target,
+            stiffness=record.stiffness,
         )
+        options = RenderOptions(
+            video=settings, markers=markers, marker_labels=marker_labels(name, times)
+        )
+        segments.append(render.render_frames(mj_model, states, options))
     count = render.write_video(
         itertools.chain(*segments),
         path,

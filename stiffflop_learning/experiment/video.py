@@ -14,7 +14,7 @@ import pathlib
 import numpy as np
 
 from stiffflop_learning.pipeline import GOAL_TIMES
-from stiffflop_sim.video.options import VideoOptions
+from stiffflop_sim.video import RenderOptions, VideoOptions, render
 
 from .config import ExperimentConfig
 
@@ -35,24 +35,14 @@ def write_video(
     *,
     progress: bool = False,
 ) -> pathlib.Path:
-    """Render ``record`` to ``path`` with ``markers`` (M, 3) m in the robot base frame."""
-    from stiffflop_sim.video import render
-
+    """Render ``record`` to ``path`` with ``markers`` (M, 3) m in the robot base frame, labelled
+    by ``goal_labels``; ``settings``: the video's options (default ``VideoOptions()``)."""
     settings = VideoOptions() if settings is None else settings
     path = pathlib.Path(path)
     run_dir = path.with_name("reach_run")
     record.save(run_dir)
-    render.render_run(
-        run_dir,
-        path,
-        fps=settings.fps,
-        width=settings.width,
-        height=settings.height,
-        camera=settings.camera,
-        overlay=settings.overlay,
-        markers=markers,
-        marker_labels=goal_labels(config.motion_duration),
-        progress=progress,
-        model_path=config.model_path,
+    options = RenderOptions(
+        video=settings, markers=markers, marker_labels=goal_labels(config.motion_duration)
     )
+    render.render_run(run_dir, path, options, model_path=config.model_path, progress=progress)
     return path

@@ -1,7 +1,10 @@
 """Offscreen video of recorded runs: ``mujoco.Renderer`` through EGL, encoded by imageio-ffmpeg.
 
-Data flow: a run directory (``run.npz`` + ``summary.json``, see ``simulate.RunRecord``)
-or any qpos sequence (a policy rollout) -> frames (H, W, 3) uint8 -> video file.
+Data flow: a run directory (``run.npz`` + ``summary.json``, see ``record.RunRecord``)
+or any qpos sequence (a policy rollout), as ``RunStates`` -> frames (H, W, 3) uint8 -> video
+file. What is drawn beyond the states (size, camera, trails, markers) is one
+``options.RenderOptions``: ``render_frames(model, states, options)``,
+``render_run(run_dir, out_path, options)``.
 
 - Frame f shows the time t_f = t_0 + f / fps and the recorded state nearest to it
   (``frame_indices``). A record of N states dt apart spans T = N dt and gives
@@ -10,8 +13,8 @@ or any qpos sequence (a policy rollout) -> frames (H, W, 3) uint8 -> video file.
   target tip (base frame -> world through the ``base`` site: x_w = o + R x_b). After
   ``update_scene`` the last ``trail_seconds`` of measured tips (orange, fading) and of
   target tips (green) are added to ``renderer.scene`` as line segments
-  (``mjv_connector``), and ``markers`` as magenta spheres.
-- Without a target (``tip_target=None``) the green marker (geom group 2) is hidden.
+  (``mjv_connector``), and the options' ``markers`` as magenta spheres.
+- Without a target (``RunStates.tip_target=None``) the green marker (geom group 2) is hidden.
 - Headless GL: ``MUJOCO_GL`` defaults to ``egl`` (Mesa llvmpipe on a machine without a
   GPU, no display needed); the package sets that default (``stiffflop_sim/__init__.py``),
   and a value the user set (osmesa, glfw) is kept.
@@ -24,7 +27,7 @@ import json
 import math
 import os
 import pathlib
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 
 import mujoco
 import numpy as np
@@ -40,10 +43,11 @@ from stiffflop_sim.video.framing import (
     geom_id,
     workspace_points,
 )
-from stiffflop_sim.video.options import DEFAULT_VIDEO
+from stiffflop_sim.video.options import DEFAULT_RENDER, RenderOptions
 
 __all__ = [
     "GLUnavailableError",
+    "RunStates",
     "check_size",
     "frame_indices",
     "load_run",
@@ -152,88 +156,96 @@ def frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
     return np.where(wanted - times[left] <= times[right] - wanted, left, right)
 
 
-def _check_points(name: str, value, rows: int | None) -> np.ndarray | None:
+def _check_points(name: str, value, rows: int) -> np.ndarray | None:
     if value is None:
         return None
     array = np.asarray(value, dtype=float)
-    if array.ndim != 2 or array.shape[1] != 3 or (rows is not None and array.shape[0] != rows):
-        expected = f"({rows}, 3)" if rows is not None else "(M, 3)"
-        raise UserInputError(f"{name} has shape {array.shape}; expected {expected}")
+    if array.shape != (rows, 3):
+        raise UserInputError(f"{name} has shape {array.shape}; expected ({rows}, 3)")
     if not np.isfinite(array).all():
         raise UserInputError(f"{name} has non-finite values; all must be finite")
     return array
 
 
 # ---- frames and video ------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
+class RunStates:
+    """The recorded states a video shows, one row per record (N rows), checked by
+    ``render_frames`` against the model.
+
+    - ``qpos`` (N, nq): the states, e.g. ``RunRecord.qpos`` or a policy rollout;
+    - ``times`` (N,) s, non-decreasing; None: one physics step apart from 0 (as in
+      ``RunRecord``);
+    - ``tip`` (N, 3) m, measured tip, robot base frame; None: computed from ``qpos``;
+    - ``tip_target`` (N, 3) m, target tip, base frame; None: no target (its marker is hidden);
+    - ``stiffness`` (N, K) jamming inputs v in [0, 1], which colour the K modules;
+    - ``tip_force``, ``contact_force`` (N, 3) N, base frame: the external tip load and the
+      tissue's force on the arm, drawn as arrows.
+
+    Each optional array is None where the video leaves it out.
+    """
+
+    qpos: np.ndarray
+    times: np.ndarray | None = None
+    tip: np.ndarray | None = None
+    tip_target: np.ndarray | None = None
+    stiffness: np.ndarray | None = None
+    tip_force: np.ndarray | None = None
+    contact_force: np.ndarray | None = None
+
+
 def render_frames(
     model: mujoco.MjModel,
-    qpos: np.ndarray,
+    states: RunStates,
+    options: RenderOptions = DEFAULT_RENDER,
     *,
-    times: np.ndarray | None = None,
-    fps: float = DEFAULT_VIDEO.fps,
-    tip: np.ndarray | None = None,
-    tip_target: np.ndarray | None = None,
-    markers: np.ndarray | None = None,
-    marker_labels: Sequence[str] | None = None,
-    stiffness: np.ndarray | None = None,
-    tip_force: np.ndarray | None = None,
-    contact_force: np.ndarray | None = None,
-    width: int = DEFAULT_VIDEO.width,
-    height: int = DEFAULT_VIDEO.height,
-    camera: str = DEFAULT_VIDEO.camera,
-    trail: bool = True,
-    trail_seconds: float = 1.5,
-    overlay: bool = DEFAULT_VIDEO.overlay,
     progress: bool = False,
 ) -> Iterator[np.ndarray]:
-    """Frames (height, width, 3) uint8 of the states ``qpos`` (N, nq), at ``fps``.
+    """Frames (height, width, 3) uint8 of ``states`` at ``options.video.fps``.
 
-    ``times`` (N,) s defaults to one physics step apart (as in ``RunRecord``);
-    ``tip`` (N, 3) (computed from qpos when None) and ``tip_target`` (N, 3) are in
-    the robot base frame, as are the static ``markers`` (M, 3), named on screen by
-    ``marker_labels`` (M strings). ``stiffness`` (N, K) jamming inputs v colour the
-    modules; ``tip_force`` and ``contact_force`` (N, 3) N, base frame, are drawn as arrows.
-    ``camera`` picks a view direction; every view is framed to the run at width/height.
-    ``overlay`` adds the time (top left) and a ring around the tip. Arguments are checked
+    Frame f shows the record nearest to t_0 + f / fps (``frame_indices``); ``options`` adds
+    the trails, the markers and their labels (``RenderOptions``). ``options.video.camera``
+    picks a view direction; every view is framed to the run at width x height. With
+    ``options.video.overlay`` the time (top left), the marker labels and a ring around the
+    tip are drawn on each image. ``progress``: a tqdm bar on stderr. Arguments are checked
     here; the returned generator owns the renderer until it is exhausted or closed.
     """
-    qpos = np.asarray(qpos, dtype=float)
+    qpos = np.asarray(states.qpos, dtype=float)
     if qpos.ndim != 2 or qpos.shape[1] != model.nq or qpos.shape[0] == 0:
         raise UserInputError(f"qpos has shape {qpos.shape}; expected (N >= 1, nq={model.nq})")
     bad = np.argwhere(~np.isfinite(qpos))
     if bad.size:
         raise UserInputError(f"qpos has a non-finite value at row {bad[0][0]}; all must be finite")
     n = qpos.shape[0]
+    times = states.times
     times = np.arange(n) * model.opt.timestep if times is None else np.asarray(times, float)
     if times.shape != (n,) or not np.isfinite(times).all() or np.any(np.diff(times) < 0):
         raise UserInputError(f"times must be finite, non-decreasing and of shape ({n},)")
-    if not (np.isfinite(trail_seconds) and trail_seconds >= 0):
-        raise UserInputError(f"trail_seconds={trail_seconds} must be finite and >= 0")
     layout = ArmLayout(model)
+    labels = options.marker_labels
     run = _Run(
         qpos=qpos,
         times=times,
-        tip=_check_points("tip", tip, n),
-        tip_target=_check_points("tip_target", tip_target, n),
-        markers=_check_points("markers", markers, None),
-        labels=None if marker_labels is None else [str(label) for label in marker_labels],
-        stiffness=_check_rows("stiffness", stiffness, (n, layout.n_modules)),
-        tip_force=_check_points("tip_force", tip_force, n),
-        contact_force=_check_points("contact_force", contact_force, n),
+        tip=_check_points("tip", states.tip, n),
+        tip_target=_check_points("tip_target", states.tip_target, n),
+        markers=options.marker_points(),
+        labels=None if labels is None else list(labels),
+        stiffness=_check_rows("stiffness", states.stiffness, (n, layout.n_modules)),
+        tip_force=_check_points("tip_force", states.tip_force, n),
+        contact_force=_check_points("contact_force", states.contact_force, n),
     )
-    if run.labels is not None and (run.markers is None or len(run.labels) != len(run.markers)):
-        count = 0 if run.markers is None else len(run.markers)
-        raise UserInputError(f"{len(run.labels)} marker_labels given for {count} markers")
-    check_size(model, width, height)
-    check_camera(model, camera)
-    indices = frame_indices(times, fps)
-    view = _View(width, height, camera, trail_seconds if trail else 0.0, overlay)
+    video = options.video
+    check_size(model, video.width, video.height)
+    check_camera(model, video.camera)
+    indices = frame_indices(times, video.fps)
+    trail_seconds = options.trail_seconds if options.trail else 0.0
+    view = _View(video.width, video.height, video.camera, trail_seconds, video.overlay)
     return _frames(model, layout, run, indices, view, progress)
 
 
 @dataclasses.dataclass(frozen=True)
 class _Run:
-    """The checked per-record arrays of ``render_frames`` (see there)."""
+    """The checked per-record arrays of ``render_frames`` and its markers (see there)."""
 
     qpos: np.ndarray
     times: np.ndarray
@@ -490,25 +502,17 @@ def run_model_path(run_dir: pathlib.Path, summary: dict, model_path) -> pathlib.
 def render_run(
     run_dir: str | pathlib.Path,
     out_path: str | pathlib.Path,
+    options: RenderOptions = DEFAULT_RENDER,
     *,
-    fps: float = DEFAULT_VIDEO.fps,
-    width: int = DEFAULT_VIDEO.width,
-    height: int = DEFAULT_VIDEO.height,
-    camera: str = DEFAULT_VIDEO.camera,
-    trail: bool = True,
-    progress: bool = True,
     model_path: str | pathlib.Path | None = None,
-    markers: np.ndarray | None = None,
-    marker_labels: Sequence[str] | None = None,
-    overlay: bool = DEFAULT_VIDEO.overlay,
+    progress: bool = True,
 ) -> dict:
-    """Render a run directory to a video; returns {frames, fps, seconds, path}.
+    """Render a run directory to a video at ``out_path``; returns {frames, fps, seconds, path}.
 
     The model is ``model_path``, else summary.json's ``model_file``, else the shipped
-    scene the summary names (``scene``: default or tissue). ``markers`` (M, 3) are extra
-    points in the robot base frame, ``marker_labels`` (M,) their names on screen. The
-    record's ``stiffness``, ``tip_force`` and ``contact_force``, where present, are shown
-    (``render_frames``).
+    scene the summary names (``scene``: default or tissue). The record's ``time``, ``qpos``
+    and, where present, ``tip``, ``tip_target``, ``stiffness``, ``tip_force`` and
+    ``contact_force`` are the ``RunStates`` shown; ``options`` as in ``render_frames``.
     """
     run_dir = pathlib.Path(run_dir)
     arrays, summary = load_run(run_dir)
@@ -519,24 +523,17 @@ def render_run(
         raise UserInputError(
             f"qpos in {run_dir / 'run.npz'} has shape {qpos.shape}; model {path} has nq={model.nq}"
         )
-    frames = render_frames(
-        model,
-        qpos,
+    states = RunStates(
+        qpos=qpos,
         times=arrays["time"],
-        fps=fps,
         tip=arrays.get("tip"),
         tip_target=arrays.get("tip_target"),
-        markers=markers,
-        marker_labels=marker_labels,
         stiffness=arrays.get("stiffness"),
         tip_force=arrays.get("tip_force"),
         contact_force=arrays.get("contact_force"),
-        width=width,
-        height=height,
-        camera=camera,
-        trail=trail,
-        overlay=overlay,
-        progress=progress,
     )
-    count = write_video(frames, out_path, fps=fps, width=width, height=height)
+    frames = render_frames(model, states, options, progress=progress)
+    video = options.video
+    count = write_video(frames, out_path, fps=video.fps, width=video.width, height=video.height)
+    fps = video.fps
     return {"frames": count, "fps": float(fps), "seconds": count / fps, "path": str(out_path)}
