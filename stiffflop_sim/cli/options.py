@@ -6,31 +6,35 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-from stiffflop_sim.video.options import DEFAULT_VIDEO
-
 __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_UNSTABLE",
-    "VIDEO_DEFAULTS",
     "Formatter",
     "add_out",
     "add_video_options",
     "check_video",
     "load_scene",
     "positive",
+    "video_defaults",
 ]
 
 EXIT_BAD_INPUT = 2  # a UserInputError: bad file, shape, value or option
 EXIT_UNSTABLE = 3  # a SimulationUnstableError (its partial record is still written)
 
-# the video options and their defaults; in ``simulate`` they apply with --video only
-VIDEO_DEFAULTS = {
-    "fps": DEFAULT_VIDEO.fps,
-    "width": DEFAULT_VIDEO.width,
-    "height": DEFAULT_VIDEO.height,
-    "camera": DEFAULT_VIDEO.camera,
-    "no_overlay": not DEFAULT_VIDEO.overlay,
-}
+
+def video_defaults() -> dict:
+    """The video options' attribute names and defaults (``video.options.DEFAULT_VIDEO``); in
+    ``simulate`` they apply with --video only.  Read when a parser is built, so that the
+    commands without video (and ``stiffflop --help``) do not import the video stage."""
+    from stiffflop_sim.video.options import DEFAULT_VIDEO
+
+    return {
+        "fps": DEFAULT_VIDEO.fps,
+        "width": DEFAULT_VIDEO.width,
+        "height": DEFAULT_VIDEO.height,
+        "camera": DEFAULT_VIDEO.camera,
+        "no_overlay": not DEFAULT_VIDEO.overlay,
+    }
 
 
 def positive(kind):
@@ -63,8 +67,8 @@ class Formatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def add_video_options(parser: argparse.ArgumentParser) -> None:
-    """--fps, --width, --height, --camera, --no-overlay, with ``VIDEO_DEFAULTS``."""
-    video = VIDEO_DEFAULTS
+    """--fps, --width, --height, --camera, --no-overlay, with ``video_defaults()``."""
+    video = video_defaults()
     parser.add_argument(
         "--fps", type=positive(float), default=video["fps"], help="video frame rate (1/s)"
     )

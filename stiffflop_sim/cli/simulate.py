@@ -10,11 +10,11 @@ import sys
 from stiffflop_sim.choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.cli.options import (
     EXIT_UNSTABLE,
-    VIDEO_DEFAULTS,
     add_out,
     add_video_options,
     check_video,
     load_scene,
+    video_defaults,
 )
 from stiffflop_sim.cli.render import render_into
 from stiffflop_sim.errors import SimulationUnstableError, UserInputError
@@ -97,7 +97,7 @@ def _check_unused_video_options(args: argparse.Namespace) -> None:
         return
     given = [
         "--" + name.replace("_", "-")
-        for name, default in VIDEO_DEFAULTS.items()
+        for name, default in video_defaults().items()
         if getattr(args, name) != default
     ]
     if given:
