@@ -43,7 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from stiffflop_learning.experiment import runner, task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evaluator
+from stiffflop_learning.experiment.rollouts.evaluators import evaluate_policy, make_evaluator
 from stiffflop_learning.gmm import GMM
 from stiffflop_learning.gmr import condition as gmr_condition
 from stiffflop_learning.gmr import gmr as gmr_query

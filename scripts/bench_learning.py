@@ -6,8 +6,9 @@ Figures (one thread: run under ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``):
   experiment's own chain (policy -> DS-GMR -> retargeting -> CC kinematics -> tip -> reward) on
   ``n`` policies drawn around the demonstration's (the search's 0.03 natural-scale spread);
   ``per_cpu_s`` counts this thread's CPU time, ``per_wall_s`` wall time;
-- ``kinematic_batched`` (where the tree has ``stiffflop_learning.experiment.kinematic_stack``,
-  ``kinematic`` in older trees): the same policies one at a time and through
+- ``kinematic_batched`` (where the tree has ``kinematic_stack``: in
+  ``stiffflop_learning.experiment.rollouts``, in ``stiffflop_learning.experiment`` in older trees,
+  named ``kinematic`` in older ones still): the same policies one at a time and through
   ``evaluate_policies`` in stacks of
   ``BATCH_SIZES`` (20: the search's initial batch, ``ExperimentConfig.n_initial``; 100), the
   three timed in turn in each repeat (side by side under the same load), with the speed-ups
@@ -73,9 +74,25 @@ def cpu_and_wall(work, repeats: int) -> tuple[float, float]:
     return cpu, wall
 
 
+def _experiment_module(*names: str):
+    """The first of ``stiffflop_learning.experiment.<name>`` this tree has (the experiment's
+    modules moved into subpackages: ``rollouts.evaluators`` was ``evaluators``), or None."""
+    for name in names:
+        full = f"stiffflop_learning.experiment.{name}"
+        try:
+            found = importlib.util.find_spec(full) is not None
+        except ModuleNotFoundError:  # a subpackage this tree does not have
+            found = False
+        if found:
+            return importlib.import_module(full)
+    return None
+
+
 def kinematic(n_rollouts: int, repeats: int) -> tuple[dict, dict]:
-    from stiffflop_learning.experiment import evaluators, task
+    from stiffflop_learning.experiment import task
     from stiffflop_learning.experiment.config import ExperimentConfig
+
+    evaluators = _experiment_module("rollouts.evaluators", "evaluators")
 
     config = ExperimentConfig()
     demo = task.demonstration(config)
@@ -107,14 +124,14 @@ def kinematic(n_rollouts: int, repeats: int) -> tuple[dict, dict]:
 
 
 def kinematic_batched(n_rollouts: int, repeats: int) -> dict | None:
-    for name in ("kinematic_stack", "kinematic"):  # its name now, and in older trees
-        if importlib.util.find_spec(f"stiffflop_learning.experiment.{name}") is not None:
-            kinematic = importlib.import_module(f"stiffflop_learning.experiment.{name}")
-            break
-    else:
+    # its name now, and in older trees
+    kinematic = _experiment_module("rollouts.kinematic_stack", "kinematic_stack", "kinematic")
+    if kinematic is None:
         return None  # a tree from before the batched path
-    from stiffflop_learning.experiment import evaluators, task
+    from stiffflop_learning.experiment import task
     from stiffflop_learning.experiment.config import ExperimentConfig
+
+    evaluators = _experiment_module("rollouts.evaluators", "evaluators")
 
     config = ExperimentConfig()
     demo = task.demonstration(config)

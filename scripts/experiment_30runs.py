@@ -30,7 +30,7 @@ import sys
 import numpy as np
 
 from stiffflop_learning.experiment import ExperimentConfig, ReproduceOptions, reproduce
-from stiffflop_learning.experiment.report import numbers
+from stiffflop_learning.experiment.outputs.report import numbers
 from stiffflop_sim.errors import UserInputError
 
 

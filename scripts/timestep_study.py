@@ -41,7 +41,7 @@ import numpy as np
 from stiffflop_learning import pipeline
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import experiment_run
+from stiffflop_learning.experiment.rollouts.evaluators import experiment_run
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from stiffflop_sim.control.controller import CCController

@@ -50,7 +50,8 @@ rescores them for g', refits eq. (5) and conditions on g' (``joint_gaussian`` an
 ``condition_on_goal`` are the two steps as functions), so the policy for g' costs no rollout
 and the search can go on from there.  A refined search's kept goals are clustered near the old
 g*, so a g' several mm away lies many of their std outside them: a goal-block ridge
-``sigma0_goal`` limits that extrapolation (``stiffflop_learning.experiment.new_goals``: measured).
+``sigma0_goal`` limits that extrapolation
+(``stiffflop_learning.experiment.studies.new_goals``: measured).
 """
 
 from __future__ import annotations

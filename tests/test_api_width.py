@@ -15,9 +15,9 @@ import pathlib
 
 import pytest
 
-from stiffflop_learning.experiment.new_goals import NewGoalsSettings
-from stiffflop_learning.experiment.report import RunCost
+from stiffflop_learning.experiment.outputs.report import RunCost
 from stiffflop_learning.experiment.runner import ReproduceOptions
+from stiffflop_learning.experiment.studies.new_goals import NewGoalsSettings
 from stiffflop_learning.rwr import RWRSettings
 from stiffflop_sim.control import ReferenceSettings
 from stiffflop_sim.run import RunOptions

@@ -2,21 +2,33 @@
 simulator.
 
 ``stiffflop_learning``'s numerical core (GMM, GMR, DS-GMR, retargeting, RWR) is numpy/scipy only;
-this subpackage runs its imitation and self-refinement against ``stiffflop_sim`` rollouts:
+this subpackage runs its imitation and self-refinement against ``stiffflop_sim`` rollouts.  Its
+modules, by role (each subpackage's docstring says what each of its modules owns):
 
 - ``config.ExperimentConfig``: every setting, frozen; stored in the output folder;
 - ``task``: the robot limits (from ``stiffflop_sim.params``) and the demonstration;
-- ``evaluators``: policy -> physics or kinematic rollout -> reward;
-- ``pool.RolloutPool``: rollouts in worker processes, robust to dead workers and Ctrl-C;
-- ``search``: RWR (eq. 5) and the CMA-ES baseline behind one ask/tell interface;
-- ``history``: every rollout of a run, and its JSON checkpoint;
+  ``goals``: how far the demonstration's goals lie from the robot's workspace;
 - ``runner.reproduce``: the experiment (``stiffflop reproduce``), run as ``ReproduceOptions``
-  say (workers, backend, resume, video);
-- ``report``, ``figures``, ``video``: its outputs; ``cli``: its options.
+  say (workers, backend, resume, video); ``cli``: its options;
+- ``rollouts``: policy -> physics or kinematic rollout -> reward (``evaluators``, the one run
+  builder ``experiment_run`` included), in worker processes (``pool.RolloutPool``, robust to
+  dead workers and Ctrl-C) or on Ray (``ray_backend``), or as a stack (``kinematic_stack``);
+- ``search``: RWR (eq. 5), ``ConditionedRWR`` and the CMA-ES baseline behind one ask/tell
+  interface (``search``), every rollout of a run and its JSON checkpoint (``history``), the
+  scheduler of a method's runs over a pool (``schedule``) and whole runs as Ray tasks
+  (``ray_runs``);
+- ``outputs``: report.json and policy.npz (``report``), the figures (``figures``), reach.mp4
+  (``video``);
+- ``studies``: the other commands, ``stiffflop primitives`` (``primitives``,
+  ``primitive_report``, ``primitive_figures``), ``new-goals`` (``new_goals``) and
+  ``variability`` (``variability``).
+
+Layers: ``config``, ``task`` and ``goals`` below ``rollouts``, below ``search``, below
+``outputs``, the ``runner`` and the ``studies``; none imports one above it.
 
 Its names are imported on first use (PEP 562), not with the package: a rollout worker
-unpickles ``pool._work`` and so imports this package, and it needs neither the runner nor
-the figures' matplotlib (0.3 s of every worker's start).
+unpickles ``rollouts.pool._work`` and so imports this package, and it needs neither the runner
+nor the figures' matplotlib (0.3 s of every worker's start).
 """
 
 import importlib
@@ -24,17 +36,17 @@ import importlib
 __all__ = ["ExperimentConfig", "ExperimentInterrupted", "ReproduceOptions", "reproduce"]
 
 _WHERE = {
-    "ExperimentConfig": "config",
-    "ExperimentInterrupted": "runner",
-    "ReproduceOptions": "runner",
-    "reproduce": "runner",
+    "ExperimentConfig": "stiffflop_learning.experiment.config",
+    "ExperimentInterrupted": "stiffflop_learning.experiment.runner",
+    "ReproduceOptions": "stiffflop_learning.experiment.runner",
+    "reproduce": "stiffflop_learning.experiment.runner",
 }
 
 
 def __getattr__(name: str):
     if name not in _WHERE:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    return getattr(importlib.import_module(_WHERE[name]), name)
 
 
 def __dir__() -> list[str]:

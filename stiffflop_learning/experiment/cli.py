@@ -7,16 +7,15 @@ import pathlib
 import sys
 from argparse import SUPPRESS
 
-from stiffflop_sim.choices import FEASIBILITY_MODES
-from stiffflop_sim.video.options import DEFAULT_VIDEO
-
-from .config import (
+from stiffflop_learning.experiment.config import (
     EVALUATORS,
     METHODS,
     ExperimentConfig,
     read_config,
 )
-from .runner import BACKENDS, RAY_TASKS
+from stiffflop_learning.experiment.runner import BACKENDS, RAY_TASKS
+from stiffflop_sim.choices import FEASIBILITY_MODES
+from stiffflop_sim.video.options import DEFAULT_VIDEO
 
 __all__ = ["add_arguments", "main"]
 
@@ -142,9 +141,13 @@ def main(args: argparse.Namespace) -> int:
     Bad options raise ``UserInputError`` (one line on stderr, from ``stiffflop_sim.cli``);
     Ctrl-C or SIGTERM prints how to continue and returns 130 or 143.
     """
-    from .pool import WorkersKeepDying
-    from .report import summary_text
-    from .runner import ExperimentInterrupted, ReproduceOptions, reproduce
+    from stiffflop_learning.experiment.outputs.report import summary_text
+    from stiffflop_learning.experiment.rollouts.pool import WorkersKeepDying
+    from stiffflop_learning.experiment.runner import (
+        ExperimentInterrupted,
+        ReproduceOptions,
+        reproduce,
+    )
 
     config = config_from_args(args)
     options = ReproduceOptions(

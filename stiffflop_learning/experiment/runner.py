@@ -47,16 +47,26 @@ import time
 
 from threadpoolctl import threadpool_limits
 
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import (
+    CONFIG_FILE,
+    ExperimentConfig,
+    read_config,
+    read_json,
+)
+from stiffflop_learning.experiment.outputs import figures
+from stiffflop_learning.experiment.outputs import report as reporting
+from stiffflop_learning.experiment.rollouts.evaluators import (
+    PhysicsEvaluator,
+    evaluate_policy,
+    make_evaluator,
+)
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool
+from stiffflop_learning.experiment.search import schedule
+from stiffflop_learning.experiment.search.history import CHECKPOINT_DIR
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import check_writable
 from stiffflop_sim.video.options import DEFAULT_VIDEO, VideoOptions
-
-from . import figures, schedule, task
-from . import report as reporting
-from .config import CONFIG_FILE, ExperimentConfig, read_config, read_json
-from .evaluators import PhysicsEvaluator, evaluate_policy, make_evaluator
-from .history import CHECKPOINT_DIR
-from .pool import RolloutPool
 
 __all__ = ["BACKENDS", "RAY_TASKS", "ExperimentInterrupted", "ReproduceOptions", "reproduce"]
 
@@ -119,11 +129,11 @@ def make_pool(backend, session, demo, evaluator, workers: int, ray_tasks: str = 
     path, same numbers: ``pool`` module docstring).  With ``ray_tasks="runs"``: the Ray
     scheduler of whole runs (``ray_runs.RayRuns``)."""
     if backend == "ray" and ray_tasks == "runs":
-        from .ray_runs import RayRuns  # Ray only when asked for
+        from stiffflop_learning.experiment.search.ray_runs import RayRuns  # Ray only when asked for
 
         return RayRuns(demo, evaluator, session)
     if backend == "ray":
-        from .ray_backend import RayPool
+        from stiffflop_learning.experiment.rollouts.ray_backend import RayPool
 
         return RayPool(demo.decoder, evaluator, session, keep_records=False)
     return RolloutPool(demo.decoder, evaluator, workers, keep_records=False)
@@ -275,7 +285,7 @@ def reproduce(config: ExperimentConfig, out_dir, options: ReproduceOptions | Non
     workers, backend, address = options.workers, options.backend, options.address
     ray_tasks, progress = options.ray_tasks, options.progress
     if backend == "ray":  # ray installed, the cluster answers: before anything is written
-        from .ray_backend import check_address
+        from stiffflop_learning.experiment.rollouts.ray_backend import check_address
 
         check_address(address)
     out_dir = pathlib.Path(out_dir)
@@ -293,7 +303,7 @@ def reproduce(config: ExperimentConfig, out_dir, options: ReproduceOptions | Non
     evaluator = make_evaluator(config, demo.goal).with_records(False)  # see the docstring
     session = contextlib.nullcontext()
     if backend == "ray":  # before the signal handlers: ray.init installs its own for SIGTERM
-        from .ray_backend import RaySession
+        from stiffflop_learning.experiment.rollouts.ray_backend import RaySession
 
         session = RaySession(address, workers)
         workers = session.cpus
@@ -368,7 +378,7 @@ def reproduce(config: ExperimentConfig, out_dir, options: ReproduceOptions | Non
     if config.method == "both":
         figures.plot_sample_efficiency(out_dir / "sample_efficiency.png", summary)
     if options.video is not None:
-        from .video import write_video
+        from stiffflop_learning.experiment.outputs.video import write_video
 
         # the one physics record: the refined rollout again (the search's numbers, bit for
         # bit), or its physics run after kinematic rollouts

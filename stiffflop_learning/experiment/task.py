@@ -16,9 +16,8 @@ from __future__ import annotations
 from threadpoolctl import threadpool_limits
 
 from stiffflop_learning import pipeline
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_sim.params import DEFAULT, RobotParams
-
-from .config import ExperimentConfig
 
 __all__ = [
     "demonstration",
@@ -109,12 +108,11 @@ def goal_workspace(config: ExperimentConfig | None = None) -> dict:
     config = ExperimentConfig() if config is None else config
 
     def compute():
+        from stiffflop_learning.experiment.goals import goals_to_workspace
         from stiffflop_sim.control.controller import CCController
         from stiffflop_sim.model import generator as model
         from stiffflop_sim.model import resources
         from stiffflop_sim.probes import workspace
-
-        from .goals import goals_to_workspace
 
         # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
         scene = model.load_model(config.model_path or resources.SCENE_XML)

@@ -42,15 +42,15 @@ COMMANDS = {
         "the paper's experiment: imitation + RWR on physics",
     ),
     "primitives": (
-        "stiffflop_learning.experiment.primitives",
+        "stiffflop_learning.experiment.studies.primitives",
         "the paper's motion primitives (Fig. 7) on the physics: bend, elongation, combination",
     ),
     "new-goals": (
-        "stiffflop_learning.experiment.new_goals",
+        "stiffflop_learning.experiment.studies.new_goals",
         "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
     ),
     "variability": (
-        "stiffflop_learning.experiment.variability",
+        "stiffflop_learning.experiment.studies.variability",
         "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
         "under a tip load",
     ),

@@ -12,9 +12,9 @@ import uuid
 
 import pytest
 
-from stiffflop_learning.experiment import history
-from stiffflop_learning.experiment.history import checkpoint_path
-from stiffflop_learning.experiment.report import numbers
+from stiffflop_learning.experiment.outputs.report import numbers
+from stiffflop_learning.experiment.search import history
+from stiffflop_learning.experiment.search.history import checkpoint_path
 from stiffflop_sim import atomic, cli
 from stiffflop_sim.atomic import DiskFullError, atomic_write, atomic_write_text
 from stiffflop_sim.errors import UserInputError

@@ -36,10 +36,10 @@ from hypothesis.extra import numpy as nps
 
 from stiffflop_learning import octopus
 from stiffflop_learning.experiment import config as config_mod
-from stiffflop_learning.experiment import history as history_mod
-from stiffflop_learning.experiment import new_goals
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import Rollout
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout
+from stiffflop_learning.experiment.search import history as history_mod
+from stiffflop_learning.experiment.studies import new_goals
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model import resources
 from stiffflop_sim.params import DEFAULT
@@ -473,7 +473,7 @@ def test_the_tip_load_limit_is_described_with_its_reason():
 
 # ==== policy.npz ===========================================================================
 def _write_policy(path, drawn) -> dict:
-    from stiffflop_learning.experiment.report import write_policy
+    from stiffflop_learning.experiment.outputs.report import write_policy
 
     t, cc, settle, duration, tail, initial, feasibility = drawn
     config = types.SimpleNamespace(
@@ -728,7 +728,7 @@ def demo():
 
 
 def _fresh(method, demo):
-    from stiffflop_learning.experiment.search import make_search
+    from stiffflop_learning.experiment.search.search import make_search
 
     seed = np.random.SeedSequence(CHECKPOINT_CONFIG.seed).spawn(1)[0]
     return make_search(method, demo, CHECKPOINT_CONFIG, seed), history_mod.History(demo.policy.size)

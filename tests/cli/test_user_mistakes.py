@@ -9,7 +9,7 @@ import pytest
 
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
+from stiffflop_learning.experiment.rollouts.evaluators import PhysicsEvaluator, evaluate_policy
 from stiffflop_sim import cli
 from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.kinematics import limits
@@ -121,8 +121,8 @@ def test_a_schedule_jammed_from_the_start_locks_at_the_first_target_not_at_home(
 
 
 def test_after_a_resume_the_best_rollout_is_only_one_that_beats_the_record():
-    from stiffflop_learning.experiment.evaluators import failed
-    from stiffflop_learning.experiment.history import History
+    from stiffflop_learning.experiment.rollouts.evaluators import failed
+    from stiffflop_learning.experiment.search.history import History
 
     history = History(36)
     good = failed("", 51)

@@ -15,8 +15,8 @@ from scipy.linalg import solve_triangular
 from stiffflop_learning import gmm
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import KinematicEvaluator
-from stiffflop_learning.experiment.pool import RolloutPool
+from stiffflop_learning.experiment.rollouts.evaluators import KinematicEvaluator
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool
 
 
 def _reference_densities(X, means, chol):
@@ -92,9 +92,11 @@ def test_started_workers_exist_before_the_first_rollout_and_change_no_number():
 def test_a_rollout_worker_imports_neither_the_runner_nor_matplotlib():
     probe = (
         "import json, sys\n"
-        "import stiffflop_learning.experiment.pool, stiffflop_learning.experiment.evaluators\n"
+        "import stiffflop_learning.experiment.rollouts.pool\n"
+        "import stiffflop_learning.experiment.rollouts.evaluators\n"
         "print(json.dumps(sorted(m for m in sys.modules if m.startswith(('matplotlib', "
-        "'stiffflop_learning.experiment.runner', 'stiffflop_learning.experiment.figures')))))\n"
+        "'stiffflop_learning.experiment.runner', 'stiffflop_learning.experiment.outputs', "
+        "'stiffflop_learning.experiment.studies')))))\n"
         # still importable
         "from stiffflop_learning.experiment import reproduce, ExperimentConfig\n"
         "print(reproduce.__module__, ExperimentConfig.__module__)\n"

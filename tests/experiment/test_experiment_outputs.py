@@ -13,10 +13,11 @@ import pytest
 from matplotlib.collections import PolyCollection
 
 from stiffflop_learning import pipeline
-from stiffflop_learning.experiment import figures, task
+from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import evaluate_policy, make_evaluator
-from stiffflop_learning.experiment.report import PAPER_CONVERGENCE_ITERATIONS, summary_text
+from stiffflop_learning.experiment.outputs import figures
+from stiffflop_learning.experiment.outputs.report import PAPER_CONVERGENCE_ITERATIONS, summary_text
+from stiffflop_learning.experiment.rollouts.evaluators import evaluate_policy, make_evaluator
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_sim.probes.tip_error_figures import log_bins, write_tip_error_figures
 

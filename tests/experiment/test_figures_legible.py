@@ -18,10 +18,12 @@ from matplotlib.colors import to_rgb
 
 from stiffflop_learning import pipeline, retarget
 from stiffflop_learning import primitives as prim
-from stiffflop_learning.experiment import figures, primitive_figures, task, video
-from stiffflop_learning.experiment import primitives as command
+from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import Rollout
+from stiffflop_learning.experiment.outputs import figures, video
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout
+from stiffflop_learning.experiment.studies import primitive_figures
+from stiffflop_learning.experiment.studies import primitives as command
 from stiffflop_sim.video import overlay
 from stiffflop_sim.video.options import DEFAULT_VIDEO, VideoOptions
 

@@ -1,5 +1,6 @@
-"""stiffflop_learning.experiment.kinematic_stack: a stack of policies evaluated in one call gives
-the rollouts of ``evaluate_policy`` one at a time (numbers to 1e-12, failures the same failures)."""
+"""stiffflop_learning.experiment.rollouts.kinematic_stack: a stack of policies evaluated in one
+call gives the rollouts of ``evaluate_policy`` one at a time (numbers to 1e-12, failures the same
+failures)."""
 
 import dataclasses
 
@@ -7,8 +8,9 @@ import numpy as np
 import pytest
 
 from stiffflop_learning import retarget
-from stiffflop_learning.experiment import evaluators, kinematic_stack, task
+from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.rollouts import evaluators, kinematic_stack
 
 TOL = 1e-12
 

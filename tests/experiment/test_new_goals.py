@@ -9,15 +9,15 @@ import pytest
 
 from stiffflop_learning import rwr, rwr_regression
 from stiffflop_learning.experiment import ExperimentConfig, ReproduceOptions, reproduce
-from stiffflop_learning.experiment.history import load_rwr_search
-from stiffflop_learning.experiment.new_goals import (
+from stiffflop_learning.experiment.search.history import load_rwr_search
+from stiffflop_learning.experiment.search.search import ConditionedRWR
+from stiffflop_learning.experiment.studies.new_goals import (
     NewGoalsSettings,
     measure_new_goals,
     octopus_goal_variants,
     read_goals,
     write_goals,
 )
-from stiffflop_learning.experiment.search import ConditionedRWR
 from stiffflop_learning.experiment.task import demonstration
 from stiffflop_sim.errors import UserInputError
 

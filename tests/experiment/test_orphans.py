@@ -182,8 +182,8 @@ import os, sys, threading, time
 import numpy as np
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import KinematicEvaluator
-from stiffflop_learning.experiment.pool import RolloutPool
+from stiffflop_learning.experiment.rollouts.evaluators import KinematicEvaluator
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool
 
 demo = task.demonstration()
 pool = RolloutPool(demo.decoder, KinematicEvaluator(demo.goal, ExperimentConfig()), workers=2)

@@ -18,9 +18,9 @@ import pytest
 
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import KinematicEvaluator, make_evaluator
-from stiffflop_learning.experiment.pool import RolloutPool, WorkersKeepDying
-from stiffflop_learning.experiment.report import numbers
+from stiffflop_learning.experiment.outputs.report import numbers
+from stiffflop_learning.experiment.rollouts.evaluators import KinematicEvaluator, make_evaluator
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool, WorkersKeepDying
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -176,7 +176,8 @@ class _StopsAfter(RolloutPool):
 def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
     tmp_path, monkeypatch, limit
 ):
-    from stiffflop_learning.experiment import runner, schedule
+    from stiffflop_learning.experiment import runner
+    from stiffflop_learning.experiment.search import schedule
 
     config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12)
     options = ReproduceOptions(workers=1, video=None, progress=False)

@@ -11,7 +11,7 @@ import pytest
 
 from stiffflop_learning import primitives as prim
 from stiffflop_learning.dsgmr import DSGMR
-from stiffflop_learning.experiment import primitives as command
+from stiffflop_learning.experiment.studies import primitives as command
 from stiffflop_sim.errors import UserInputError
 
 ARM = prim.Arm(length=0.132, duration=2.0)  # the command's arm: 2 modules of 66 mm

@@ -23,9 +23,9 @@ import time
 import pytest
 
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.history import CHECKPOINT_DIR
-from stiffflop_learning.experiment.report import numbers
+from stiffflop_learning.experiment.outputs.report import numbers
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
+from stiffflop_learning.experiment.search.history import CHECKPOINT_DIR
 
 ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
 
@@ -196,8 +196,8 @@ import numpy as np
 import ray
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import make_evaluator
-from stiffflop_learning.experiment.ray_backend import RayPool, RaySession
+from stiffflop_learning.experiment.rollouts.evaluators import make_evaluator
+from stiffflop_learning.experiment.rollouts.ray_backend import RayPool, RaySession
 
 cancels = []
 ray.cancel = lambda *args, **kwargs: cancels.append(args)

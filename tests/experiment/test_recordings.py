@@ -193,7 +193,7 @@ def test_a_malformed_csv_names_the_file(tmp_path):
 
 
 def test_the_summary_warns_of_goals_outside_the_feasible_workspace():
-    from stiffflop_learning.experiment.report import summary_text
+    from stiffflop_learning.experiment.outputs.report import summary_text
 
     report = {
         "demonstration": {

@@ -13,16 +13,16 @@ from stiffflop_learning import pipeline
 from stiffflop_learning.experiment import runner as reproduce_module
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import (
+from stiffflop_learning.experiment.outputs.report import numbers, summary_text
+from stiffflop_learning.experiment.rollouts.evaluators import (
     KinematicEvaluator,
     PhysicsEvaluator,
     evaluate_policy,
     failed,
 )
-from stiffflop_learning.experiment.history import checkpoint_path
-from stiffflop_learning.experiment.report import numbers, summary_text
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
-from stiffflop_learning.experiment.search import make_search
+from stiffflop_learning.experiment.search.history import checkpoint_path
+from stiffflop_learning.experiment.search.search import make_search
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.run import trajectory as trajectory_module
 from stiffflop_sim.video.options import VideoOptions

@@ -8,14 +8,15 @@ import types
 import numpy as np
 import pytest
 
-from stiffflop_learning.experiment import ExperimentConfig, variability
-from stiffflop_learning.experiment.task import demonstration
-from stiffflop_learning.experiment.variability import (
+from stiffflop_learning.experiment import ExperimentConfig
+from stiffflop_learning.experiment.studies import variability
+from stiffflop_learning.experiment.studies.variability import (
     DISTURBANCES,
     WINDOW_AFTER,
     schedules,
     tip_load,
 )
+from stiffflop_learning.experiment.task import demonstration
 from stiffflop_learning.gmm import GMM
 from stiffflop_learning.stiffness import module_variance, schedule_from_variance
 from stiffflop_sim.params import DEFAULT
@@ -75,7 +76,7 @@ def test_the_demonstrations_schedule_is_stiff_only_where_its_variance_is_small()
 def test_a_jammed_arm_deflects_less_under_a_tip_pulse_than_a_soft_one():
     """Short physics: hold the demonstration's mid pose 0.6 s, push the tip 0.05 N along x for
     0.15 s; the deflection is against the same schedule unpushed."""
-    from stiffflop_learning.experiment.evaluators import experiment_arm, experiment_run
+    from stiffflop_learning.experiment.rollouts.evaluators import experiment_arm, experiment_run
 
     config = ExperimentConfig()
     demo = demonstration(config)

@@ -113,7 +113,7 @@ def test_imitation_and_rwr_run_on_three_modules(tmp_path):
 @pytest.fixture(scope="module")
 def physics_imitation():
     """One controlled rollout of the three-module imitation (2.3 s simulated)."""
-    from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
+    from stiffflop_learning.experiment.rollouts.evaluators import PhysicsEvaluator, evaluate_policy
 
     config = K3.replace(evaluator="physics")
     demo = task.demonstration(config)

@@ -5,7 +5,7 @@ import numpy as np
 
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.evaluators import PhysicsEvaluator, evaluate_policy
+from stiffflop_learning.experiment.rollouts.evaluators import PhysicsEvaluator, evaluate_policy
 from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
 from stiffflop_sim.run import ControlTrace, RunOptions, Trajectory, run, trace, trajectory
 

@@ -6,8 +6,9 @@ import runpy
 
 import numpy as np
 
-from stiffflop_learning.experiment import evaluators, task
+from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.rollouts import evaluators
 
 SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "bench_learning.py"
 

@@ -35,11 +35,14 @@ import numpy as np
 
 from stiffflop_learning import retarget
 from stiffflop_learning.dsgmr import DEFAULT_SUBSTEPS, _response, fine_nodes
+from stiffflop_learning.experiment.rollouts.evaluators import (
+    KinematicEvaluator,
+    Rollout,
+    evaluate_policy,
+)
 from stiffflop_learning.pipeline import GOAL_TIMES, PolicyDecoder
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.kinematics import cc as kinematics
-
-from .evaluators import KinematicEvaluator, Rollout, evaluate_policy
 
 __all__ = ["DEFAULT_CHUNK", "evaluate_policies"]
 

@@ -22,11 +22,10 @@ import pathlib
 
 import numpy as np
 
+from stiffflop_learning.experiment.config import check_format, read_json
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout
 from stiffflop_sim.atomic import atomic_write_text
 from stiffflop_sim.errors import UserInputError
-
-from .config import check_format, read_json
-from .evaluators import Rollout
 
 __all__ = ["CHECKPOINT_DIR", "History", "load_checkpoint", "load_rwr_search", "save_checkpoint"]
 

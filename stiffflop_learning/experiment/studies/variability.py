@@ -33,15 +33,14 @@ import pathlib
 
 import numpy as np
 
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig, read_config
+from stiffflop_learning.experiment.rollouts.evaluators import PhysicsEvaluator
 from stiffflop_learning.policy import gmm_from_policy
 from stiffflop_learning.stiffness import module_variance, schedule_from_variance
 from stiffflop_sim.atomic import atomic_write_json
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import out_folder
-
-from . import task
-from .config import ExperimentConfig, read_config
-from .evaluators import PhysicsEvaluator
 
 __all__ = [
     "DISTURBANCES",
@@ -179,7 +178,7 @@ def measure_variability(
     demo = task.demonstration(config)
     policy, label = demo.policy, "imitation"
     if source is not None:
-        from .history import load_rwr_search
+        from stiffflop_learning.experiment.search.history import load_rwr_search
 
         policy, label = load_rwr_search(source, 0).best[0], f"best policy of RWR run 0 of {source}"
     cc = demo.decoder.cc(policy)
@@ -271,7 +270,7 @@ def main(args) -> int:
 
 if (
     __name__ == "__main__"
-):  # python -m stiffflop_learning.experiment.variability, until the CLI has it
-    from .new_goals import run_as_script
+):  # python -m stiffflop_learning.experiment.studies.variability, until the CLI has it
+    from stiffflop_learning.experiment.studies.new_goals import run_as_script
 
     run_as_script(add_arguments, main, __doc__)

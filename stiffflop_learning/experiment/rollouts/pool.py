@@ -49,9 +49,8 @@ from concurrent.futures.process import BrokenProcessPool
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout, evaluate_policy
 from stiffflop_sim import interrupts
-
-from .evaluators import Rollout, evaluate_policy
 
 __all__ = ["MAX_RESTARTS", "POLL_S", "RolloutPool", "WorkersKeepDying"]
 

@@ -19,13 +19,22 @@ import pathlib
 import numpy as np
 
 from stiffflop_learning import pipeline
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout
 from stiffflop_sim.atomic import atomic_write_npz, atomic_write_text
 from stiffflop_sim.model.resources import SCENE_XML
 from stiffflop_sim.run.record import model_names
 
-from . import task
-from .config import ExperimentConfig
-from .evaluators import Rollout
+__all__ = [
+    "RunCost",
+    "build_report",
+    "convergence_iteration",
+    "numbers",
+    "summary_text",
+    "write_policy",
+    "write_report",
+]
 
 CONVERGENCE_FRACTION = 0.9  # "90 % of the final reward"
 # the paper's claim (Fig. 13): RWR reaches its final reward within 20 iterations; the same

@@ -13,10 +13,9 @@ import pathlib
 
 import numpy as np
 
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.pipeline import GOAL_TIMES
 from stiffflop_sim.video import RenderOptions, VideoOptions, render
-
-from .config import ExperimentConfig
 
 __all__ = ["goal_labels", "write_video"]
 

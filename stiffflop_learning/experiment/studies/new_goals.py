@@ -41,18 +41,17 @@ import shutil
 
 import numpy as np
 
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig, read_config, read_json
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout, make_evaluator
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool
+from stiffflop_learning.experiment.search.history import load_rwr_search
+from stiffflop_learning.experiment.search.search import RWR, ConditionedRWR
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, read_npz
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.output import check_writable, out_file
 from stiffflop_sim.params import DEFAULT
-
-from . import task
-from .config import ExperimentConfig, read_config, read_json
-from .evaluators import Rollout, make_evaluator
-from .history import load_rwr_search
-from .pool import RolloutPool
-from .search import RWR, ConditionedRWR
 
 __all__ = [
     "GOAL_RIDGE",
@@ -490,5 +489,5 @@ def run_as_script(add, run, doc: str) -> None:
 
 if (
     __name__ == "__main__"
-):  # python -m stiffflop_learning.experiment.new_goals, until the CLI has it
+):  # python -m stiffflop_learning.experiment.studies.new_goals, until the CLI has it
     run_as_script(add_arguments, main, __doc__)

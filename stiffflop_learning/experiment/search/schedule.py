@@ -20,10 +20,9 @@ import time
 
 import numpy as np
 
+from stiffflop_learning.experiment.search.history import History, load_checkpoint, save_checkpoint
+from stiffflop_learning.experiment.search.search import make_search
 from stiffflop_sim.errors import UserInputError
-
-from .history import History, load_checkpoint, save_checkpoint
-from .search import make_search
 
 __all__ = ["CHECKPOINT_EVERY_S", "Progress", "Run", "advance", "search", "steps"]
 

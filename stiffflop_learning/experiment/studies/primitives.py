@@ -40,12 +40,11 @@ import numpy as np
 
 from stiffflop_learning import pipeline, retarget
 from stiffflop_learning import primitives as prim
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.rollouts.evaluators import experiment_arm, experiment_run
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.video.options import VideoOptions
-
-from . import task
-from .config import ExperimentConfig
-from .evaluators import experiment_arm, experiment_run
 
 __all__ = ["add_arguments", "build_primitives", "main", "parse_weights", "play", "run"]
 
@@ -130,7 +129,7 @@ class Player:
 def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:
     """Run one primitive's ``target`` (``Player.target``); returns its surfaces, cc, record
     and report (``primitive_report.primitive_report``)."""
-    from .primitive_report import primitive_report
+    from stiffflop_learning.experiment.studies.primitive_report import primitive_report
 
     record = player.run(target["cc"], t)
     report = primitive_report(primitive, t, target, record, SPEED_WINDOW)
@@ -139,12 +138,11 @@ def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:
 
 def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool) -> dict:
     """Play the three primitives and write the outputs into ``out``; returns the report."""
+    from stiffflop_learning.experiment.studies import primitive_figures
     from stiffflop_sim.atomic import atomic_write_json
     from stiffflop_sim.output import out_folder
     from stiffflop_sim.video import render
     from stiffflop_sim.video.framing import check_camera
-
-    from . import primitive_figures
 
     if not (math.isfinite(duration) and duration > 0):
         raise UserInputError(f"--duration {duration} s; must be finite and > 0")

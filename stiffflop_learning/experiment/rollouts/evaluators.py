@@ -32,11 +32,10 @@ import dataclasses
 import numpy as np
 
 from stiffflop_learning import pipeline
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.errors import InfeasibleTargetError, SimulationUnstableError
 from stiffflop_sim.kinematics import cc as kinematics
-
-from .config import ExperimentConfig
 
 __all__ = ["KinematicEvaluator", "PhysicsEvaluator", "Rollout", "evaluate_policy", "make_evaluator"]
 

@@ -48,11 +48,10 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout, evaluate_policy
+from stiffflop_learning.experiment.rollouts.pool import MAX_RESTARTS, WorkersKeepDying
 from stiffflop_sim import interrupts
 from stiffflop_sim.errors import UserInputError
-
-from .evaluators import Rollout, evaluate_policy
-from .pool import MAX_RESTARTS, WorkersKeepDying
 
 __all__ = [
     "POLL_S",

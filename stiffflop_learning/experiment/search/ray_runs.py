@@ -33,12 +33,11 @@ from __future__ import annotations
 import pickle
 import time
 
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool
+from stiffflop_learning.experiment.rollouts.ray_backend import RayTasks, worker_context
+from stiffflop_learning.experiment.search import schedule
+from stiffflop_learning.experiment.search.history import save_checkpoint
 from stiffflop_sim import interrupts
-
-from . import schedule
-from .history import save_checkpoint
-from .pool import RolloutPool
-from .ray_backend import RayTasks, worker_context
 
 __all__ = ["RayRuns"]
 

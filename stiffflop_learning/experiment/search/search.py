@@ -28,11 +28,10 @@ import abc
 import numpy as np
 
 from stiffflop_learning import pipeline
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout
 from stiffflop_learning.rwr import RWRSearch, RWRSettings
 from stiffflop_learning.rwr_regression import reward_from_distances
-
-from .config import ExperimentConfig
-from .evaluators import Rollout
 
 __all__ = ["CMAES", "RWR", "ConditionedRWR", "Search", "make_search", "rwr_settings"]
 
