@@ -140,3 +140,69 @@ def test_each_stage_imports_alone_and_exports_its_contract(stage):
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.strip() == "[]"
+
+
+EXPERIMENT = PACKAGE.parent / "stiffflop_learning" / "experiment"
+# the experiment's roles, in the same one-way order: the task (config, task, goals) -> rollouts
+# -> search and outputs -> the runner and the studies -> the reproduce command
+EXPERIMENT_RANK = {
+    "task": 0,
+    "rollouts": 1,
+    "search": 2,
+    "outputs": 2,
+    "runner": 3,
+    "studies": 3,
+    "cli": 4,
+}
+
+
+def experiment_role(module: str) -> str | None:
+    """The role of a dotted module name inside ``stiffflop_learning.experiment`` (None: not)."""
+    parts = module.split(".")
+    if parts[:2] != ["stiffflop_learning", "experiment"] or len(parts) == 2:
+        return None
+    if parts[2] in EXPERIMENT_RANK:
+        return parts[2]
+    return "task" if parts[2] in ("config", "task", "goals") else None
+
+
+def experiment_violations(path: pathlib.Path) -> list[str]:
+    module = ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    mine = experiment_role(module.removesuffix(".__init__"))
+    bad = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+            if node.module == "stiffflop_learning.experiment":
+                names = [f"{node.module}.{alias.name}" for alias in node.names]
+        elif isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        else:
+            continue
+        for name in names:
+            role = experiment_role(name)
+            if role and role != mine and EXPERIMENT_RANK[role] >= EXPERIMENT_RANK[mine]:
+                bad.append(f"{module}:{node.lineno} ({mine}) imports {name} ({role})")
+    return bad
+
+
+def test_the_experiments_roles_import_only_downwards():
+    def top(path: pathlib.Path) -> str:  # the module or subpackage of experiment it is in
+        return path.relative_to(EXPERIMENT).with_suffix("").parts[0]
+
+    modules = [
+        path
+        for path in sorted(EXPERIMENT.rglob("*.py"))
+        if experiment_role(f"stiffflop_learning.experiment.{top(path)}")
+    ]
+    assert len(modules) > 20
+    assert [line for path in modules for line in experiment_violations(path)] == []
+
+
+def test_the_experiment_check_sees_an_import_that_runs_back_up(tmp_path, monkeypatch):
+    root = tmp_path / "stiffflop_learning" / "experiment" / "rollouts"
+    root.mkdir(parents=True)
+    probe = root / "probe.py"
+    probe.write_text("def f():\n    from stiffflop_learning.experiment.search import history\n")
+    monkeypatch.setattr(f"{__name__}.PACKAGE", tmp_path / "stiffflop_sim")
+    assert experiment_violations(probe)
