@@ -10,6 +10,7 @@ The numerical core is numpy/scipy only (never mujoco):
 
 The octopus data and retargeting live in ``stiffflop_learning.octopus``,
 ``stiffflop_learning.surfaces`` and ``stiffflop_learning.retarget`` (imported by name, not here).
+A newcomer opens ``pipeline`` first: the demonstration and its goal, built from all of these.
 """
 
 from stiffflop_learning.dsgmr import (

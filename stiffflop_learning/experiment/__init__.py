@@ -23,8 +23,9 @@ modules, by role (each subpackage's docstring says what each of its modules owns
   ``primitive_report``, ``primitive_figures``), ``new-goals`` (``new_goals``) and
   ``variability`` (``variability``).
 
-Layers: ``config``, ``task`` and ``goals`` below ``rollouts``, below ``search``, below
-``outputs``, the ``runner`` and the ``studies``; none imports one above it.
+Layers: ``config``, ``task`` and ``goals`` below ``rollouts``, below ``search`` and
+``outputs``, below the ``runner`` and the ``studies``; none imports one above it
+(``tests/test_layers.py``).  A newcomer opens ``runner`` first.
 
 Its names are imported on first use (PEP 562), not with the package: a rollout worker
 unpickles ``rollouts.pool._work`` and so imports this package, and it needs neither the runner

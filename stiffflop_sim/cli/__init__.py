@@ -4,7 +4,8 @@
 help; every such module offers the same protocol, ``add_arguments(parser)`` and
 ``main(args) -> int``.  Only the module of the command asked for is imported (the learning
 commands' imports alone cost ~1.6 s, which every other command would pay).  A new command is
-one module and one line here.
+one module and one line here.  A newcomer opens ``simulate`` first (and ``options``, what the
+commands share).
 
 Two errors end with one line on stderr and a non-zero exit: ``UserInputError`` (bad file,
 shape, value or option, an infeasible target in ``--strict``), exit 2, and
