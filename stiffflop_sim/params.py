@@ -321,6 +321,14 @@ class RobotParams:
         is refused as a unit slip (``trajectory.validate_tip_force``)."""
         return 3.0 * self.module.chamber_area * self.module.max_pressure
 
+    def with_modules(self, n_modules: int) -> RobotParams:
+        """This arm with ``n_modules`` of its modules: what depends on the arm's length scales
+        with the count, so the tissue surface stays at the same depth per module below the
+        mount (``TissueParams.surface_depth``'s rule: the straight arm at 1.2 L0 per module
+        just touches it)."""
+        depth = self.tissue.surface_depth * n_modules / self.n_modules
+        return self.replace(n_modules=n_modules, tissue__surface_depth=depth)
+
     def replace(self, **changes) -> RobotParams:
         """Copy with fields changed; nested fields by ``module__max_pressure=...``."""
         top, nested = {}, {}

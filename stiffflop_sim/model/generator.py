@@ -299,16 +299,12 @@ def scene_path(scene: str = "default") -> pathlib.Path:
 def arm_params(n_modules: int):
     """The ``RobotParams`` of the K-module arm in ``models/stiffflop_k{K}`` (K = 2: DEFAULT).
 
-    Every module is the default module; what depends on the arm's length scales with K: the
-    tissue surface stays at 1.2 L0 per module below the mount (``TissueParams.surface_depth``'s
-    rule).  The mount stays where it is, so an arm whose straight, fully elongated length
-    reaches the floor is refused.
+    Every module is the default module; what depends on the arm's length scales with K
+    (``RobotParams.with_modules``).  The mount stays where it is, so an arm whose straight,
+    fully elongated length reaches the floor is refused.
     """
     k = check_module_count(n_modules)
-    if k == DEFAULT.n_modules:
-        return DEFAULT
-    depth = DEFAULT.tissue.surface_depth * k / DEFAULT.n_modules
-    return DEFAULT.replace(n_modules=k, tissue__surface_depth=depth)
+    return DEFAULT if k == DEFAULT.n_modules else DEFAULT.with_modules(k)
 
 
 def model_files(params: RobotParams = DEFAULT) -> dict[str, str]:
