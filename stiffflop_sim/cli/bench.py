@@ -6,7 +6,7 @@ import argparse
 import json
 
 from stiffflop_sim.atomic import atomic_write_json
-from stiffflop_sim.cli.options import add_out, load_scene, positive
+from stiffflop_sim.cli.options import add_out, arm_controller, load_scene, positive
 from stiffflop_sim.output import out_folder
 
 __all__ = ["add_arguments", "main"]
@@ -20,6 +20,11 @@ def add_arguments(bench: argparse.ArgumentParser) -> None:
     bench.add_argument(
         "--repeats", type=positive(int), default=3, help="timings per case (the best counts)"
     )
+    bench.add_argument(
+        "--model",
+        default=None,
+        help="a scene file or a model folder (default: the shipped arm)",
+    )
     add_out(bench, "bench.json; without it, printed only", required=False)
 
 
@@ -27,8 +32,13 @@ def main(args: argparse.Namespace) -> int:
     from stiffflop_sim.probes import bench
 
     out = out_folder(args.out, ["bench.json"], args.force) if args.out else None
-    model, _ = load_scene(None)
-    report = bench.run_benchmark(model, seconds=args.seconds, repeats=args.repeats)
+    model, path = load_scene(args.model)
+    report = bench.run_benchmark(
+        model,
+        seconds=args.seconds,
+        repeats=args.repeats,
+        controller=arm_controller(model, path),
+    )
     report.pop("samples")
     print(json.dumps(report, indent=2))
     if out is not None:

@@ -1,6 +1,8 @@
-"""``stiffflop model``: regenerate a model folder (``models/stiffflop``, or
+"""``stiffflop model``: regenerate a shipped model folder (``models/stiffflop``, or
 ``models/stiffflop_kK``) from ``RobotParams``, identifying its chamber map when
-``calibration.json`` does not match; ``--check`` and ``--describe`` change nothing."""
+``calibration.json`` does not match; or, with ``--params FILE --out DIR``, write the model
+folder of a robot file (``physics.model_folder``).  ``--check`` and ``--describe`` change
+nothing."""
 
 from __future__ import annotations
 
@@ -11,18 +13,34 @@ import pathlib
 from stiffflop_sim.cli.calibrate import check_source_checkout
 from stiffflop_sim.cli.options import positive
 from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.output import out_folder
 
 __all__ = ["add_arguments", "main"]
 
 
 def add_arguments(mdl: argparse.ArgumentParser) -> None:
     """The options of ``stiffflop model``."""
-    mdl.add_argument(
+    arm = mdl.add_mutually_exclusive_group()
+    arm.add_argument(
         "--modules",
         type=positive(int),
-        default=2,
-        help="number of modules K: 2 is models/stiffflop, any other K models/stiffflop_kK",
+        default=None,
+        help="number of modules K of the default arm: 2 is models/stiffflop, any other K "
+        "models/stiffflop_kK (default: 2)",
     )
+    arm.add_argument(
+        "--params",
+        default=None,
+        help="a robot file (TOML, the keys of --describe) describing your arm: with --out, "
+        "write its model folder; with --describe, print its parameters",
+    )
+    mdl.add_argument(
+        "--out",
+        default=None,
+        help="write the arm's model folder here (stiffflop.xml, scene.xml, tissue.xml, "
+        "calibration.json, params.toml, README.md, LICENSE) instead of regenerating models/",
+    )
+    mdl.add_argument("--force", action="store_true", help="overwrite the model folder in --out")
     what = mdl.add_mutually_exclusive_group()
     what.add_argument("--check", action="store_true", help="only check that the files are current")
     what.add_argument(
@@ -43,24 +61,85 @@ def _calibration_current(folder: pathlib.Path, model) -> bool:
     return stored is not None and stored.fingerprint == model_fingerprint(model)
 
 
+def _arm(args: argparse.Namespace):
+    """(params, what names it) of the arm the options ask for."""
+    from stiffflop_sim.model import generator as model_mod
+    from stiffflop_sim.model import resources
+
+    if args.params is not None:
+        from stiffflop_sim.robot_file import read_robot_file
+
+        params = read_robot_file(args.params)
+        limit = resources.max_module_count(params)
+        if params.n_modules > limit:
+            raise UserInputError(
+                f"{args.params}: n_modules = {params.n_modules}: the fully elongated arm would "
+                f"reach the floor {params.sim.mount_height} m below the mount; allowed: 1 to "
+                f"{limit} for these modules"
+            )
+        return params, args.params
+    n_modules = resources.DEFAULT_MODULES if args.modules is None else args.modules
+    return model_mod.arm_params(n_modules), f"--modules {n_modules}"
+
+
+def _describe(args: argparse.Namespace, params) -> int:
+    from stiffflop_sim.control import CCController
+    from stiffflop_sim.model import generator as model_mod
+    from stiffflop_sim.model import resources
+    from stiffflop_sim.params import describe
+    from stiffflop_sim.probes.workspace import pressure_workspace
+
+    described = describe(params)
+    if args.params is not None:  # say which values the file set, and what the default was
+        from stiffflop_sim.params import DEFAULT
+
+        default = describe(DEFAULT)
+        for key, entry in described.items():
+            if key in default and key != "derived" and entry["value"] != default[key]["value"]:
+                entry["source"] = (
+                    f"set in {args.params} (the default arm's {default[key]['value']}: "
+                    f"{default[key]['source']})"
+                )
+    if args.params is None:  # a shipped arm: its committed scene and map
+        scene = model_mod.load_model(resources.scene_xml(params.n_modules))
+    else:  # the robot file's arm, compiled in memory (its map identified: a few seconds)
+        scene = model_mod.build_model(params)
+    module = params.module
+    controller = CCController(scene, max_elongation=module.max_elongation, max_beta=module.max_beta)
+    described["workspace"] = pressure_workspace(controller)
+    print(json.dumps(described, indent=2))
+    return 0
+
+
+def _write_folder(args: argparse.Namespace, params, source: str) -> int:
+    from stiffflop_sim.physics.model_folder import MODEL_FILES, write_model_folder
+
+    if args.check:
+        raise UserInputError("--check applies to the shipped models/ folders, not to --out")
+    out = out_folder(args.out, list(MODEL_FILES), args.force)
+    written = write_model_folder(params, out, source=source)
+    print(f"wrote {', '.join(written)} in {out}")
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     from stiffflop_sim.model import generator as model_mod
     from stiffflop_sim.model import resources
     from stiffflop_sim.physics import calibration_files
     from stiffflop_sim.physics import identify as identify_module
 
-    n_modules = getattr(args, "modules", resources.DEFAULT_MODULES)
-    params = model_mod.arm_params(n_modules)
-    folder = resources.model_dir(n_modules)
+    params, source = _arm(args)
     if args.describe:
-        from stiffflop_sim.params import describe
-        from stiffflop_sim.probes.workspace import pressure_workspace
-
-        described = describe(params)
-        scene = model_mod.load_model(resources.scene_xml(n_modules))
-        described["workspace"] = pressure_workspace(scene)
-        print(json.dumps(described, indent=2))
-        return 0
+        return _describe(args, params)
+    if args.out is not None:
+        return _write_folder(args, params, source)
+    if args.params is not None:
+        raise UserInputError(
+            f"--params {args.params} needs --out DIR (the model folder is written there) or "
+            "--describe; models/ is regenerated from the code's parameters alone"
+        )
+    n_modules = params.n_modules
+    folder = resources.model_dir(n_modules)
     files = model_mod.model_files(params)
     name = f"models/{folder.name}"
     if args.check:

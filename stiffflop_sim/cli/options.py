@@ -12,6 +12,7 @@ __all__ = [
     "Formatter",
     "add_out",
     "add_video_options",
+    "arm_controller",
     "check_video",
     "load_scene",
     "positive",
@@ -109,8 +110,35 @@ def check_video(model, args) -> None:
 
 
 def load_scene(path, scene: str = "default"):
-    """(model, path) of the scene file ``path``, or of the shipped ``scene`` when None."""
+    """(model, path) of ``--model path``: a scene file, or a model folder (its ``scene``:
+    ``physics.model_folder``); the shipped ``scene`` when None."""
     from stiffflop_sim.model import generator as model_mod
 
-    path = pathlib.Path(path) if path else model_mod.scene_path(scene)
+    if path is None:
+        path = model_mod.scene_path(scene)
+    elif pathlib.Path(path).is_dir():
+        from stiffflop_sim.physics.model_folder import ModelFolder
+
+        path = ModelFolder.open(path).scene(scene)
+    path = pathlib.Path(path)
     return model_mod.load_model(path), path
+
+
+def arm_controller(model, path, **options):
+    """The ``CCController`` of the arm loaded from ``path`` (``load_scene``): where the file
+    lies in a model folder, with the folder's chamber map (while it matches the model) and its
+    workspace limits (``params.toml``); ``options`` are the controller's other arguments."""
+    from stiffflop_sim.control import CCController
+    from stiffflop_sim.model import resources
+    from stiffflop_sim.physics.model_folder import PARAMS_FILE, ModelFolder
+
+    folder_path = pathlib.Path(path).parent
+    shipped = folder_path.resolve() in {
+        resources.model_dir(k).resolve() for k in resources.shipped_module_counts()
+    }
+    if not shipped and (folder_path / PARAMS_FILE).is_file():
+        folder = ModelFolder.open(folder_path)
+        options.setdefault("chamber_map", folder.chamber_map(model))
+        options.setdefault("max_elongation", folder.params.module.max_elongation)
+        options.setdefault("max_beta", folder.params.module.max_beta)
+    return CCController(model, **options)

@@ -12,6 +12,7 @@ from stiffflop_sim.cli.options import (
     EXIT_UNSTABLE,
     add_out,
     add_video_options,
+    arm_controller,
     check_video,
     load_scene,
     video_defaults,
@@ -86,7 +87,12 @@ def add_arguments(sim: argparse.ArgumentParser) -> None:
         + "; ".join(f"{name}: {s.summary}" for name, s in SCENES.items())
         + " (default: tissue for --demo press, else default)",
     )
-    scene.add_argument("--model", default=None, help="a scene file instead of --scene")
+    scene.add_argument(
+        "--model",
+        default=None,
+        help="a scene file, or a model folder (stiffflop model --params F --out DIR), instead "
+        "of --scene",
+    )
     sim.add_argument("--video", action="store_true", help="also render video.mp4 into --out")
     add_video_options(sim)
 
@@ -110,7 +116,6 @@ def _check_unused_video_options(args: argparse.Namespace) -> None:
 
 def main(args: argparse.Namespace) -> int:
     _check_unused_video_options(args)
-    from stiffflop_sim.control.controller import CCController
     from stiffflop_sim.physics.layout import ArmLayout
     from stiffflop_sim.run import RunOptions, locate_model, run
     from stiffflop_sim.run import trajectory as trajectory_module
@@ -169,8 +174,9 @@ def main(args: argparse.Namespace) -> int:
             progress=sys.stderr.isatty(),
             model_file=model_path,
         )
-        controller = CCController(
+        controller = arm_controller(
             model,
+            model_path,
             strict=args.strict,
             feasibility=args.feasibility or trajectory.feasibility or "tip",
         )

@@ -7,7 +7,7 @@ import argparse
 import json
 
 from stiffflop_sim.atomic import atomic_write_json
-from stiffflop_sim.cli.options import add_out, load_scene, positive
+from stiffflop_sim.cli.options import add_out, arm_controller, load_scene, positive
 from stiffflop_sim.output import out_folder
 
 __all__ = ["add_arguments", "main"]
@@ -24,6 +24,11 @@ def add_arguments(tip: argparse.ArgumentParser) -> None:
     tip.add_argument(
         "--hold", type=positive(float), default=2.0, help="seconds each static target is held"
     )
+    tip.add_argument(
+        "--model",
+        default=None,
+        help="a scene file or a model folder (default: the shipped arm)",
+    )
     add_out(tip, "tip_errors.json and its figures; without it, printed only", required=False)
 
 
@@ -32,9 +37,9 @@ def main(args: argparse.Namespace) -> int:
     from stiffflop_sim.probes.tip_errors import tip_error_report
 
     out = out_folder(args.out, ["tip_errors.json", *FIGURES], args.force) if args.out else None
-    model, _ = load_scene(None)
+    model, path = load_scene(args.model)
     report, errors, sweep = tip_error_report(
-        model, n_targets=args.targets, seed=args.seed, hold=args.hold
+        arm_controller(model, path), n_targets=args.targets, seed=args.seed, hold=args.hold
     )
     print(json.dumps(report, indent=2))
     if out is not None:

@@ -6,6 +6,8 @@
 - ``identify``: its identification by static experiments on the physics;
 - ``calibration_files``: ``calibration.json``, its cache and byte-stable writing;
 - ``statics``: static equilibria and the gravity feed-forward;
+- ``model_folder``: a user's model folder (``stiffflop model --params F --out DIR``): its files,
+  its map and parameters;
 - ``chainfk``, ``tendon_moments``: the MuJoCo chain's kinematics and the chambers' moment arms.
 
 The names below are the stage's contract, imported here from the modules that define
@@ -30,6 +32,11 @@ from stiffflop_sim.physics.layout import (
     ArmLayout,
     model_fingerprint,
 )
+from stiffflop_sim.physics.model_folder import (
+    MODEL_FILES,
+    ModelFolder,
+    write_model_folder,
+)
 from stiffflop_sim.physics.statics import (
     Statics,
     joint_targets,
@@ -38,12 +45,15 @@ from stiffflop_sim.physics.statics import (
 __all__ = [
     "ArmLayout",
     "COMMITTED_CALIBRATION",
+    "MODEL_FILES",
     "ChamberMap",
+    "ModelFolder",
     "Statics",
     "joint_targets",
     "load_or_identify",
     "model_fingerprint",
     "read_calibration",
     "same_map",
+    "write_model_folder",
     "write_calibration",
 ]

@@ -77,12 +77,18 @@ def replay_c(model: mujoco.MjModel, record, data: mujoco.MjData) -> tuple[float,
     return len(record.ctrl) / seconds, bool(np.array_equal(qpos, record.qpos[1:]))
 
 
-def run_benchmark(model: mujoco.MjModel, *, seconds: float = 3.0, repeats: int = 3) -> dict:
+def run_benchmark(
+    model: mujoco.MjModel,
+    *,
+    seconds: float = 3.0,
+    repeats: int = 3,
+    controller: CCController | None = None,
+) -> dict:
     """Interleave baseline and controlled runs ``repeats`` times; report medians and ratios."""
     if not seconds > 0 or repeats < 1:
         raise UserInputError(f"seconds={seconds} must be > 0 and repeats={repeats} >= 1")
     data = mujoco.MjData(model)
-    ctl = CCController(model)
+    ctl = controller or CCController(model)
     t, cc = demo_trajectory("sweep", n_modules=ctl.layout.n_modules)
     t = t * (seconds / t[-1])
     n_steps = int(round(seconds / model.opt.timestep))

@@ -85,15 +85,15 @@ def dynamic_tip_error(model, *, controller: CCController | None = None) -> dict:
     return dynamic_sweep(model, controller=controller).summary
 
 
-def tip_error_report(model, *, n_targets: int, seed: int, hold: float) -> tuple:
-    """``stiffflop tip-errors``' figures: (report, errors, sweep).
+def tip_error_report(controller: CCController, *, n_targets: int, seed: int, hold: float) -> tuple:
+    """``stiffflop tip-errors``' figures on ``controller``'s arm: (report, errors, sweep).
 
     ``n_targets`` random feasible static targets (``seed``), each held ``hold`` s: the final
     tip errors (n_targets,) mm and their median, 95th percentile, max and mean; and the
     dynamic sweep (``dynamic_sweep``): its RMS/max tip error, clipped targets and real-time
     factor.  ``report`` is the JSON the command writes.
     """
-    ctl = CCController(model)
+    ctl, model = controller, controller.model
     start = time.perf_counter()
     targets = random_feasible_targets(ctl, n_targets, seed=seed)
     errors = static_tip_errors(model, targets, hold=hold, controller=ctl)

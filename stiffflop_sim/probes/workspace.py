@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import mujoco
 import numpy as np
 from scipy.optimize import minimize
 
@@ -108,12 +107,12 @@ def closest_reachable_tip(controller, target, starts) -> ClosestTip:
     return ClosestTip(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])
 
 
-def pressure_workspace(model: mujoco.MjModel) -> dict:
-    """The model's real limits, as ``model --describe`` states them (each value with its unit
-    and source): the allowed pressure band, the largest bend that some length holds in every
-    bending direction, and the lengths each module holds straight, at pi/3 and at that bend
-    (gravity aside: the chamber map's statics)."""
-    ctl = CCController(model)
+def pressure_workspace(controller: CCController) -> dict:
+    """The real limits of ``controller``'s arm, as ``model --describe`` states them (each
+    value with its unit and source): the allowed pressure band, the largest bend that some
+    length holds in every bending direction, and the lengths each module holds straight, at
+    pi/3 and at that bend (gravity aside: the chamber map's statics)."""
+    ctl = controller
     limits = ctl.limits
     # the largest bend that some length holds in every bending direction (bisection)
     low, high = 0.0, float(limits.bend_cap.min())
