@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from stiffflop_sim import __version__
@@ -96,6 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stiffflop: interrupted", file=sys.stderr)
         code = 130
+    except BrokenPipeError:  # the reader of stdout left (``stiffflop model --describe | head``)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush does not raise again
+        return 141  # 128 + SIGPIPE, as a process killed by the closed pipe reports it
     if code in (130, 143):  # SIGINT or SIGTERM: cleaned up, the process is about to exit;
         import gc  # its last garbage collections, over every object, took 0.2-0.4 s of the
 

@@ -1,6 +1,7 @@
 """The stiffflop command: good runs write their files, bad input is one line on stderr."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -150,3 +151,22 @@ def test_tip_errors_writes_its_report_and_figures(tmp_path):
     assert report["static"]["n_targets"] == 2
     for name in ("static_errors.png", "sweep_error.png", "sweep_paths.png"):
         assert (tmp_path / name).stat().st_size > 0, name
+
+
+def test_a_reader_that_stops_early_gets_no_traceback():
+    """``stiffflop model --describe | head -1``: the closed pipe ends the command quietly.  The
+    pipe's reading end is closed before the command writes, so every write meets it closed."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "stiffflop_sim.cli", "model", "--describe"],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        os.close(write_end)
+    assert result.returncode == 141, result.stderr
+    assert result.stderr == ""
