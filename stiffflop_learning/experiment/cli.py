@@ -94,6 +94,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "('stiffflop model --modules K' makes it)",
     )
     parser.add_argument(
+        "--model",
+        default=SUPPRESS,
+        help="your arm: a model folder ('stiffflop model --params F --out DIR') or a scene "
+        "file; its module count is read from it (default: the shipped arm)",
+    )
+    parser.add_argument(
         "--resume",
         action="store_true",
         help="continue the experiment in --out with the settings of its config.json (an option "
@@ -128,6 +134,10 @@ def config_from_args(args: argparse.Namespace) -> ExperimentConfig:
     conflicts with it).  ``--resume`` on a folder that holds no experiment yet starts one
     (``scripts/main.sh`` always passes it, so that a rerun continues)."""
     given = {field: getattr(args, dest) for dest, field in CONFIG_OPTIONS.items() if dest in args}
+    if "model" in args:  # the arm's scene file and module count, read from it
+        from stiffflop_learning.experiment.task import model_settings
+
+        given.update(model_settings(args.model, given.get("n_modules")))
     stored = read_config(args.out) if args.resume and args.out.is_dir() else None
     if stored is None:
         return ExperimentConfig(**given)

@@ -1,7 +1,9 @@
 """The imitation task for a config: the robot's limits, the demonstration, its goal.
 
 The robot's limits come from ``stiffflop_sim.params`` (the one source of robot numbers) for
-``config.n_modules`` identical modules; the numerical core (``stiffflop_learning.pipeline``)
+``config.n_modules`` identical modules, or from the ``params.toml`` of the user's model folder
+that ``config.model_path`` lies in (``arm_params``; ``model_settings`` turns ``--model`` into
+the config's ``model_path`` and ``n_modules``); the numerical core (``stiffflop_learning.pipeline``)
 receives them as ``RobotLimits``.  The demonstration is ``config.demo`` (a built-in motion or the
 user's recording, ``ExperimentConfig.demo_recording``) scaled to ``config.robot_length``; it depends
 only on that, the module count and the DS-GMR settings, so it is built once per process and setting
@@ -13,6 +15,8 @@ numbers must not depend on the machine.
 
 from __future__ import annotations
 
+import pathlib
+
 from threadpoolctl import threadpool_limits
 
 from stiffflop_learning import pipeline
@@ -20,9 +24,11 @@ from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_sim.params import DEFAULT, RobotParams
 
 __all__ = [
+    "arm_params",
     "demonstration",
     "goal_workspace",
     "reproduction_error",
+    "model_settings",
     "robot_limits",
 ]
 
@@ -38,8 +44,38 @@ def robot_limits(params: RobotParams = DEFAULT) -> pipeline.RobotLimits:
     )
 
 
+def arm_params(config: ExperimentConfig) -> RobotParams:
+    """The parameters of the config's arm: those of the model folder ``config.model_path``
+    lies in, where it has a ``params.toml`` (a user's arm, ``stiffflop model --params``), else
+    the default module's, ``config.n_modules`` of them."""
+    if config.model_path is not None:
+        from stiffflop_sim.physics.model_folder import PARAMS_FILE, ModelFolder
+
+        folder = pathlib.Path(config.model_path).parent
+        if (folder / PARAMS_FILE).is_file():
+            return ModelFolder.open(folder).params
+    return DEFAULT.replace(n_modules=config.n_modules)
+
+
+def model_settings(where, n_modules: int | None = None) -> dict:
+    """{"model_path", "n_modules"} of ``--model where`` (a scene file, or a model folder: its
+    scene.xml), the module count read from the model; ``n_modules`` given (``--modules``) must
+    be that count."""
+    from stiffflop_sim.errors import UserInputError
+    from stiffflop_sim.model import generator
+    from stiffflop_sim.physics.layout import ArmLayout
+    from stiffflop_sim.physics.model_folder import ModelFolder
+
+    path = pathlib.Path(where)
+    scene = ModelFolder.open(path).scene() if path.is_dir() else path
+    count = ArmLayout(generator.load_model(scene)).n_modules
+    if n_modules is not None and n_modules != count:
+        raise UserInputError(f"--modules {n_modules}, but --model {where} has {count} modules")
+    return {"model_path": str(scene.resolve()), "n_modules": count}
+
+
 def _robot(config: ExperimentConfig) -> pipeline.RobotLimits:
-    return robot_limits(DEFAULT.replace(n_modules=config.n_modules))
+    return robot_limits(arm_params(config))
 
 
 def _demo_key(config: ExperimentConfig) -> tuple:
@@ -47,6 +83,7 @@ def _demo_key(config: ExperimentConfig) -> tuple:
     return (
         config.demo_sha256 or config.demo,
         config.n_modules,
+        config.model_path,  # a user's arm may have other limits (``arm_params``)
         config.robot_length,
         config.n_components,
         config.dsgmr_kp,
@@ -109,16 +146,17 @@ def goal_workspace(config: ExperimentConfig | None = None) -> dict:
 
     def compute():
         from stiffflop_learning.experiment.goals import goals_to_workspace
-        from stiffflop_sim.control.controller import CCController
+        from stiffflop_sim.control.controller import controller_for
         from stiffflop_sim.model import generator as model
         from stiffflop_sim.model import resources
         from stiffflop_sim.probes import workspace
 
         # the per-module projection: the same feasible set, cheaper inside Nelder-Mead
-        scene = model.load_model(config.model_path or resources.SCENE_XML)
+        path = config.model_path or resources.SCENE_XML
+        scene = model.load_model(path)
         with threadpool_limits(1):  # as everything else: no spinning BLAS threads
             row = goals_to_workspace(
-                CCController(scene, feasibility="module"), demonstration(config).points
+                controller_for(scene, path, feasibility="module"), demonstration(config).points
             )
         mm = 1e3 * row["distance_m"]
         return {
@@ -128,6 +166,6 @@ def goal_workspace(config: ExperimentConfig | None = None) -> dict:
             "reached_below_mm": 1e3 * workspace.REACHED,
         }
 
-    key = (*_demo_key(config), config.model_path)
+    key = _demo_key(config)
     out = _cached(_WORKSPACE, key, compute)
     return {k: (list(v) if isinstance(v, list) else v) for k, v in out.items()}

@@ -6,7 +6,8 @@ import argparse
 import json
 
 from stiffflop_sim.atomic import atomic_write_json
-from stiffflop_sim.cli.options import add_out, arm_controller, load_scene, positive
+from stiffflop_sim.cli.options import add_out, load_scene, positive
+from stiffflop_sim.control import controller_for
 from stiffflop_sim.output import out_folder
 
 __all__ = ["add_arguments", "main"]
@@ -37,7 +38,7 @@ def main(args: argparse.Namespace) -> int:
         model,
         seconds=args.seconds,
         repeats=args.repeats,
-        controller=arm_controller(model, path),
+        controller=controller_for(model, path),
     )
     report.pop("samples")
     print(json.dumps(report, indent=2))

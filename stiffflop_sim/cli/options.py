@@ -12,7 +12,6 @@ __all__ = [
     "Formatter",
     "add_out",
     "add_video_options",
-    "arm_controller",
     "check_video",
     "load_scene",
     "positive",
@@ -122,23 +121,3 @@ def load_scene(path, scene: str = "default"):
         path = ModelFolder.open(path).scene(scene)
     path = pathlib.Path(path)
     return model_mod.load_model(path), path
-
-
-def arm_controller(model, path, **options):
-    """The ``CCController`` of the arm loaded from ``path`` (``load_scene``): where the file
-    lies in a model folder, with the folder's chamber map (while it matches the model) and its
-    workspace limits (``params.toml``); ``options`` are the controller's other arguments."""
-    from stiffflop_sim.control import CCController
-    from stiffflop_sim.model import resources
-    from stiffflop_sim.physics.model_folder import PARAMS_FILE, ModelFolder
-
-    folder_path = pathlib.Path(path).parent
-    shipped = folder_path.resolve() in {
-        resources.model_dir(k).resolve() for k in resources.shipped_module_counts()
-    }
-    if not shipped and (folder_path / PARAMS_FILE).is_file():
-        folder = ModelFolder.open(folder_path)
-        options.setdefault("chamber_map", folder.chamber_map(model))
-        options.setdefault("max_elongation", folder.params.module.max_elongation)
-        options.setdefault("max_beta", folder.params.module.max_beta)
-    return CCController(model, **options)

@@ -12,7 +12,6 @@ from stiffflop_sim.cli.options import (
     EXIT_UNSTABLE,
     add_out,
     add_video_options,
-    arm_controller,
     check_video,
     load_scene,
     video_defaults,
@@ -116,6 +115,7 @@ def _check_unused_video_options(args: argparse.Namespace) -> None:
 
 def main(args: argparse.Namespace) -> int:
     _check_unused_video_options(args)
+    from stiffflop_sim.control import controller_for
     from stiffflop_sim.physics.layout import ArmLayout
     from stiffflop_sim.run import RunOptions, locate_model, run
     from stiffflop_sim.run import trajectory as trajectory_module
@@ -174,7 +174,7 @@ def main(args: argparse.Namespace) -> int:
             progress=sys.stderr.isatty(),
             model_file=model_path,
         )
-        controller = arm_controller(
+        controller = controller_for(
             model,
             model_path,
             strict=args.strict,

@@ -7,7 +7,8 @@ import argparse
 import json
 
 from stiffflop_sim.atomic import atomic_write_json
-from stiffflop_sim.cli.options import add_out, arm_controller, load_scene, positive
+from stiffflop_sim.cli.options import add_out, load_scene, positive
+from stiffflop_sim.control import controller_for
 from stiffflop_sim.output import out_folder
 
 __all__ = ["add_arguments", "main"]
@@ -39,7 +40,7 @@ def main(args: argparse.Namespace) -> int:
     out = out_folder(args.out, ["tip_errors.json", *FIGURES], args.force) if args.out else None
     model, path = load_scene(args.model)
     report, errors, sweep = tip_error_report(
-        arm_controller(model, path), n_targets=args.targets, seed=args.seed, hold=args.hold
+        controller_for(model, path), n_targets=args.targets, seed=args.seed, hold=args.hold
     )
     print(json.dumps(report, indent=2))
     if out is not None:

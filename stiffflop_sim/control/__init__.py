@@ -17,7 +17,7 @@ Importing the stage imports physics, kinematics and the base modules, never a st
 A newcomer opens ``controller`` first.
 """
 
-from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.controller import CCController, controller_for
 from stiffflop_sim.control.feasibility import Limits, Projector
 from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
 from stiffflop_sim.control.feedback import FeedbackLoop
@@ -42,6 +42,7 @@ __all__ = [
     "ReferenceSettings",
     "box_lstsq",
     "box_lstsq_batch",
+    "controller_for",
     "validate_stiffness",
     "validate_trajectory",
 ]

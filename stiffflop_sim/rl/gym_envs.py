@@ -13,8 +13,9 @@ import is what registers them)::
 taken from shimmy to keep the optional dependency to Gymnasium alone:
 
 - keyword options are the task's (``suite.load``'s ``task_kwargs``: ``time_limit``,
-  ``stiffness_actions``, ``target_force``), plus ``environment_kwargs`` and ``render_mode``;
-  ``random`` is not one: seeding goes through ``reset(seed=...)``;
+  ``stiffness_actions``, ``target_force``, ``model``: a user's arm), plus
+  ``environment_kwargs`` and ``render_mode``; ``random`` is not one: seeding goes through
+  ``reset(seed=...)``;
 - observation: the task's dict observation flattened into one float64 ``Box``, its entries in
   the dm_env spec's order (``observation_slices`` names the part each takes);
 - action: a ``Box`` with the dm_env action spec's bounds (Pa, then v in [0, 1]);

@@ -53,6 +53,7 @@ from __future__ import annotations
 import collections
 import functools
 import inspect
+import pathlib
 
 import mujoco
 import numpy as np
@@ -62,13 +63,14 @@ from dm_control.suite import base
 from dm_control.utils import containers, rewards
 from dm_env import specs
 
-from stiffflop_sim.control.controller import CCController
+from stiffflop_sim.control.controller import CCController, controller_for
 from stiffflop_sim.control.jamming import JamLock
 from stiffflop_sim.errors import UserInputError, shown
 from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.model.generator import scene_path
 from stiffflop_sim.model.resources import ROBOT_XML
 from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.physics.model_folder import ModelFolder
 
 __all__ = [
     "ALL_TASKS",
@@ -248,6 +250,9 @@ class _ArmTask(base.Task):
         self.stiffness_actions = stiffness_actions
         self._controllers: dict[int, CCController] = {}  # per model: derived, not state
         self._lock: JamLock | None = None
+        # the scene file of a user's arm (``model=`` of the task factories), whose model folder
+        # gives the controller its map and limits (``controller_for``); None: the packaged arm
+        self.model_file: pathlib.Path | None = None
 
     def reseed(self, seed: int) -> None:
         """Restart the task's random stream from ``seed``, as ``random=seed`` at construction
@@ -258,7 +263,7 @@ class _ArmTask(base.Task):
         model = physics.model.ptr
         ctl = self._controllers.get(id(model))
         if ctl is None or ctl.model is not model:
-            ctl = self._controllers[id(model)] = CCController(model)
+            ctl = self._controllers[id(model)] = controller_for(model, self.model_file)
         return ctl
 
     def _jam_lock(self, physics: Physics) -> JamLock:
@@ -378,7 +383,7 @@ def get_model_and_assets(scene: str = "default") -> tuple[str, dict[str, bytes]]
     return scene_path(scene).read_text(), {ROBOT_XML.name: ROBOT_XML.read_bytes()}
 
 
-def measure_holdable_force(model: mujoco.MjModel) -> float:
+def measure_holdable_force(model: mujoco.MjModel, model_file=None) -> float:
     """The largest normal force (N) the arm holds straight against the tissue, measured.
 
     ``CCController`` asks the straight arm for deeper and deeper indentation,
@@ -388,7 +393,7 @@ def measure_holdable_force(model: mujoco.MjModel) -> float:
     stayed straight (0 if none did).  Why measured, not sum(A) p_max per module: the
     slender arm buckles long before its chambers' axial force is spent.
     """
-    controller = CCController(model)
+    controller = controller_for(model, model_file)  # a user's folder: its map and limits
     layout = controller.layout
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
@@ -430,15 +435,33 @@ def measure_holdable_force(model: mujoco.MjModel) -> float:
     return held
 
 
-@functools.lru_cache(maxsize=1)
-def holdable_force() -> float:
-    """``measure_holdable_force`` on the packaged tissue scene, measured once per process."""
-    xml, assets = get_model_and_assets("tissue")
-    return measure_holdable_force(mujoco.MjModel.from_xml_string(xml, assets))
+@functools.lru_cache(maxsize=8)
+def holdable_force(model_file: pathlib.Path | None = None) -> float:
+    """``measure_holdable_force`` on the tissue scene (the packaged one, or the file
+    ``model_file`` of a user's arm), measured once per process and file."""
+    if model_file is None:
+        xml, assets = get_model_and_assets("tissue")
+        return measure_holdable_force(mujoco.MjModel.from_xml_string(xml, assets))
+    return measure_holdable_force(mujoco.MjModel.from_xml_path(str(model_file)), model_file)
+
+
+def _scene_file(model, scene: str) -> pathlib.Path | None:
+    """The scene file of ``model=`` (a model folder: its ``scene``; a scene file: itself)."""
+    if model is None:
+        return None
+    path = pathlib.Path(model)
+    if path.is_dir():
+        return ModelFolder.open(path).scene(scene).resolve()
+    if not path.is_file():
+        raise UserInputError(f"model={str(model)!r}: no such scene file or model folder")
+    return path.resolve()
 
 
 def _environment(scene, task, time_limit, environment_kwargs) -> control.Environment:
-    physics = Physics.from_xml_string(*get_model_and_assets(scene))
+    if task.model_file is None:
+        physics = Physics.from_xml_string(*get_model_and_assets(scene))
+    else:
+        physics = Physics.from_xml_path(str(task.model_file))
     kwargs = {"control_timestep": CONTROL_TIMESTEP, **(environment_kwargs or {})}
     return control.Environment(physics, task, time_limit=time_limit, **kwargs)
 
@@ -449,9 +472,13 @@ def reach(
     random=None,
     stiffness_actions: bool = False,
     environment_kwargs: dict | None = None,
+    model=None,
 ) -> control.Environment:
-    """The reach task on the committed scene, as a dm_env ``Environment``."""
+    """The reach task on the committed scene, as a dm_env ``Environment``; ``model``: a
+    user's arm instead (a model folder, ``stiffflop model --params F --out DIR``, or a scene
+    file)."""
     task = Reach(random=random, stiffness_actions=stiffness_actions)
+    task.model_file = _scene_file(model, "default")
     return _environment("default", task, time_limit, environment_kwargs)
 
 
@@ -462,23 +489,28 @@ def press(
     target_force: float = DEFAULT_TARGET_FORCE,
     stiffness_actions: bool = False,
     environment_kwargs: dict | None = None,
+    model=None,
 ) -> control.Environment:
     """The press task on the tissue scene, as a dm_env ``Environment``; a ``target_force``
-    outside (0, F_hold / 1.1] N is a ``UserInputError`` (module docstring)."""
+    outside (0, F_hold / 1.1] N is a ``UserInputError`` (module docstring); ``model``: a
+    user's arm instead (a model folder: its ``tissue.xml``, or a tissue scene file)."""
+    model_file = _scene_file(model, "tissue")
     try:
         force = float(target_force)
     except (TypeError, ValueError):
         force = float("nan")
     if not (np.isfinite(force) and force > 0):
         raise UserInputError(f"target_force={shown(target_force)} N; allowed: a finite force > 0 N")
-    top = holdable_force() / (1.0 + FORCE_TOLERANCE)
+    held = holdable_force(model_file)
+    top = held / (1.0 + FORCE_TOLERANCE)
     if force > top:
         raise UserInputError(
             f"target_force={force:g} N is more than the arm can hold; allowed: 0 < "
-            f"target_force <= {top:.2f} N (the straight arm held {holdable_force():.2f} N "
+            f"target_force <= {top:.2f} N (the straight arm held {held:.2f} N "
             "before buckling; the +10 % band must fit below that)"
         )
     task = Press(force, random=random, stiffness_actions=stiffness_actions)
+    task.model_file = model_file
     return _environment("tissue", task, time_limit, environment_kwargs)
 
 
@@ -492,7 +524,8 @@ def load(
     """The task ``task_name`` of ``SUITE`` as a dm_env ``Environment`` (dm_control's ``load``).
 
     ``task_kwargs`` go to the task factory (``reach``: ``time_limit``, ``random``,
-    ``stiffness_actions``; ``press``: those and ``target_force``); ``environment_kwargs`` to
+    ``stiffness_actions``, ``model`` (a user's arm: a model folder or a scene file); ``press``:
+    those and ``target_force``); ``environment_kwargs`` to
     ``dm_control.rl.control.Environment``. A name or keyword the suite does not know is a
     ``UserInputError`` that lists what is allowed.
     """

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from stiffflop_sim import cli
-from stiffflop_sim.cli.options import arm_controller, load_scene
+from stiffflop_sim.cli.options import load_scene
+from stiffflop_sim.control import controller_for
 from stiffflop_sim.model import resources
 from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.physics import identify as identify_module
@@ -70,11 +71,11 @@ def test_a_controller_on_the_folder_takes_its_map_and_limits(folder, monkeypatch
     for where in (folder, folder / "scene.xml"):
         model, path = load_scene(str(where))
         assert path == folder / "scene.xml"
-        ctl = arm_controller(model, path)
+        ctl = controller_for(model, path)
         assert ctl.max_beta == 1.5 and ctl.map.fingerprint == model_fingerprint(model)
     model, path = load_scene(str(folder), "tissue")
     assert path == folder / "tissue.xml"
-    assert arm_controller(model, path).map.fingerprint == model_fingerprint(model)
+    assert controller_for(model, path).map.fingerprint == model_fingerprint(model)
 
 
 def test_simulate_and_render_run_on_the_folder(folder, tmp_path):
@@ -130,6 +131,6 @@ def test_a_hand_made_folder_without_parameters_still_runs(tmp_path):
     for name in ("stiffflop.xml", "scene.xml"):
         (tmp_path / name).write_bytes((resources.MODEL_DIR / name).read_bytes())
     model, path = load_scene(str(tmp_path))
-    ctl = arm_controller(model, path)
+    ctl = controller_for(model, path)
     assert ctl.max_beta == DEFAULT.module.max_beta
     assert ModelFolder.open(tmp_path).params is None

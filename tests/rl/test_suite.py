@@ -196,7 +196,8 @@ def test_load_refuses_an_unknown_task_or_task_option_naming_what_is_allowed():
     with pytest.raises(UserInputError, match=r"task_name=None"):
         suite.load(None)
     with pytest.raises(
-        UserInputError, match=r"\['seed'\] .* allowed: time_limit, random, stiffness_actions$"
+        UserInputError,
+        match=r"\['seed'\] .* allowed: time_limit, random, stiffness_actions, model$",
     ):
         suite.load("reach", task_kwargs={"seed": 0})
     with pytest.raises(UserInputError, match=r"\['force'\] .* allowed: .*target_force"):

@@ -117,9 +117,10 @@ class KinematicEvaluator(_Evaluator):
 def experiment_arm(config: ExperimentConfig) -> tuple:
     """(model, controller, scene file) of the experiment's arm: ``config.model_path`` (default
     the shipped scene) with ``config.timestep`` where given, and its ``CCController``
-    (``config.feasibility``).  Every physics run of the experiment and its studies (rollouts,
-    primitives, variability) is made on this arm by ``experiment_run``."""
-    from stiffflop_sim.control.controller import CCController
+    (``config.feasibility``; a user's model folder's map and limits: ``controller_for``).
+    Every physics run of the experiment and its studies (rollouts, primitives, variability)
+    is made on this arm by ``experiment_run``."""
+    from stiffflop_sim.control.controller import controller_for
     from stiffflop_sim.model import generator as model_module
     from stiffflop_sim.model import resources as resources_module
 
@@ -127,7 +128,7 @@ def experiment_arm(config: ExperimentConfig) -> tuple:
     model = model_module.load_model(path)
     if config.timestep is not None:
         model.opt.timestep = config.timestep
-    return model, CCController(model, feasibility=config.feasibility), path
+    return model, controller_for(model, path, feasibility=config.feasibility), path
 
 
 def experiment_run(

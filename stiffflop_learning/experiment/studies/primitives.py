@@ -136,8 +136,17 @@ def play(primitive, player: Player, t: np.ndarray, target: dict) -> dict:
     return {"x": target["x"], "cc": target["cc"], "record": record, "report": report}
 
 
-def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool) -> dict:
-    """Play the three primitives and write the outputs into ``out``; returns the report."""
+def run(
+    out: pathlib.Path,
+    weights,
+    *,
+    duration: float,
+    video: bool,
+    force: bool,
+    model: str | None = None,
+) -> dict:
+    """Play the three primitives and write the outputs into ``out``; returns the report.
+    ``model``: the arm (``--model``: a model folder or a scene file; None: the shipped one)."""
     from stiffflop_learning.experiment.studies import primitive_figures
     from stiffflop_sim.atomic import atomic_write_json
     from stiffflop_sim.output import out_folder
@@ -148,13 +157,14 @@ def run(out: pathlib.Path, weights, *, duration: float, video: bool, force: bool
         raise UserInputError(f"--duration {duration} s; must be finite and > 0")
     files = [REPORT_FILE, FIGURE_FILE] + [f"{name}_run" for name in RUN_NAMES]
     out = out_folder(out, files + ([VIDEO_FILE] if video else []), force)
-    config = ExperimentConfig(motion_duration=duration)
+    arm = {} if model is None else task.model_settings(model)
+    config = ExperimentConfig(motion_duration=duration, **arm)
     player = Player(config)
     settings = VideoOptions()
     if video:  # checked before anything runs
         check_camera(player.model, settings.camera)
         render.check_size(player.model, settings.width, settings.height)
-    models = build_primitives(task.robot_limits().n_modules, duration, weights)
+    models = build_primitives(config.n_modules, duration, weights)
     t = np.linspace(0.0, 1.0, N_T)
     targets = {name: player.target(models[name], t) for name in RUN_NAMES}  # all checked first
     played = {name: play(models[name], player, t, targets[name]) for name in RUN_NAMES}
@@ -201,6 +211,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--force", action="store_true", help="overwrite this command's files in --out"
     )
     parser.add_argument("--no-video", action="store_true", help=f"skip {VIDEO_FILE}")
+    parser.add_argument(
+        "--model",
+        default=None,
+        help="your arm: a model folder or a scene file (default: the shipped arm)",
+    )
     return parser
 
 
@@ -213,6 +228,7 @@ def main(args: argparse.Namespace) -> int:
         duration=args.duration,
         video=not args.no_video,
         force=args.force,
+        model=args.model,
     )
     for name, entry in report["primitives"].items():
         tip = entry["cc_vs_physics"]["tip_error_mm"]

@@ -160,13 +160,12 @@ def summary_lines(report: dict) -> list[str]:
 
 
 def measure_variability(
-    out_dir, *, source=None, load_n: float = FORCE, overwrite: bool = False
+    out_dir, *, source=None, load_n: float = FORCE, overwrite: bool = False, model=None
 ) -> dict:
     """Play the three schedules under every disturbance, a tip load of ``load_n`` N; writes
     out_dir/report.json (15 rollouts: cheap, so not resumable; an existing report is kept
-    unless ``overwrite``)."""
-    from stiffflop_sim.params import DEFAULT
-
+    unless ``overwrite``).  ``model``: the arm (``--model``: a model folder or a scene file;
+    None: the source folder's, else the shipped one)."""
     if not (np.isfinite(load_n) and 0.0 < load_n <= 1.0):
         raise UserInputError(f"--force-n {load_n!r} N; allowed: 0 < F <= 1 N")
     out_dir = pathlib.Path(out_dir)
@@ -175,6 +174,8 @@ def measure_variability(
     if config is None:
         raise UserInputError(f"{source} holds no config.json: not a reproduce output folder")
     config = config.replace(evaluator="physics")
+    if model is not None:
+        config = config.replace(**task.model_settings(model))
     demo = task.demonstration(config)
     policy, label = demo.policy, "imitation"
     if source is not None:
@@ -185,7 +186,8 @@ def measure_variability(
     physics = PhysicsEvaluator(demo.goal, config)  # the experiment's arm and timing
     model, controller = physics.model, physics.controller
     times = config.motion_duration * demo.t
-    plans, variance = schedules(demo, cc.shape[1], DEFAULT.jamming.k_max)
+    k_max = task.arm_params(config).jamming.k_max  # the arm's own, a user's folder's too
+    plans, variance = schedules(demo, cc.shape[1], k_max)
     results = {}
     for name, stiffness in plans.items():
         calm = physics.run(cc, demo.t, stiffness=stiffness)
@@ -210,7 +212,7 @@ def measure_variability(
         "disturbances_s": {k: [s, e] for k, (s, e) in DISTURBANCES.items()},
         "window_after_s": WINDOW_AFTER,
         "windows_s": disturbance_windows(config.motion_duration),
-        "k_max": DEFAULT.jamming.k_max,
+        "k_max": k_max,
         "t": demo.t.tolist(),
         "variance": variance.tolist(),
         "schedule": plans["variability"].tolist(),
@@ -254,6 +256,12 @@ def add_arguments(parser):
         help=f"tip load of the disturbances, N (default: {FORCE})",
     )
     parser.add_argument("--force", action="store_true", help="replace an existing report.json")
+    parser.add_argument(
+        "--model",
+        default=None,
+        help="your arm: a model folder or a scene file (default: the --from folder's, else the "
+        "shipped arm)",
+    )
     return parser
 
 
@@ -261,7 +269,11 @@ def main(args) -> int:
     """Run from parsed arguments and print ``summary_lines``: the windows, then one line per
     schedule."""
     report = measure_variability(
-        args.out, source=args.source, load_n=args.force_n, overwrite=args.force
+        args.out,
+        source=args.source,
+        load_n=args.force_n,
+        overwrite=args.force,
+        model=args.model,
     )
     for line in summary_lines(report):
         print(line)
