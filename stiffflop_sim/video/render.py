@@ -35,6 +35,7 @@ import numpy as np
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model.generator import load_model, scene_path
 from stiffflop_sim.physics.layout import ArmLayout
+from stiffflop_sim.physics.model_folder import ModelFolder
 from stiffflop_sim.run.record import locate_model
 from stiffflop_sim.video import overlay
 from stiffflop_sim.video.framing import (
@@ -488,12 +489,14 @@ def load_run(run_dir: str | pathlib.Path) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def run_model_path(run_dir: pathlib.Path, summary: dict, model_path) -> pathlib.Path:
-    """The model file of a run: ``model_path``, else the one its summary.json names
-    (``record.locate_model``: found from any folder, by path or by its bytes), else the shipped
-    scene it names (``scene``)."""
+    """The model file of a run: ``model_path`` (a scene file, or a model folder: the scene of
+    the run's ``scene``), else the one its summary.json names (``record.locate_model``: found
+    from any folder, by path or by its bytes), else the shipped scene it names (``scene``)."""
+    summary = summary if isinstance(summary, dict) else {}
+    if model_path is not None and pathlib.Path(model_path).is_dir():
+        return ModelFolder.open(model_path).scene(summary.get("scene") or "default")
     if model_path is not None:
         return pathlib.Path(model_path)
-    summary = summary if isinstance(summary, dict) else {}
     if not summary.get("model_file") and not summary.get("model_sha256"):
         return scene_path(summary.get("scene") or "default")  # an unknown name: UserInputError
     return locate_model(summary, f"the model of {run_dir}", beside=run_dir)

@@ -134,3 +134,14 @@ def test_a_hand_made_folder_without_parameters_still_runs(tmp_path):
     ctl = controller_for(model, path)
     assert ctl.max_beta == DEFAULT.module.max_beta
     assert ModelFolder.open(tmp_path).params is None
+
+
+def test_render_takes_the_folder_as_its_model(folder, tmp_path):
+    from stiffflop_sim.video import render
+
+    run = tmp_path / "press"
+    argv = ["simulate", "--demo", "press", "--duration", "0.05", "--model", str(folder)]
+    assert cli.main([*argv, "--out", str(run)]) == 0
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["scene"] == "tissue" and summary["model_file"] == str(folder / "tissue.xml")
+    assert render.run_model_path(run, summary, str(folder)) == folder / "tissue.xml"
