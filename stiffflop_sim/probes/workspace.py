@@ -107,6 +107,11 @@ def closest_reachable_tip(controller, target, starts) -> ClosestTip:
     return ClosestTip(target, float(best.fun), cc, kinematics.tip_pose(cc)[0])
 
 
+def _nan_as_none(values: np.ndarray) -> list:
+    """A nested list of ``values`` with NaN as None (JSON has no NaN)."""
+    return [_nan_as_none(v) if np.ndim(v) else (None if np.isnan(v) else float(v)) for v in values]
+
+
 def pressure_workspace(controller: CCController) -> dict:
     """The real limits of ``controller``'s arm, as ``model --describe`` states them (each
     value with its unit and source): the allowed pressure band, the largest bend that some
@@ -142,8 +147,20 @@ def pressure_workspace(controller: CCController) -> dict:
     }
     for name, (beta, how) in ranges.items():
         out[name] = {
-            "value": limits.length_range(ctl.map, beta).tolist(),
+            "value": _nan_as_none(limits.length_range(ctl.map, beta)),
             "unit": "m",
             "source": f"per module, gravity aside: {how} (chamber map)",
         }
+    betas = np.radians(np.arange(0.0, 121.0, 10.0))  # the papers' box: beta <= 120 deg
+    region = [limits.length_range(ctl.map, float(b)) for b in betas]
+    out["feasible_region"] = {
+        "value": [
+            {"beta_rad": float(b), "length_range_m": _nan_as_none(r)}
+            for b, r in zip(betas, region, strict=True)
+        ],
+        "unit": "rad, m",
+        "source": "per module, gravity aside: for each bend of the papers' box (0 to 120 deg, "
+        "Malekzadeh et al. 2014), the lengths that hold every bending direction with pressures "
+        "in the band (chamber map; null: none); the box asks L0 <= L <= 1.8 L0 at each",
+    }
     return out
