@@ -191,10 +191,19 @@ class PneumaticParams:
     # invented number; set it for your valves (the lag study in docs/physics.md shows the
     # effect of 20-100 ms).
     tau: float = 0.0  # s
+    # Transport delay from valve command to chamber pressure: the time the pressure front
+    # takes down the supply tube before the lag above begins (a 1-2 m tube at the speed of
+    # sound is 3-6 ms, plus the valve's own dead time).  No STIFF-FLOP figure was found, so the
+    # default is none; ``stiffflop identify`` fits it from measurements.  The identification's
+    # open-loop rollout applies it as a shift of the commanded pressures (p(t - delay)); the
+    # MJCF has no dead time, so the controlled runs (``simulate``) do not apply it.
+    delay: float = 0.0  # s
 
     def validate(self) -> None:
         if not (math.isfinite(self.tau) and self.tau >= 0.0):
             raise UserInputError(f"pneumatic tau={self.tau} s; must be finite and >= 0")
+        if not (math.isfinite(self.delay) and 0.0 <= self.delay <= 1.0):
+            raise UserInputError(f"pneumatic delay={self.delay} s; must lie in [0, 1] s")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -28,6 +28,7 @@ RANK = {
     "video": 5,
     "probes": 5,
     "rl": 5,
+    "sysid": 5,
     "cli": 6,
 }
 

@@ -34,6 +34,11 @@ COMMANDS = {
     "bench": ("stiffflop_sim.cli.bench", "controlled-loop throughput vs bare mj_step"),
     "tip-errors": ("stiffflop_sim.cli.tip_errors", "static and dynamic tip-error figures"),
     "calibrate": ("stiffflop_sim.cli.calibrate", "identify the chamber map of a model"),
+    "identify": (
+        "stiffflop_sim.cli.identify",
+        "fit your arm's modulus, damping, pneumatic lag and delay (and k_max) to measured tip "
+        "paths: --data DIR of CSV -> --out DIR with identified.toml for model --params",
+    ),
     "model": (
         "stiffflop_sim.cli.model",
         "regenerate models/stiffflop/*.xml (or models/stiffflop_kK/ for --modules K) from "

@@ -116,5 +116,8 @@ def test_a_missing_or_binary_file_is_one_line(tmp_path):
 
 def test_a_parsed_table_is_checked_the_same_way():
     assert robot_params({"pneumatic": {"tau": 0.02}}).pneumatic.tau == 0.02
-    with pytest.raises(UserInputError, match="^mine: unknown key 'pneumatic.delay'"):
-        robot_params({"pneumatic": {"delay": 0.02}}, "mine")
+    assert robot_params({"pneumatic": {"delay": "5 ms"}}).pneumatic.delay == 0.005
+    with pytest.raises(UserInputError, match="^mine: unknown key 'pneumatic.dead_time'"):
+        robot_params({"pneumatic": {"dead_time": 0.02}}, "mine")
+    with pytest.raises(UserInputError, match="delay=-0.01 s; must lie in"):
+        robot_params({"pneumatic": {"delay": -0.01}}, "mine")
