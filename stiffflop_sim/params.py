@@ -196,7 +196,9 @@ class PneumaticParams:
     # sound is 3-6 ms, plus the valve's own dead time).  No STIFF-FLOP figure was found, so the
     # default is none; ``stiffflop identify`` fits it from measurements.  The identification's
     # open-loop rollout applies it as a shift of the commanded pressures (p(t - delay)); the
-    # MJCF has no dead time, so the controlled runs (``simulate``) do not apply it.
+    # model carries it (the numeric ``pneumatic_delay`` of stiffflop.xml, where > 0) and the
+    # controlled runs apply it in whole control periods (``FeedbackLoop``: a valve command
+    # reaches the chambers round(delay / control period) updates after it was computed).
     delay: float = 0.0  # s
 
     def validate(self) -> None:

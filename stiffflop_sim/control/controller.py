@@ -137,6 +137,8 @@ class CCController:
             max_pressure=self.map.max_pressure,
             # the lag: the chambers' filter time constants, as the model has them
             chamber_lag=model.actuator_dynprm[layout.actuators, 0],  # (K, 3) s
+            # the valves' dead time, as the model has it, in whole control periods
+            delay_updates=int(round(layout.transport_delay / self.control_period)),
         )
 
     # ---- the run-time loop (``feedback.FeedbackLoop``) ---------------------------------

@@ -14,6 +14,8 @@ jams skips the jamming's terms (``_update_jamming`` has them).
 
 from __future__ import annotations
 
+import collections
+
 import mujoco
 import numpy as np
 
@@ -36,7 +38,11 @@ class FeedbackLoop:
     - ``max_pressure``: (K, 3) Pa (or broadcastable to it), the valves' range [0, p_max];
     - ``chamber_lag``: (K, 3) s, the chambers' pneumatic time constants tau_p (0: no lag);
       with ``gains.lag_compensation`` and any tau_p > 0, the valve gets the command whose
-      lagged pressure reaches the law's at the end of the control period.
+      lagged pressure reaches the law's at the end of the control period;
+    - ``delay_updates``: the valves' dead time in control periods (``pneumatic.delay``,
+      rounded): a command reaches ``data.ctrl`` that many updates after it was computed (the
+      valves hold what ``data.ctrl`` had before the run until then); the law does not predict
+      it.
 
     Public state, (K, 3) views of one buffer that ``reset`` zeroes: ``z_tip`` (tip trim),
     ``z_int`` (integrator), ``rate_f`` (filtered measured rate), in bending-vector units
@@ -52,8 +58,16 @@ class FeedbackLoop:
         control_period: float,
         max_pressure: np.ndarray,
         chamber_lag: np.ndarray,
+        delay_updates: int = 0,
     ):
         k = layout.n_modules
+        if (
+            isinstance(delay_updates, bool)
+            or not isinstance(delay_updates, int)
+            or delay_updates < 0
+        ):
+            raise ValueError(f"delay_updates={delay_updates!r}; must be an integer >= 0")
+        self.delay_updates = delay_updates
         self.layout, self.gains, self.control_period = layout, gains, control_period
         self.jamming = JamLock(layout)
         # the rate filter's weight per control period (first-order low-pass, rate_filter s)
@@ -91,6 +105,7 @@ class FeedbackLoop:
         self._plan = None
         self.saturated_updates = 0
         self.jamming.reset()
+        self._in_flight = None  # the commands on their way (``delay_updates`` of them)
 
     def _bind(self, ref: Reference) -> tuple:
         """What ``update`` needs of ``ref`` beyond its rows, computed once for all its instants:
@@ -153,6 +168,8 @@ class FeedbackLoop:
             np.maximum(z_tip, self._neg_trim_flat, out=z_tip)  # np.clip, cheaper
             np.minimum(z_tip, self._trim_flat, out=z_tip)
         valve = self._through_lag(read, clipped) if self.pneumatic_lag else clipped
+        if self.delay_updates:
+            valve = self._delayed(read, valve)
         read.ctrl[self._chamber_ctrl] = valve
         return valve.reshape(-1, 3)
 
@@ -189,9 +206,20 @@ class FeedbackLoop:
                 np.maximum(z_tip, self._neg_trim_flat, out=z_tip)
                 np.minimum(z_tip, self._trim_flat, out=z_tip)
         valve = self._through_lag(read, clipped) if self.pneumatic_lag else clipped
+        if self.delay_updates:
+            valve = self._delayed(read, valve)
         read.ctrl[self._chamber_ctrl] = valve
         jam.write(read.ctrl)
         return valve.reshape(-1, 3)
+
+    def _delayed(self, read, valve: np.ndarray) -> np.ndarray:
+        """The command of ``delay_updates`` updates ago (3K,), ``valve`` put on its way: the
+        first updates of a run send what ``data.ctrl`` held before it."""
+        if self._in_flight is None:
+            held = np.array(read.ctrl[self._chamber_ctrl], dtype=float)
+            self._in_flight = collections.deque([held] * self.delay_updates)
+        self._in_flight.append(valve)
+        return self._in_flight.popleft()
 
     def _through_lag(self, read, pressures: np.ndarray) -> np.ndarray:
         """The valve commands (3K,) whose lagged chamber pressures reach ``pressures`` (3K,)

@@ -30,10 +30,12 @@ import mujoco
 
 from stiffflop_sim.params import RobotParams
 
-__all__ = ["JOINT_KINDS", "TIP_FORCE", "add_jamming", "add_tip_load"]
+__all__ = ["DELAY_NUMERIC", "JOINT_KINDS", "TIP_FORCE", "add_jamming", "add_tip_load"]
 
 JOINT_KINDS = ("axial", "bend_x", "bend_y")  # the joints of each link's joint group
 TIP_FORCE = ("tip_force_x", "tip_force_y", "tip_force_z")
+# the numeric of stiffflop.xml that holds the valves' dead time pneumatic.delay (s), where > 0
+DELAY_NUMERIC = "pneumatic_delay"
 # ``jamhold`` ctrl h = u q_L: |q_L| is below pi for a hinge and below the module length for a
 # slide (per link it is far less), so this bound never clips a real lock
 _HOLD_RANGE = {"axial": 1.0, "bend_x": 3.5, "bend_y": 3.5}

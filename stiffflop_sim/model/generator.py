@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from stiffflop_sim.errors import UserInputError
-from stiffflop_sim.model.actuators import add_jamming, add_tip_load
+from stiffflop_sim.model.actuators import DELAY_NUMERIC, add_jamming, add_tip_load
 from stiffflop_sim.model.resources import (  # SCENE_XML: model.SCENE_XML
     MODEL_DIR,
     SCENE_XML,
@@ -262,6 +262,9 @@ def build_robot_spec(params: RobotParams = DEFAULT) -> mujoco.MjSpec:
                 objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
                 objname=f"m{i}_chamber{k}",
             )
+    if params.pneumatic.delay > 0:  # the valves' dead time, for the controller (ArmLayout)
+        delay = spec.add_numeric()
+        delay.name, delay.data = DELAY_NUMERIC, [params.pneumatic.delay]
     return spec
 
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.kinematics import cc as kinematics
-from stiffflop_sim.model.actuators import JOINT_KINDS, TIP_FORCE
+from stiffflop_sim.model.actuators import DELAY_NUMERIC, JOINT_KINDS, TIP_FORCE
 from stiffflop_sim.physics.readout import Readout
 
 __all__ = ["ArmLayout", "model_fingerprint"]
@@ -173,6 +173,11 @@ class ArmLayout:
         # ctrl[chamber_ctrl] = pressures.ravel(): the chambers' entries of the ctrl vector
         self.chamber_ctrl = self.actuators.ravel()
         self.nu = model.nu
+        # the valves' dead time (s): the model's numeric ``pneumatic_delay``, 0 where it has none
+        delay = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, DELAY_NUMERIC)
+        self.transport_delay = (
+            float(model.numeric_data[model.numeric_adr[delay]]) if delay >= 0 else 0.0
+        )
         self._find_jamming(model, find, n_modules, n_seg)
         tip = [find(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in TIP_FORCE]
         self.tip_force_ctrl = np.array(tip) if min(tip) >= 0 else None  # (3,) or None
