@@ -103,7 +103,7 @@ def test_the_check_sees_an_import_that_runs_back_up(where, line, tmp_path, monke
     assert violations(path), line
 
 
-CONTRACTS = ("kinematics", "model", "physics", "control", "run", "video", "probes", "rl")
+CONTRACTS = ("kinematics", "model", "physics", "control", "run", "video", "probes", "rl", "sysid")
 
 
 @pytest.mark.parametrize("stage", CONTRACTS)
