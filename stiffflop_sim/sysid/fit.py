@@ -159,6 +159,11 @@ def fit(base: RobotParams, experiments, keys, workers: int | None = None, log=No
 
     from mujoco import minimize, sysid
 
+    if not hasattr(sysid, "ParameterDict"):  # mujoco.sysid without its optional dependencies
+        raise UserInputError(
+            "stiffflop identify needs mujoco's sysid extra: pip install 'stiffflop-sim[sysid]' "
+            "(or 'mujoco[sysid]')"
+        )
     workers = max(1, min(os.cpu_count() or 1, 8) if workers is None else workers)
     start = {key: getattr(getattr(base, key.split(".")[0]), key.split(".")[1]) for key in keys}
     params = sysid.ParameterDict()

@@ -4,11 +4,13 @@ noise), and malformed measurements refused in one line (exit 2).  Short horizons
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
 
 from stiffflop_sim import cli
+from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.sysid import data, example, fit
 
@@ -191,3 +193,18 @@ def test_unknown_fit_key_lists_the_allowed(capsys, tmp_path, good_csv):
     assert "'mass'" in err and "allowed: material.youngs_modulus" in err
     err = one_line(capsys, [*argv, "--fit", "jamming.k_max"])
     assert "needs an experiment that jams" in err
+
+
+def test_without_the_sysid_extra_the_command_says_how_to_install_it(monkeypatch, tmp_path):
+    """mujoco.sysid imports without its optional dependencies, as an empty package."""
+    import types
+
+    import mujoco
+
+    from stiffflop_sim.sysid import fit as fit_module
+
+    empty = types.ModuleType("mujoco.sysid")
+    monkeypatch.setattr(mujoco, "sysid", empty, raising=False)
+    monkeypatch.setitem(sys.modules, "mujoco.sysid", empty)
+    with pytest.raises(UserInputError, match=r"pip install 'stiffflop-sim\[sysid\]'"):
+        fit_module.fit(DEFAULT, [], ("pneumatic.tau",))
