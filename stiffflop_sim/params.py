@@ -165,7 +165,10 @@ class JammingParams:
     # k = 1.6-3; the primary figure could not be read here (only press coverage of it), so
     # k_max = 3.0, the top of the reported range, is a modelling choice within it.  Other
     # jamming devices reach 2-8x (fibres in bending 2x, a jamming joint 4x, PneuFlex-style
-    # granular jamming up to 8x).
+    # granular jamming up to 8x).  It is the joints' ratio: the tip's, what a user measures, is
+    # lower, (k + g) / (1 + g) with g the stiffness that does not jam (the chambers' geometric
+    # stiffness, the hanging arm's pendulum): 2.5-2.6 hanging, 2.8-3.0 gravity off at small
+    # loads (docs/physics.md, section 1).
     k_max: float = 3.0
     # k(v) linear in the vacuum level: a jammed granular core stiffens with its confining
     # pressure, and no STIFF-FLOP stiffness-vs-vacuum curve was found.  Modelling choice; the
