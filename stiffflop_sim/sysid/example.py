@@ -1,7 +1,7 @@
 """Example measurements (``stiffflop identify --make-example DIR``): a known arm, measured.
 
 The "measured" arm is the default arm (or ``base``) perturbed as a real one might differ
-(``EXAMPLE_TRUTH``: the silicone 20 % stiffer, a 50 ms pneumatic lag, a 5 ms dead time, a
+(``EXAMPLE_TRUTH``: the silicone 20 % stiffer, a 50 ms pneumatic lag, an 8 ms dead time, a
 jammed core 2x stiffer rather than 3x).  Two experiments, sampled at 100 Hz:
 
 - ``steps.csv``: pressure steps and holds on single chambers, then on a whole module, then
@@ -45,7 +45,7 @@ def EXAMPLE_TRUTH(base: RobotParams) -> RobotParams:  # noqa: N802 - a constant 
     return base.replace(
         material__youngs_modulus=1.2 * base.material.youngs_modulus,
         pneumatic__tau=0.05,
-        pneumatic__delay=0.005,
+        pneumatic__delay=0.008,
         jamming__k_max=2.0,
     )
 
