@@ -6,7 +6,7 @@ import argparse
 import json
 
 from stiffflop_sim.atomic import atomic_write_json
-from stiffflop_sim.cli.options import add_out, load_scene, positive
+from stiffflop_sim.cli.options import add_model, add_out, load_scene, positive
 from stiffflop_sim.control import controller_for
 from stiffflop_sim.output import out_folder
 
@@ -21,11 +21,7 @@ def add_arguments(bench: argparse.ArgumentParser) -> None:
     bench.add_argument(
         "--repeats", type=positive(int), default=3, help="timings per case (the best counts)"
     )
-    bench.add_argument(
-        "--model",
-        default=None,
-        help="a scene file or a model folder (default: the shipped arm)",
-    )
+    add_model(bench)
     add_out(bench, "bench.json; without it, printed only", required=False)
 
 

@@ -7,7 +7,7 @@ import argparse
 import json
 import pathlib
 
-from stiffflop_sim.cli.options import load_scene
+from stiffflop_sim.cli.options import add_model, load_scene
 from stiffflop_sim.errors import UserInputError
 
 __all__ = ["add_arguments", "check_source_checkout", "main"]
@@ -15,11 +15,12 @@ __all__ = ["add_arguments", "check_source_checkout", "main"]
 
 def add_arguments(cal: argparse.ArgumentParser) -> None:
     """The options of ``stiffflop calibrate``."""
-    cal.add_argument("--model", default=None, help="scene file (default: the shipped scene)")
+    add_model(cal)
     cal.add_argument(
         "--write",
         action="store_true",
-        help="write the calibration.json beside a shipped scene (models/stiffflop*/ only)",
+        help="write the calibration.json beside a shipped scene (models/stiffflop*/) or in "
+        "a model folder",
     )
 
 
@@ -54,12 +55,18 @@ def main(args: argparse.Namespace) -> int:
             resources.scene_xml(k).resolve(): resources.calibration_json(k)
             for k in resources.shipped_module_counts()
         }
+        from stiffflop_sim.physics.model_folder import PARAMS_FILE
+
         target = shipped.get(pathlib.Path(path).resolve())
-        if target is None:
+        if target is not None:
+            check_source_checkout(target.parent)
+        elif (pathlib.Path(path).parent / PARAMS_FILE).is_file():  # a user's model folder
+            target = pathlib.Path(path).parent / "calibration.json"
+        else:
             raise UserInputError(
-                f"--write only applies to a shipped models/stiffflop*/scene.xml, not {path}"
+                f"--write only applies to a shipped models/stiffflop*/scene.xml or a model "
+                f"folder's scene (stiffflop model --params F --out DIR), not {path}"
             )
-        check_source_checkout(target.parent)
         if calibration_files.write_calibration(cmap, target):
             print(f"wrote {target}")
         else:

@@ -10,6 +10,7 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_UNSTABLE",
     "Formatter",
+    "add_model",
     "add_out",
     "add_video_options",
     "check_video",
@@ -86,6 +87,18 @@ def add_video_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--no-overlay", action="store_true", help="no time, labels or tip ring on the frames"
+    )
+
+
+def add_model(parser, default: str = "the shipped arm") -> None:
+    """--model: the arm, a scene file or a model folder (``stiffflop model --params F --out
+    DIR``); ``default`` says what is used without it.  ``parser`` may be a mutually exclusive
+    group."""
+    parser.add_argument(
+        "--model",
+        default=None,
+        help=f"your arm: a scene file, or a model folder ('stiffflop model --params F --out "
+        f"DIR') (default: {default})",
     )
 
 

@@ -6,7 +6,7 @@ import argparse
 import pathlib
 import sys
 
-from stiffflop_sim.cli.options import add_out, add_video_options, check_video
+from stiffflop_sim.cli.options import add_model, add_out, add_video_options, check_video
 from stiffflop_sim.output import out_folder
 
 __all__ = ["add_arguments", "main", "render_into"]
@@ -16,12 +16,7 @@ def add_arguments(ren: argparse.ArgumentParser) -> None:
     """The options of ``stiffflop render``."""
     ren.add_argument("run_dir", help="a run folder (run.npz, summary.json) of 'simulate'")
     add_out(ren, "video.mp4; default: the run folder", required=False)
-    ren.add_argument(
-        "--model",
-        default=None,
-        help="the scene file of the run (default: the one its summary.json names, or the "
-        "shipped scene with the same bytes)",
-    )
+    add_model(ren, "the scene its summary.json names, or the shipped scene with its bytes")
     ren.add_argument("--no-trail", action="store_true", help="do not draw the tip trail")
     add_video_options(ren)
 

@@ -10,6 +10,7 @@ import sys
 from stiffflop_sim.choices import DEMOS, FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.cli.options import (
     EXIT_UNSTABLE,
+    add_model,
     add_out,
     add_video_options,
     check_video,
@@ -86,12 +87,7 @@ def add_arguments(sim: argparse.ArgumentParser) -> None:
         + "; ".join(f"{name}: {s.summary}" for name, s in SCENES.items())
         + " (default: tissue for --demo press, else default)",
     )
-    scene.add_argument(
-        "--model",
-        default=None,
-        help="a scene file, or a model folder (stiffflop model --params F --out DIR), instead "
-        "of --scene",
-    )
+    add_model(scene, "the shipped arm, in --scene")
     sim.add_argument("--video", action="store_true", help="also render video.mp4 into --out")
     add_video_options(sim)
 

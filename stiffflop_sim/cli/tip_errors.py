@@ -7,7 +7,7 @@ import argparse
 import json
 
 from stiffflop_sim.atomic import atomic_write_json
-from stiffflop_sim.cli.options import add_out, load_scene, positive
+from stiffflop_sim.cli.options import add_model, add_out, load_scene, positive
 from stiffflop_sim.control import controller_for
 from stiffflop_sim.output import out_folder
 
@@ -25,11 +25,7 @@ def add_arguments(tip: argparse.ArgumentParser) -> None:
     tip.add_argument(
         "--hold", type=positive(float), default=2.0, help="seconds each static target is held"
     )
-    tip.add_argument(
-        "--model",
-        default=None,
-        help="a scene file or a model folder (default: the shipped arm)",
-    )
+    add_model(tip)
     add_out(tip, "tip_errors.json and its figures; without it, printed only", required=False)
 
 

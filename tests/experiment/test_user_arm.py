@@ -18,12 +18,8 @@ ARM = '[module]\nmax_beta = "80 deg"\n[material]\nyoungs_modulus = "100 kPa"\n'
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    root = tmp_path_factory.mktemp("user_arm")
-    (root / "arm.toml").write_text(ARM)
-    out = root / "arm"
-    assert cli.main(["model", "--params", str(root / "arm.toml"), "--out", str(out)]) == 0
-    return out
+def folder(arm_folder):
+    return arm_folder(ARM)
 
 
 def test_model_settings_name_the_scene_and_count_its_modules(folder):

@@ -25,21 +25,9 @@ ARM = (
 )
 
 
-def one_line(capsys, argv) -> str:
-    code = cli.main(argv)
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert err.count("\n") == 1 and err.startswith("stiffflop: error: "), err
-    return err
-
-
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    root = tmp_path_factory.mktemp("arm")
-    (root / "arm.toml").write_text(ARM)
-    out = root / "my_arm"
-    assert cli.main(["model", "--params", str(root / "arm.toml"), "--out", str(out)]) == 0
-    return out
+def folder(arm_folder):
+    return arm_folder(ARM)
 
 
 def test_the_folder_holds_a_plain_mujoco_arm_with_its_own_map_and_parameters(folder):
@@ -87,10 +75,10 @@ def test_simulate_and_render_run_on_the_folder(folder, tmp_path):
     assert summary["model_sha256"] is not None
 
 
-def test_writing_again_needs_force_and_keeps_the_map(folder, capsys):
+def test_writing_again_needs_force_and_keeps_the_map(folder, refused):
     source = folder.parent / "arm.toml"
     before = (folder / "calibration.json").read_bytes()
-    err = one_line(capsys, ["model", "--params", str(source), "--out", str(folder)])
+    err = refused(["model", "--params", str(source), "--out", str(folder)])
     assert "--force" in err
     assert cli.main(["model", "--params", str(source), "--out", str(folder), "--force"]) == 0
     assert (folder / "calibration.json").read_bytes() == before
@@ -106,24 +94,23 @@ def test_describe_of_a_robot_file_says_what_it_set(folder, capsys):
     assert 0 < bend <= 1.5  # within the file's own bend limit
 
 
-def test_mistakes_are_one_line(folder, tmp_path, capsys):
+def test_mistakes_are_one_line(folder, tmp_path, refused):
     arm = folder.parent / "arm.toml"
-    assert "needs --out DIR" in one_line(capsys, ["model", "--params", str(arm)])
-    err = one_line(capsys, ["model", "--params", str(arm), "--out", str(tmp_path), "--check"])
+    assert "needs --out DIR" in refused(["model", "--params", str(arm)])
+    err = refused(["model", "--params", str(arm), "--out", str(tmp_path), "--check"])
     assert "--check applies to the shipped" in err
     bad = tmp_path / "bad.toml"
     bad.write_text("[material]\nyoungs_modulus = -1.0\n")
-    err = one_line(capsys, ["model", "--params", str(bad), "--out", str(tmp_path / "x")])
+    err = refused(["model", "--params", str(bad), "--out", str(tmp_path / "x")])
     assert "must be > 0" in err
     tall = tmp_path / "tall.toml"
     tall.write_text("n_modules = 5\n")
-    assert "would reach the floor" in one_line(
-        capsys, ["model", "--params", str(tall), "--out", "y"]
-    )
+    err = refused(["model", "--params", str(tall), "--out", str(tmp_path / "y")])
+    assert "would reach the floor" in err
     empty = tmp_path / "empty_folder"
     empty.mkdir()
     argv = ["simulate", "--demo", "static", "--model", str(empty), "--out", str(tmp_path / "r")]
-    assert "a folder without scene.xml" in one_line(capsys, argv)
+    assert "a folder without scene.xml" in refused(argv)
 
 
 def test_a_hand_made_folder_without_parameters_still_runs(tmp_path):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stiffflop_sim import cli
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.physics.layout import model_fingerprint
 from stiffflop_sim.rl import suite
@@ -14,12 +13,8 @@ ARM = '[module]\nmax_beta = "70 deg"\n[material]\nyoungs_modulus = "110 kPa"\n'
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    root = tmp_path_factory.mktemp("rl_arm")
-    (root / "arm.toml").write_text(ARM)
-    out = root / "arm"
-    assert cli.main(["model", "--params", str(root / "arm.toml"), "--out", str(out)]) == 0
-    return out
+def folder(arm_folder):
+    return arm_folder(ARM)
 
 
 def test_reach_runs_on_the_folders_arm_with_its_controller(folder):
