@@ -32,7 +32,7 @@ from stiffflop_sim.cli.options import load_scene  # noqa: E402
 from stiffflop_sim.control import controller_for  # noqa: E402
 from stiffflop_sim.errors import UserInputError  # noqa: E402
 from stiffflop_sim.params import DEFAULT  # noqa: E402
-from stiffflop_sim.physics.model_folder import PARAMS_FILE, ModelFolder  # noqa: E402
+from stiffflop_sim.physics.model_folder import ModelFolder  # noqa: E402
 from stiffflop_sim.probes.envelope import feasible_region, measure_envelope  # noqa: E402
 
 HARDWARE_BEND = math.pi  # rad per module, one chamber: Bruno et al., ICRA 2014 ("about 180 deg")
@@ -144,9 +144,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         model, path = load_scene(args.model)
-        params = DEFAULT
-        if (path.parent / PARAMS_FILE).is_file() and args.model is not None:
-            params = ModelFolder.open(path.parent).params
+        folder = ModelFolder.of_scene(path)
+        params = DEFAULT if folder is None else folder.params
     except UserInputError as exc:
         print(f"envelope_study: error: {exc}", file=sys.stderr)
         return 2

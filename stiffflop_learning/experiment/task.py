@@ -49,11 +49,11 @@ def arm_params(config: ExperimentConfig) -> RobotParams:
     lies in, where it has a ``params.toml`` (a user's arm, ``stiffflop model --params``), else
     the default module's, ``config.n_modules`` of them."""
     if config.model_path is not None:
-        from stiffflop_sim.physics.model_folder import PARAMS_FILE, ModelFolder
+        from stiffflop_sim.physics.model_folder import ModelFolder
 
-        folder = pathlib.Path(config.model_path).parent
-        if (folder / PARAMS_FILE).is_file():
-            return ModelFolder.open(folder).params
+        folder = ModelFolder.of_scene(config.model_path)
+        if folder is not None:
+            return folder.params
     return DEFAULT.replace(n_modules=config.n_modules)
 
 

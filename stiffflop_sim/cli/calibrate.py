@@ -55,13 +55,14 @@ def main(args: argparse.Namespace) -> int:
             resources.scene_xml(k).resolve(): resources.calibration_json(k)
             for k in resources.shipped_module_counts()
         }
-        from stiffflop_sim.physics.model_folder import PARAMS_FILE
+        from stiffflop_sim.physics.model_folder import ModelFolder
 
         target = shipped.get(pathlib.Path(path).resolve())
+        folder = ModelFolder.of_scene(path)
         if target is not None:
             check_source_checkout(target.parent)
-        elif (pathlib.Path(path).parent / PARAMS_FILE).is_file():  # a user's model folder
-            target = pathlib.Path(path).parent / "calibration.json"
+        elif folder is not None:  # a user's model folder
+            target = folder.path / "calibration.json"
         else:
             raise UserInputError(
                 f"--write only applies to a shipped models/stiffflop*/scene.xml or a model "

@@ -42,8 +42,6 @@ holds the gains and their defaults.
 
 from __future__ import annotations
 
-import pathlib
-
 import mujoco
 import numpy as np
 
@@ -55,12 +53,11 @@ from stiffflop_sim.control.gains import ControllerGains
 from stiffflop_sim.control.reference import Reference
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.kinematics import cc as kinematics
-from stiffflop_sim.model import resources
 from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.physics.calibration import ChamberMap
 from stiffflop_sim.physics.calibration_files import load_or_identify
 from stiffflop_sim.physics.layout import ArmLayout
-from stiffflop_sim.physics.model_folder import PARAMS_FILE, ModelFolder
+from stiffflop_sim.physics.model_folder import ModelFolder
 from stiffflop_sim.physics.statics import Statics
 
 __all__ = [
@@ -238,19 +235,14 @@ class CCController:
 
 
 def controller_for(model: mujoco.MjModel, path, **options) -> CCController:
-    """The ``CCController`` of the arm loaded from the scene file ``path``: where the file lies
-    in a user's model folder (``physics.model_folder``: one with a ``params.toml``, not a
-    shipped ``models/`` folder), with the folder's chamber map while it matches the model and
-    the workspace limits of its ``params.toml``; ``options`` are the controller's other
-    arguments (they win over the folder's).  ``path`` None: the plain ``CCController``."""
-    if path is not None:
-        folder_path = pathlib.Path(path).parent
-        shipped = folder_path.resolve() in {
-            resources.model_dir(k).resolve() for k in resources.shipped_module_counts()
-        }
-        if not shipped and (folder_path / PARAMS_FILE).is_file():
-            folder = ModelFolder.open(folder_path)
-            options.setdefault("chamber_map", folder.chamber_map(model))
-            options.setdefault("max_elongation", folder.params.module.max_elongation)
-            options.setdefault("max_beta", folder.params.module.max_beta)
+    """The ``CCController`` of the arm loaded from the scene file ``path``: where the file lies in
+    a user's model folder (``ModelFolder.of_scene``: one with a ``params.toml``), with the
+    folder's chamber map while it matches the model and the workspace limits of its
+    ``params.toml``; ``options`` are the controller's other arguments (they win over the
+    folder's). ``path`` None: the plain ``CCController``."""
+    folder = None if path is None else ModelFolder.of_scene(path)
+    if folder is not None:
+        options.setdefault("chamber_map", folder.chamber_map(model))
+        options.setdefault("max_elongation", folder.params.module.max_elongation)
+        options.setdefault("max_beta", folder.params.module.max_beta)
     return CCController(model, **options)

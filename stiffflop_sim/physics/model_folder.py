@@ -66,6 +66,13 @@ class ModelFolder:
         params = read_robot_file(params_file) if params_file.is_file() else None
         return cls(folder, params)
 
+    @classmethod
+    def of_scene(cls, scene_file: str | pathlib.Path) -> ModelFolder | None:
+        """The user's model folder that ``scene_file`` lies in, or None: a folder counts as
+        one where it holds ``params.toml`` (the shipped ``models/`` folders do not)."""
+        folder = pathlib.Path(scene_file).parent
+        return cls.open(folder) if (folder / PARAMS_FILE).is_file() else None
+
     def scene(self, name: str = "default") -> pathlib.Path:
         """The file of scene ``name`` (``SCENES``) in this folder."""
         if name not in SCENES:

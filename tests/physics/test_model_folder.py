@@ -121,6 +121,8 @@ def test_a_hand_made_folder_without_parameters_still_runs(tmp_path):
     ctl = controller_for(model, path)
     assert ctl.max_beta == DEFAULT.module.max_beta
     assert ModelFolder.open(tmp_path).params is None
+    assert ModelFolder.of_scene(path) is None  # no params.toml: not a user's model folder
+    assert ModelFolder.of_scene(resources.SCENE_XML) is None  # nor is a shipped one
 
 
 def test_render_takes_the_folder_as_its_model(folder, tmp_path):
