@@ -42,7 +42,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10: the same parser, from PyPI (pyproject.toml)
     import tomli as tomllib
 
-__all__ = ["GROUPS", "UNITS", "read_robot_file", "robot_params", "write_robot_file"]
+__all__ = [
+    "GROUPS",
+    "UNITS",
+    "differences",
+    "read_robot_file",
+    "robot_params",
+    "write_robot_file",
+]
 
 # the tables of the file: RobotParams' groups, in describe's order
 GROUPS = ("module", "material", "sim", "jamming", "pneumatic", "tissue")
@@ -67,6 +74,17 @@ def _fields(params: RobotParams) -> dict:
         for field in dataclasses.fields(getattr(params, group)):
             out[f"{group}.{field.name}"] = (field, described[f"{group}.{field.name}"]["unit"])
     return out
+
+
+def differences(params: RobotParams) -> dict:
+    """{describe key: (this arm's value, the default arm's entry)} of every settable parameter
+    in which ``params`` differs from the default arm (``DEFAULT``), in describe's order."""
+    mine, default = describe(params), describe(DEFAULT)
+    return {
+        key: (entry["value"], default[key])
+        for key, entry in mine.items()
+        if key != "derived" and entry["value"] != default[key]["value"]
+    }
 
 
 def _value(where: str, key: str, raw, unit: str, default):

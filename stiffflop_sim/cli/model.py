@@ -91,15 +91,12 @@ def _describe(args: argparse.Namespace, params) -> int:
 
     described = describe(params)
     if args.params is not None:  # say which values the file set, and what the default was
-        from stiffflop_sim.params import DEFAULT
+        from stiffflop_sim.robot_file import differences
 
-        default = describe(DEFAULT)
-        for key, entry in described.items():
-            if key in default and key != "derived" and entry["value"] != default[key]["value"]:
-                entry["source"] = (
-                    f"set in {args.params} (the default arm's {default[key]['value']}: "
-                    f"{default[key]['source']})"
-                )
+        for key, (_, default) in differences(params).items():
+            described[key]["source"] = (
+                f"set in {args.params} (the default arm's {default['value']}: {default['source']})"
+            )
     if args.params is None:  # a shipped arm: its committed scene and map
         scene = model_mod.load_model(resources.scene_xml(params.n_modules))
     else:  # the robot file's arm, compiled in memory (its map identified: a few seconds)

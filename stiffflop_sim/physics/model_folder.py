@@ -24,12 +24,12 @@ from stiffflop_sim.atomic import atomic_write_text
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model import generator, resources
 from stiffflop_sim.model.scenes import SCENES
-from stiffflop_sim.params import DEFAULT, RobotParams, describe
+from stiffflop_sim.params import RobotParams
 from stiffflop_sim.physics import calibration_files
 from stiffflop_sim.physics import identify as identify_module
 from stiffflop_sim.physics.calibration import ChamberMap
 from stiffflop_sim.physics.layout import model_fingerprint
-from stiffflop_sim.robot_file import read_robot_file, write_robot_file
+from stiffflop_sim.robot_file import differences, read_robot_file, write_robot_file
 
 __all__ = ["MODEL_FILES", "ModelFolder", "write_model_folder"]
 
@@ -95,11 +95,9 @@ class ModelFolder:
 def _readme(params: RobotParams, source: str) -> str:
     """README.md of a model folder: what it is, what differs from the default arm, and how to
     use and regenerate it."""
-    mine, default = describe(params), describe(DEFAULT)
     rows = [
-        f"| `{key}` | {entry['value']} | {default[key]['value']} | {entry['unit']} |"
-        for key, entry in mine.items()
-        if key != "derived" and entry["value"] != default[key]["value"]
+        f"| `{key}` | {value} | {default['value']} | {default['unit']} |"
+        for key, (value, default) in differences(params).items()
     ]
     changed = (
         ["| key | this arm | default arm | unit |", "| --- | --- | --- | --- |", *rows]
