@@ -15,8 +15,6 @@ numbers must not depend on the machine.
 
 from __future__ import annotations
 
-import pathlib
-
 from threadpoolctl import threadpool_limits
 
 from stiffflop_learning import pipeline
@@ -64,10 +62,9 @@ def model_settings(where, n_modules: int | None = None) -> dict:
     from stiffflop_sim.errors import UserInputError
     from stiffflop_sim.model import generator
     from stiffflop_sim.physics.layout import ArmLayout
-    from stiffflop_sim.physics.model_folder import ModelFolder
+    from stiffflop_sim.physics.model_folder import scene_file
 
-    path = pathlib.Path(where)
-    scene = ModelFolder.open(path).scene() if path.is_dir() else path
+    scene = scene_file(where)
     count = ArmLayout(generator.load_model(scene)).n_modules
     if n_modules is not None and n_modules != count:
         raise UserInputError(f"--modules {n_modules}, but --model {where} has {count} modules")

@@ -4,7 +4,6 @@ options), the help formatter, and loading the scene a command runs on."""
 from __future__ import annotations
 
 import argparse
-import pathlib
 
 __all__ = [
     "EXIT_BAD_INPUT",
@@ -125,12 +124,7 @@ def load_scene(path, scene: str = "default"):
     """(model, path) of ``--model path``: a scene file, or a model folder (its ``scene``:
     ``physics.model_folder``); the shipped ``scene`` when None."""
     from stiffflop_sim.model import generator as model_mod
+    from stiffflop_sim.physics.model_folder import scene_file
 
-    if path is None:
-        path = model_mod.scene_path(scene)
-    elif pathlib.Path(path).is_dir():
-        from stiffflop_sim.physics.model_folder import ModelFolder
-
-        path = ModelFolder.open(path).scene(scene)
-    path = pathlib.Path(path)
+    path = model_mod.scene_path(scene) if path is None else scene_file(path, scene)
     return model_mod.load_model(path), path

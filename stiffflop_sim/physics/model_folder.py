@@ -31,7 +31,7 @@ from stiffflop_sim.physics.calibration import ChamberMap
 from stiffflop_sim.physics.layout import model_fingerprint
 from stiffflop_sim.robot_file import differences, read_robot_file, write_robot_file
 
-__all__ = ["MODEL_FILES", "ModelFolder", "write_model_folder"]
+__all__ = ["MODEL_FILES", "ModelFolder", "scene_file", "write_model_folder"]
 
 PARAMS_FILE = "params.toml"
 MODEL_FILES = (
@@ -90,6 +90,17 @@ class ModelFolder:
             return None
         stored = calibration_files.read_calibration(path)
         return stored if stored.fingerprint == model_fingerprint(model) else None
+
+
+def scene_file(where: str | pathlib.Path, scene: str = "default") -> pathlib.Path:
+    """The scene file that ``--model where`` names: ``where`` itself, or, for a model folder,
+    its ``scene`` (``SCENES``); a path that is neither is one line."""
+    path = pathlib.Path(where)
+    if path.is_dir():
+        return ModelFolder.open(path).scene(scene)
+    if not path.is_file():
+        raise UserInputError(f"--model {where}: no such scene file or model folder")
+    return path
 
 
 def _readme(params: RobotParams, source: str) -> str:

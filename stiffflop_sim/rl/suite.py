@@ -70,7 +70,7 @@ from stiffflop_sim.kinematics import cc as kinematics
 from stiffflop_sim.model.generator import scene_path
 from stiffflop_sim.model.resources import ROBOT_XML
 from stiffflop_sim.physics.layout import ArmLayout
-from stiffflop_sim.physics.model_folder import ModelFolder
+from stiffflop_sim.physics.model_folder import scene_file
 
 __all__ = [
     "ALL_TASKS",
@@ -447,14 +447,7 @@ def holdable_force(model_file: pathlib.Path | None = None) -> float:
 
 def _scene_file(model, scene: str) -> pathlib.Path | None:
     """The scene file of ``model=`` (a model folder: its ``scene``; a scene file: itself)."""
-    if model is None:
-        return None
-    path = pathlib.Path(model)
-    if path.is_dir():
-        return ModelFolder.open(path).scene(scene).resolve()
-    if not path.is_file():
-        raise UserInputError(f"model={str(model)!r}: no such scene file or model folder")
-    return path.resolve()
+    return None if model is None else scene_file(model, scene).resolve()
 
 
 def _environment(scene, task, time_limit, environment_kwargs) -> control.Environment:

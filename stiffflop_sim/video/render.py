@@ -35,7 +35,7 @@ import numpy as np
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model.generator import load_model, scene_path
 from stiffflop_sim.physics.layout import ArmLayout
-from stiffflop_sim.physics.model_folder import ModelFolder
+from stiffflop_sim.physics.model_folder import scene_file
 from stiffflop_sim.run.record import locate_model
 from stiffflop_sim.video import overlay
 from stiffflop_sim.video.framing import (
@@ -493,10 +493,8 @@ def run_model_path(run_dir: pathlib.Path, summary: dict, model_path) -> pathlib.
     the run's ``scene``), else the one its summary.json names (``record.locate_model``: found
     from any folder, by path or by its bytes), else the shipped scene it names (``scene``)."""
     summary = summary if isinstance(summary, dict) else {}
-    if model_path is not None and pathlib.Path(model_path).is_dir():
-        return ModelFolder.open(model_path).scene(summary.get("scene") or "default")
     if model_path is not None:
-        return pathlib.Path(model_path)
+        return scene_file(model_path, summary.get("scene") or "default")
     if not summary.get("model_file") and not summary.get("model_sha256"):
         return scene_path(summary.get("scene") or "default")  # an unknown name: UserInputError
     return locate_model(summary, f"the model of {run_dir}", beside=run_dir)
