@@ -20,6 +20,9 @@ other jobs, less disturbed by them.
   time (and / the whole command's, demonstration, report and figures included);
   ``efficiency_own_steps`` applies the rollouts' own-steps factor to it (the search's policies are
   others, drawn from the same distribution);
+- ``unjammed_step``: bare ``mj_step`` with the jamming actuators disabled (what a run that does
+  not jam steps, ``run.simulate.jamming_disabled``) and with them removed from the model, each
+  over the same steps with them enabled, alternated ``repeats`` times, in CPU time;
 - ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included);
 - ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances, and
   means alone, against the ``gmr`` package's means if it is installed.
@@ -82,6 +85,41 @@ def _bracketed(model, n_steps: int, work) -> dict:
         "cpu_time_s": cpu,
         "efficiency_cpu": bare_cpu / cpu,
         "result": result,
+    }
+
+
+def unjammed_gain(model: mujoco.MjModel, n_steps: int, repeats: int) -> dict:
+    """Speed of bare ``mj_step`` with the jamming group disabled, and removed, over enabled."""
+    from stiffflop_sim.model.actuators import JAMMING_GROUP
+    from stiffflop_sim.model.resources import SCENE_XML
+
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML))
+    for actuator in [a for a in spec.actuators if a.group == JAMMING_GROUP]:
+        spec.delete(actuator)
+    removed = spec.compile()
+
+    def cpu_rate(m: mujoco.MjModel) -> float:
+        data = mujoco.MjData(m)
+        bench.bare_start(m, data)
+        start = time.process_time()
+        mujoco.mj_step(m, data, nstep=n_steps)
+        return n_steps / max(time.process_time() - start, 1e-9)
+
+    disabled, gone = [], []
+    for _ in range(repeats):
+        model.opt.disableactuator = 0
+        enabled = cpu_rate(model)
+        model.opt.disableactuator = 1 << JAMMING_GROUP
+        disabled.append(cpu_rate(model) / enabled)
+        model.opt.disableactuator = 0
+        gone.append(cpu_rate(removed) / enabled)
+    return {
+        "steps": n_steps,
+        "repeats": repeats,
+        "disabled_over_enabled": float(np.median(disabled)),
+        "removed_over_enabled": float(np.median(gone)),
+        "actuators": int(model.nu),
+        "actuators_without_jamming": int(removed.nu),
     }
 
 
@@ -283,6 +321,7 @@ def run_all(
             # the rollouts' own-steps factor, measured on the rollouts above (other policies)
             "efficiency_own_steps": search["efficiency"] * rollouts["own_steps_over_bare"],
         },
+        "unjammed_step": unjammed_gain(model, min(n_bare, 2000), max(repeats, 1) * 7),
         "kinematic": kinematic_rate(config, n_kinematic),
         "gmr": gmr_timing(),
     }

@@ -32,10 +32,23 @@ import mujoco
 
 from stiffflop_sim.params import RobotParams
 
-__all__ = ["DELAY_NUMERIC", "JOINT_KINDS", "TIP_FORCE", "add_jamming", "add_tip_load"]
+__all__ = [
+    "DELAY_NUMERIC",
+    "JAMMING_GROUP",
+    "JOINT_KINDS",
+    "TIP_FORCE",
+    "TIP_LOAD_GROUP",
+    "add_jamming",
+    "add_tip_load",
+]
 
 JOINT_KINDS = ("axial", "bend_x", "bend_y")  # the joints of each link's joint group
 TIP_FORCE = ("tip_force_x", "tip_force_y", "tip_force_z")
+# actuator groups (the chambers are group 0): the jamming actuators have their own, so a run
+# that does not jam disables them with ``opt.disableactuator`` (``run.simulate``), and MuJoCo's
+# viewer can hide each group
+JAMMING_GROUP = 4
+TIP_LOAD_GROUP = 5
 # the numeric of stiffflop.xml that holds the valves' dead time pneumatic.delay (s), where > 0
 DELAY_NUMERIC = "pneumatic_delay"
 # ``jamhold`` ctrl h = u q_L: |q_L| is below pi for a hinge and below the module length for a
@@ -58,7 +71,7 @@ def add_jamming(spec: mujoco.MjSpec, params: RobotParams, joints: list[tuple]) -
             biastype=mujoco.mjtBias.mjBIAS_NONE,
             ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
             ctrlrange=[0.0, top],
-            group=4,
+            group=JAMMING_GROUP,
         )
         bound = top * _HOLD_RANGE[kind]
         spec.add_actuator(
@@ -68,7 +81,7 @@ def add_jamming(spec: mujoco.MjSpec, params: RobotParams, joints: list[tuple]) -
             gainprm=[stiffness] + [0.0] * 9,
             ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
             ctrlrange=[-bound, bound],
-            group=4,
+            group=JAMMING_GROUP,
         )
 
 
@@ -84,5 +97,5 @@ def add_tip_load(spec: mujoco.MjSpec, params: RobotParams) -> None:
             refsite="base",
             gear=gear,
             ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
-            group=5,
+            group=TIP_LOAD_GROUP,
         )

@@ -11,6 +11,7 @@ are the ``RunOptions``.  Trajectories and their files are ``run.trajectory``'s, 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import pathlib
@@ -29,6 +30,7 @@ from stiffflop_sim.errors import (
     shown,
 )
 from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.model.actuators import JAMMING_GROUP
 from stiffflop_sim.run.record import (
     ControlTrace,
     RecordedSteps,
@@ -133,10 +135,46 @@ def trace(
     return _simulate(controller, trajectory, options, record=False)
 
 
+@contextlib.contextmanager
+def jamming_disabled(model: mujoco.MjModel, disable: bool):
+    """While it lasts, ``model``'s jamming actuators (``JAMMING_GROUP``) are disabled
+    (``opt.disableactuator``) if ``disable``; the option is restored afterwards.
+
+    A run that never jams writes 0 to every jamming input, so those actuators apply exactly
+    zero force, and adding a zero force leaves every other number as it was: the run is the
+    same to the bit with them disabled (tested), the recorded ctrl still holds their zeros, and
+    the record replays exactly on the model file as written.  Disabled, ``mj_step`` skips their
+    force and is about 4 % faster on the shipped arm (docs/physics.md, "Unjammed steps").
+    """
+    before = int(model.opt.disableactuator)
+    if disable:
+        model.opt.disableactuator = before | (1 << JAMMING_GROUP)
+    try:
+        yield
+    finally:
+        model.opt.disableactuator = before
+
+
 def _simulate(
     ctl: CCController, trajectory: Trajectory, options: RunOptions, record: bool
 ) -> RunRecord | ControlTrace:
-    """``run`` (``record``) or ``trace``."""
+    """``run`` (``record``) or ``trace``; the jamming actuators are disabled while a run that
+    does not jam steps (``jamming_disabled``)."""
+    stiffness = trajectory.stiffness
+    jams = stiffness is not None and bool(np.any(np.asarray(stiffness) > 0))
+    unjammed = ctl.layout.has_jamming and not jams
+    with jamming_disabled(ctl.model, unjammed):
+        return _simulate_run(ctl, trajectory, options, record, unjammed)
+
+
+def _simulate_run(
+    ctl: CCController,
+    trajectory: Trajectory,
+    options: RunOptions,
+    record: bool,
+    jamming_off: bool,
+) -> RunRecord | ControlTrace:
+    """``_simulate``'s run, ``jamming_off`` recorded in its summary."""
     model = ctl.model
     settle, initial = options.settle, options.initial
     ctl.reset()
@@ -235,6 +273,7 @@ def _simulate(
         "initial": initial,
         "pneumatic_tau_s": float(model.actuator_dynprm[layout.actuators[0, 0], 0]),
         "jamming_k_max": layout.max_stiffness_ratio,
+        "jamming_actuators_disabled": jamming_off,
     }
     if not record:
         kept = ControlTrace(arrays["time"], arrays["tip"], {"n_steps": int(n_done), **extra})

@@ -54,6 +54,9 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, 
     assert 2 <= search["rollouts"] <= 3 and search["steps"] == search["rollouts"] * per_rollout
     assert search["reproduce_wall_time_s"] >= search["search_wall_time_s"] > 0
     assert 0 < search["efficiency_whole_command"] <= search["efficiency"]
+    unjammed = report["unjammed_step"]
+    assert unjammed["actuators"] == 153 and unjammed["actuators_without_jamming"] == 9
+    assert unjammed["disabled_over_enabled"] > 0 and unjammed["removed_over_enabled"] > 0
     assert report["kinematic"]["rollouts"] == 3 and report["kinematic"]["rollouts_per_second"] > 0
     gmr = report["gmr"]
     assert gmr["queries"] == 2500 and gmr["components"] == 3
