@@ -15,6 +15,14 @@ demonstration this is the spread the local-linear Gaussian pieces leave around t
 the spread between overlapping pieces ("total" GMR covariance): large where the movement
 changes faster than the model follows (the travelling bend), small where it is regular.
 
+Several demonstrations (``module_tip_spread``, ``schedule_from_spread``).  With D
+demonstrations of one movement, each retargeted to the K modules, the spread is physical: the
+variance over the demonstrations of each module's end point in its own base frame (m^2; the
+constant-curvature arc end of [L, alpha, beta]).  ``schedule_from_spread`` maps it against a
+tolerance instead of the smallest variance: k(t) = clip(k_max tol^2 / var(t), 1, k_max), so a
+module is fully stiff wherever the demonstrations agree within tol / sqrt(k_max) and soft
+where they disagree by tol or more, whatever the most certain instant happens to be.
+
 Mapping (``schedule_from_variance``).  Stiffness proportional to precision, the rule of
 variance-based impedance (Calinon, Sardellitti and Caldwell 2010, IROS: stiffness from the
 inverse covariance of the demonstrations; stiff where the demonstrations agree, compliant where
@@ -35,7 +43,14 @@ import numpy as np
 from stiffflop_learning.gmm import GMM
 from stiffflop_learning.gmr import gmr
 
-__all__ = ["module_variance", "schedule_from_variance", "variability_schedule"]
+__all__ = [
+    "module_ends",
+    "module_tip_spread",
+    "module_variance",
+    "schedule_from_spread",
+    "schedule_from_variance",
+    "variability_schedule",
+]
 
 
 def module_variance(gmm: GMM, t: np.ndarray, s: np.ndarray, n_modules: int) -> np.ndarray:
@@ -74,3 +89,39 @@ def variability_schedule(
 ) -> np.ndarray:
     """The jamming schedule v (n_t, K) of a DS-GMR model's GMM: variance, then mapping."""
     return schedule_from_variance(module_variance(gmm, t, s, n_modules), k_max)
+
+
+def module_ends(cc: np.ndarray) -> np.ndarray:
+    """Each module's end point (..., 3) m in its own base frame, from [L, alpha, beta] (..., 3)."""
+    cc = np.asarray(cc, dtype=float)
+    length, alpha, beta = cc[..., 0], cc[..., 1], cc[..., 2]
+    # the arc end (L / beta) [(1 - cos b) cos a, (1 - cos b) sin a, sin b]; L (0, 0, 1) at b = 0
+    safe = np.where(np.abs(beta) > 1e-9, beta, 1.0)
+    radius = np.where(np.abs(beta) > 1e-9, length / safe, 0.0)
+    chord = np.where(np.abs(beta) > 1e-9, 1.0 - np.cos(beta), 0.0)
+    axial = np.where(np.abs(beta) > 1e-9, radius * np.sin(beta), length)
+    return np.stack([radius * chord * np.cos(alpha), radius * chord * np.sin(alpha), axial], -1)
+
+
+def module_tip_spread(cc: np.ndarray) -> np.ndarray:
+    """Variance (n_t, K) m^2 over D demonstrations of each module's end point in its own base
+    frame (``module_ends``), from their module variables cc (D, n_t, K, 3) [L, alpha, beta]."""
+    cc = np.asarray(cc, dtype=float)
+    if cc.ndim != 4 or cc.shape[-1] != 3 or cc.shape[0] < 2:
+        raise ValueError(f"cc must be (D >= 2, n_t, K, 3); got {cc.shape}")
+    ends = module_ends(cc)
+    return ((ends - ends.mean(axis=0)) ** 2).sum(axis=-1).mean(axis=0)
+
+
+def schedule_from_spread(variance: np.ndarray, k_max: float, tolerance: float) -> np.ndarray:
+    """v in [0, 1] from a spread (m^2, > 0): k = clip(k_max tol^2 / var, 1, k_max) (module
+    docstring), ``tolerance`` in m."""
+    variance = np.asarray(variance, dtype=float)
+    if variance.size == 0 or not np.all(np.isfinite(variance)) or np.any(variance <= 0.0):
+        raise ValueError("variance must be a non-empty array of finite values > 0")
+    if not (np.isfinite(k_max) and k_max > 1.0):
+        raise ValueError(f"k_max={k_max!r}; the jamming's stiffness ratio must be finite and > 1")
+    if not (np.isfinite(tolerance) and tolerance > 0.0):
+        raise ValueError(f"tolerance={tolerance!r} m; must be finite and > 0")
+    k = np.clip(k_max * tolerance**2 / variance, 1.0, k_max)
+    return (k - 1.0) / (k_max - 1.0)

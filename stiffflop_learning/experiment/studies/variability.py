@@ -48,7 +48,9 @@ __all__ = [
     "add_arguments",
     "disturbance_windows",
     "main",
+    "mean_window_error",
     "measure_variability",
+    "play_schedules",
     "schedules",
     "summary_lines",
     "tip_error_rows",
@@ -183,11 +185,35 @@ def measure_variability(
 
         policy, label = load_rwr_search(source, 0).best[0], f"best policy of RWR run 0 of {source}"
     cc = demo.decoder.cc(policy)
+    k_max = task.arm_params(config).jamming.k_max  # the arm's own, a user's folder's too
+    plans, variance = schedules(demo, cc.shape[1], k_max)
+    results = play_schedules(config, demo, cc, plans, load_n)
+    report = {
+        "policy": label,
+        "force_n": load_n,
+        "disturbances_s": {k: [s, e] for k, (s, e) in DISTURBANCES.items()},
+        "window_after_s": WINDOW_AFTER,
+        "windows_s": disturbance_windows(config.motion_duration),
+        "k_max": k_max,
+        "t": demo.t.tolist(),
+        "variance": variance.tolist(),
+        "schedule": plans["variability"].tolist(),
+        "mean_v": plans["variability"].mean(axis=0).tolist(),
+        "results": results,
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out_dir / "report.json", report)
+    return report
+
+
+def play_schedules(config: ExperimentConfig, demo, cc: np.ndarray, plans: dict, load_n: float):
+    """Each schedule of ``plans`` (name -> v (n_t, K) on ``demo.t``) played with the module
+    targets ``cc`` on the experiment's arm (``config``), undisturbed and under every
+    disturbance of ``load_n`` N: name -> ``tip_error_rows``, the undisturbed row with the
+    chambers' share at a bound, the tip error every 0.2 s and the goal distances."""
     physics = PhysicsEvaluator(demo.goal, config)  # the experiment's arm and timing
     model, controller = physics.model, physics.controller
     times = config.motion_duration * demo.t
-    k_max = task.arm_params(config).jamming.k_max  # the arm's own, a user's folder's too
-    plans, variance = schedules(demo, cc.shape[1], k_max)
     results = {}
     for name, stiffness in plans.items():
         calm = physics.run(cc, demo.t, stiffness=stiffness)
@@ -206,22 +232,13 @@ def measure_variability(
         ]
         row["undisturbed"]["goal_distances_mm"] = _goal_distances(demo, tips)
         results[name] = row
-    report = {
-        "policy": label,
-        "force_n": load_n,
-        "disturbances_s": {k: [s, e] for k, (s, e) in DISTURBANCES.items()},
-        "window_after_s": WINDOW_AFTER,
-        "windows_s": disturbance_windows(config.motion_duration),
-        "k_max": k_max,
-        "t": demo.t.tolist(),
-        "variance": variance.tolist(),
-        "schedule": plans["variability"].tolist(),
-        "mean_v": plans["variability"].mean(axis=0).tolist(),
-        "results": results,
-    }
-    out_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out_dir / "report.json", report)
-    return report
+    return results
+
+
+def mean_window_error(row: dict) -> float:
+    """The mean over the disturbances of a schedule's tip error RMS (mm) in their windows,
+    under their loads: the figure the schedules are compared by."""
+    return float(np.mean([row[label]["window_rms_mm"] for label in DISTURBANCES]))
 
 
 def _at_limit(model, controller, record) -> float:
