@@ -23,6 +23,11 @@ other jobs, less disturbed by them.
 - ``unjammed_step``: bare ``mj_step`` with the jamming actuators disabled (what a run that does
   not jam steps, ``run.simulate.jamming_disabled``) and with them removed from the model, each
   over the same steps with them enabled, alternated ``repeats`` times, in CPU time;
+- ``vector_env``: ``make_vec("StiffFlop/Reach-v0", num_envs=N)`` (``rl.vector.BatchedReach``,
+  one ``mujoco.batch.Batch`` on ``nthread`` threads) against Gymnasium's sync vector env of the
+  same N, side by side on the same seeded random actions, and against the bare-physics bound:
+  N arms of 8 bare ``mj_step`` per agent step, spread over the threads (``bare_mj_step``'s one
+  core times ``nthread``);
 - ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included);
 - ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances, and
   means alone, against the ``gmr`` package's means if it is installed.
@@ -35,6 +40,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import pathlib
 import sys
 import tempfile
@@ -120,6 +126,39 @@ def unjammed_gain(model: mujoco.MjModel, n_steps: int, repeats: int) -> dict:
         "removed_over_enabled": float(np.median(gone)),
         "actuators": int(model.nu),
         "actuators_without_jamming": int(removed.nu),
+    }
+
+
+def vector_env_rate(num_envs: int, n_steps: int, nthread: int) -> dict:
+    """Agent steps/s of the batched vector env and of the sync one (module docstring)."""
+    import gymnasium
+
+    import stiffflop_sim.rl.gym_envs  # noqa: F401  (registers StiffFlop/*)
+
+    rates = {}
+    for mode in ("batched", "sync"):
+        extra = {"nthread": nthread} if mode == "batched" else {"vectorization_mode": "sync"}
+        envs = gymnasium.make_vec("StiffFlop/Reach-v0", num_envs=num_envs, **extra)
+        envs.reset(seed=0)
+        actions = np.random.default_rng(0).uniform(-1, 1, (n_steps, *envs.action_space.shape))
+        envs.step(actions[0])  # the first step's one-off costs out of the timing
+        start = time.perf_counter()
+        for action in actions[1:]:
+            envs.step(action)
+        rates[mode] = num_envs * (n_steps - 1) / (time.perf_counter() - start)
+        envs.close()
+    model = model_module.load_model()
+    bare = bare_seconds(model, 2000) / 2000  # s per bare step, one core
+    bound = nthread / (8 * bare)  # agent steps/s: 8 physics steps each, nthread cores
+    return {
+        "num_envs": num_envs,
+        "nthread": nthread,
+        "steps": n_steps,
+        "batched_agent_steps_per_second": rates["batched"],
+        "sync_agent_steps_per_second": rates["sync"],
+        "batched_over_sync": rates["batched"] / rates["sync"],
+        "bare_physics_bound_agent_steps_per_second": bound,
+        "batched_over_bound": rates["batched"] / bound,
     }
 
 
@@ -295,6 +334,7 @@ def run_all(
     n_rollouts: int = 10,
     n_kinematic: int = 2000,
     config: ExperimentConfig | None = None,
+    vector: tuple[int, int] = (64, 40),
 ) -> dict:
     """Every figure, in one process (module docstring); returns the JSON document."""
     model = model_module.load_model()
@@ -322,6 +362,7 @@ def run_all(
             "efficiency_own_steps": search["efficiency"] * rollouts["own_steps_over_bare"],
         },
         "unjammed_step": unjammed_gain(model, min(n_bare, 2000), max(repeats, 1) * 7),
+        "vector_env": vector_env_rate(*vector, nthread=os.cpu_count() or 1),
         "kinematic": kinematic_rate(config, n_kinematic),
         "gmr": gmr_timing(),
     }

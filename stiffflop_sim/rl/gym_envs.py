@@ -179,11 +179,16 @@ class DmEnvAdapter(gymnasium.Env):
         self._env.close()
 
 
+# the tasks whose ``make_vec`` steps every arm in one ``mujoco.batch.Batch``
+VECTOR_ENTRY_POINTS = {"StiffFlop/Reach-v0": "stiffflop_sim.rl.vector:BatchedReach"}
+
+
 def _register() -> None:
     for env_id, task_name in ENV_IDS.items():
         gymnasium.register(
             id=env_id,
             entry_point=f"{__name__}:DmEnvAdapter",
+            vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
             kwargs={"task_name": task_name},
         )
 

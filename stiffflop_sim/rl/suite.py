@@ -71,6 +71,7 @@ from stiffflop_sim.model.generator import scene_path
 from stiffflop_sim.model.resources import ROBOT_XML
 from stiffflop_sim.physics.layout import ArmLayout
 from stiffflop_sim.physics.model_folder import scene_file
+from stiffflop_sim.rl import readout
 
 __all__ = [
     "ALL_TASKS",
@@ -318,10 +319,20 @@ class _ArmTask(base.Task):
         physics.set_control(ctrl)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        """The arm's observation (``readout.arm_observation``, a batch of one: the vector
+        environment computes it for its N arms with the same code)."""
+        data = physics.data
+        rows = readout.arm_observation(
+            physics.layout,
+            data.qpos[None],
+            data.ctrl[None],
+            data.site_xpos[None],
+            data.site_xmat[None],
+        )
         obs = collections.OrderedDict()
-        obs["module_states"] = physics.module_states().ravel()
-        obs["tip"] = physics.tip_position()
-        obs["pressures"] = (physics.chamber_pressures() / physics.max_pressures()).ravel()
+        obs["module_states"] = rows["module_states"][0]
+        obs["tip"] = rows["tip"][0]
+        obs["pressures"] = rows["pressures"][0]
         if self.stiffness_actions:
             obs["stiffness"] = physics.stiffness_inputs()
         return obs
@@ -342,13 +353,18 @@ class Reach(_ArmTask):
         return obs
 
     def get_reward(self, physics: Physics) -> float:
-        return float(
-            rewards.tolerance(
-                physics.tip_to_target_distance(),
-                bounds=(0.0, TARGET_TOLERANCE),
-                margin=TARGET_MARGIN,
-            )
+        """``rewards.tolerance`` of the tip's distance to the target (``readout.reach_reward``,
+        a batch of one, as the vector environment computes it)."""
+        data = physics.data
+        tip = readout.to_base(
+            data.site_xpos[None],
+            data.site_xmat[None],
+            physics.layout,
+            data.site_xpos[None, physics.layout.tip_site],
         )
+        target = physics.target_position()[None]
+        _, reward = readout.reach_reward(tip, target, TARGET_TOLERANCE, TARGET_MARGIN)
+        return float(reward[0])
 
 
 class Press(_ArmTask):

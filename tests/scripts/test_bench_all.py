@@ -25,7 +25,7 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, 
     real_run_all = bench_all.run_all
 
     def run_tiny(**kwargs):
-        return real_run_all(**kwargs, config=tiny)
+        return real_run_all(**kwargs, config=tiny, vector=(2, 3))
 
     monkeypatch.setattr(bench_all, "run_all", run_tiny)
     out = tmp_path / "bench.json"
@@ -57,6 +57,9 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, 
     unjammed = report["unjammed_step"]
     assert unjammed["actuators"] == 153 and unjammed["actuators_without_jamming"] == 9
     assert unjammed["disabled_over_enabled"] > 0 and unjammed["removed_over_enabled"] > 0
+    vector = report["vector_env"]
+    assert vector["num_envs"] == 2 and vector["steps"] == 3
+    assert vector["batched_over_sync"] > 0 and vector["batched_over_bound"] > 0
     assert report["kinematic"]["rollouts"] == 3 and report["kinematic"]["rollouts_per_second"] > 0
     gmr = report["gmr"]
     assert gmr["queries"] == 2500 and gmr["components"] == 3
