@@ -1,0 +1,28 @@
+"""Two recordings of the family refine on a small budget: one kinematic run of 15 iterations
+(35 rollouts) ends with a best reward above the imitation's by MARGIN.
+
+Measured (kinematic, 1 run, 15 iterations, seeds 0-4): the gain over the imitation is 0.147,
+0.179, 0.113, 0.063, 0.080 on the planar bend and 0.045, 0.107, 0.087, 0.066, 0.100 on the
+helix.  MARGIN = 0.03 is two thirds of the smallest of them (the helix, seed 0, the seed the
+test runs): a search that returns the imitation, or one that explores nothing, gains 0."""
+
+from __future__ import annotations
+
+import pytest
+
+from stiffflop_learning import octopus, recordings
+from stiffflop_learning.experiment.config import ExperimentConfig
+from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
+
+MARGIN = 0.03  # reward (module docstring)
+
+
+@pytest.mark.parametrize("name", ["planar_bend", "helix"])
+def test_recording_refines_above_the_imitation(tmp_path, name):
+    demo = octopus.save_recording(tmp_path / f"{name}.npz", recordings.RECORDINGS[name][0]())
+    config = ExperimentConfig(demo=str(demo), runs=1, iterations=15, evaluator="kinematic")
+    report = reproduce(
+        config, tmp_path / "out", ReproduceOptions(workers=1, video=None, progress=False)
+    )
+    best = report["methods"]["rwr"]["runs"][0]["iterations"][-1]["reward"]
+    assert best > report["imitation"]["reward"] + MARGIN

@@ -1,0 +1,62 @@
+"""The synthetic recordings of ``stiffflop_learning.recordings``: each is a finite (T, N, 3)
+backbone, the same on every call (the noise per seed), and encodes (``pipeline.scale_recording``,
+the experiment's check); the mm recording encodes to the metre one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stiffflop_learning import pipeline, recordings
+
+ROBOT_LENGTH = 0.118  # m: the experiment's two-module arm
+
+
+@pytest.mark.parametrize("name", sorted(recordings.RECORDINGS))
+def test_each_recording_is_a_finite_backbone_that_encodes(name):
+    make, description = recordings.RECORDINGS[name]
+    points = make()
+    assert points.ndim == 3 and points.shape[-1] == 3
+    assert points.shape[0] >= 8 and points.shape[1] >= 8  # the degree-7 fit's minimum
+    assert np.all(np.isfinite(points))
+    assert np.array_equal(points, make())  # deterministic
+    assert description and "\n" not in description
+    scaled = pipeline.scale_recording(points, ROBOT_LENGTH)
+    length = np.linalg.norm(np.diff(scaled[0], axis=0), axis=-1).sum()
+    assert length == pytest.approx(ROBOT_LENGTH, rel=1e-9)
+
+
+def test_there_are_at_least_eight_distinct_motions():
+    scaled = {
+        name: pipeline.scale_recording(make(), ROBOT_LENGTH)
+        for name, (make, _) in recordings.RECORDINGS.items()
+    }
+    assert len(scaled) >= 8
+    tips = {
+        name: np.round(points[[10, 25, 50], -1], 4).tobytes() for name, points in scaled.items()
+    }
+    # only the mm recording repeats the metre one's goals exactly
+    assert len(set(tips.values())) == len(tips) - 1
+
+
+def test_noise_is_seeded():
+    assert np.array_equal(recordings.noisy(3), recordings.noisy(3))
+    assert not np.array_equal(recordings.noisy(3), recordings.noisy(4))
+    difference = recordings.noisy(3) - recordings.planar_bend()
+    assert np.std(difference) == pytest.approx(recordings.NOISE_STD, rel=0.02)
+
+
+def test_the_mm_recording_encodes_to_the_metre_one():
+    metres = pipeline.scale_recording(recordings.planar_bend(), ROBOT_LENGTH)
+    millimetres = pipeline.scale_recording(recordings.planar_bend_mm(), ROBOT_LENGTH)
+    assert np.max(np.abs(millimetres - metres)) < 1e-12  # m: round-off on a 0.118 m arm
+    assert np.max(np.abs(recordings.planar_bend_mm())) > 100.0  # it is in mm
+
+
+def test_short_and_long_arms_differ_in_size_and_sampling_only():
+    short, long, reference = recordings.short_arm(), recordings.long_arm(), recordings.planar_bend()
+    assert short.shape != reference.shape != long.shape
+    lengths = [np.linalg.norm(np.diff(p[0], axis=0), axis=-1).sum() for p in (short, long)]
+    assert lengths == pytest.approx([0.05, 0.50], rel=1e-9)
+    goals = [pipeline.scale_recording(p, ROBOT_LENGTH)[[10, 25, 50], -1] for p in (long, reference)]
+    assert np.max(np.abs(goals[0] - goals[1])) < 1e-3  # m: the same motion, resampled
