@@ -1,10 +1,11 @@
-"""A trained baseline on StiffFlop/Reach-v0: SAC (Stable-Baselines3) over several seeds.
+"""A trained baseline on StiffFlop/Reach-v0: PPO or SAC (Stable-Baselines3) over several seeds.
 
-Per seed: SAC learns on ``StiffFlop/Reach-v0`` (normalised actions, the observation rescaled
-from its finite bounds to [-1, 1]); every ``--eval-every`` environment steps the deterministic
-policy runs ``EVAL_EPISODES`` fixed evaluation episodes (their own seeds, the same for every
-seed and point) and the mean final tip distance |tip - target| at the episode's last step is
-recorded; at the end ``FINAL_EPISODES`` fixed episodes give the trained policy's tip error.
+Per seed: the agent (``--algo``) learns on ``StiffFlop/Reach-v0`` (normalised actions, the
+observation rescaled from its finite bounds to [-1, 1]); every ``--eval-every`` environment
+steps the deterministic policy runs ``EVAL_EPISODES`` fixed evaluation episodes (their own
+seeds, the same for every seed and point) and the mean final tip distance |tip - target| at
+the episode's last step is recorded; at the end ``FINAL_EPISODES`` fixed episodes give the
+trained policy's tip error.
 
 Writes under ``--out``: ``seed{S}.json`` (that seed's curve, final errors, wall time) and
 ``seed{S}_policy.zip`` when the seed finishes, both atomically; then ``curve.json`` (every
@@ -14,7 +15,7 @@ seed by seed); other options on a folder that has results are refused.
 
 Usage: .venv/bin/python scripts/train_sb3.py --out results/sb3 [--seeds 0,1,2]
        [--steps 25000] [--eval-every 2500] [--time-limit 1.0] [--workers 1]
-       [--reward task|distance]
+       [--reward task|distance] [--algo ppo|sac]
 Needs the ``rl`` extra (``pip install .[rl]``: Stable-Baselines3 and Gymnasium).
 """
 
@@ -51,6 +52,12 @@ LEARNING_STARTS = 1000
 # 0.002 at the 33 mm a hanging arm typically misses by, so nearly sparse from home), or the dense
 # -|tip - target| / TARGET_MARGIN (-1 at 20 mm).  The evaluation measures the tip distance alike.
 REWARDS = ("task", "distance")
+# the learner (--algo).  SAC (SB3's defaults but the two above) did not learn in 25,000 steps
+# on either reward (docs/rl.md).  PPO: SB3's defaults (2048 steps per update, 10 epochs of
+# minibatches of 64, clip 0.2) with the same 64 x 64 networks and a discount of 0.98, a horizon
+# of ~50 steps (0.5 s) for 100-step episodes: the arm settles in 0.24-0.64 s
+ALGORITHMS = ("ppo", "sac")
+PPO_GAMMA = 0.98
 SEED_LIMIT = 2**32  # numpy and Gymnasium take seeds in [0, 2**32)
 
 
@@ -76,8 +83,9 @@ def parse(argv) -> argparse.Namespace:
         "--reward",
         choices=REWARDS,
         default="task",
-        help="what SAC learns from: the task's reward or -|tip - target| / 20 mm",
+        help="what the agent learns from: the task's reward or -|tip - target| / 20 mm",
     )
+    parser.add_argument("--algo", choices=ALGORITHMS, default="ppo", help="the learner")
     args = parser.parse_args(argv)
     text = args.seeds
     parts = [part.strip() for part in text.split(",")]
@@ -143,20 +151,17 @@ def final_distances(env, act, episodes: int) -> list[float]:
 def train_seed(seed: int, options: dict, out: pathlib.Path) -> dict:
     """Train and evaluate one seed; write its JSON and policy; return the JSON's content."""
     import torch
-    from stable_baselines3 import SAC
+    from stable_baselines3 import PPO, SAC
 
     torch.set_num_threads(1)  # one core per seed: the workers share the machine
     started = time.perf_counter()
     env = make_env(options["time_limit"], options["reward"])
     evaluation = make_env(options["time_limit"])  # measures the tip distance, whatever the reward
-    model = SAC(
-        "MlpPolicy",
-        env,
-        seed=seed,
-        learning_starts=LEARNING_STARTS,
-        policy_kwargs={"net_arch": list(NET_ARCH)},
-        verbose=0,
-    )
+    common = {"seed": seed, "policy_kwargs": {"net_arch": list(NET_ARCH)}, "verbose": 0}
+    if options.get("algo", "sac") == "ppo":  # a seed file without "algo" was trained by SAC
+        model = PPO("MlpPolicy", env, gamma=PPO_GAMMA, **common)
+    else:
+        model = SAC("MlpPolicy", env, learning_starts=LEARNING_STARTS, **common)
 
     def act(observation):
         return model.predict(observation, deterministic=True)[0]
@@ -246,7 +251,8 @@ def plot(results: list[dict], reference_mm: float, path: pathlib.Path) -> None:
     ax.set_xlabel("environment steps (10 ms each)")
     ax.set_ylabel(f"mean final tip distance (mm, {EVAL_EPISODES} episodes)")
     ax.set_yscale("log")
-    ax.set_title(f"SAC on {ENV_ID}, learning from the {results[0]['options']['reward']} reward")
+    algo = results[0]["options"].get("algo", "sac").upper()
+    ax.set_title(f"{algo} on {ENV_ID}, learning from the {results[0]['options']['reward']} reward")
     ax.legend(fontsize=8)
     fig.tight_layout()
     atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
@@ -260,6 +266,7 @@ def main(argv=None) -> int:
         "eval_every": args.eval_every,
         "time_limit": args.time_limit,
         "reward": args.reward,
+        "algo": args.algo,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     done = {}

@@ -59,7 +59,7 @@ def test_a_rerun_skips_finished_seeds_and_refuses_other_options(tmp_path, capsys
     module = _load()
     out = tmp_path / "run"
     out.mkdir()
-    options = {"steps": 100, "eval_every": 100, "time_limit": 0.05, "reward": "task"}
+    options = {"steps": 100, "eval_every": 100, "time_limit": 0.05, "reward": "task", "algo": "ppo"}
     for seed, mean in ((0, 4.0), (1, 6.0)):
         _fake_seed(module, out, seed, options, mean)
     argv = ["--out", str(out), "--seeds", "0,1", "--steps", "100", "--eval-every", "100"]
@@ -71,7 +71,8 @@ def test_a_rerun_skips_finished_seeds_and_refuses_other_options(tmp_path, capsys
     table = (out / "curve.md").read_text()
     assert "| 100 | 1 | 4.00 | 6.00 | 5.00 |" in table
     assert (out / "curve.png").read_bytes()[:4] == b"\x89PNG"
-    with pytest.raises(SystemExit) as stop:
-        module.main([*argv, "--time-limit", "0.5"])
-    assert stop.value.code == 2
-    assert "was trained with" in capsys.readouterr().err
+    for other in (["--time-limit", "0.5"], ["--time-limit", "0.05", "--algo", "sac"]):
+        with pytest.raises(SystemExit) as stop:
+            module.main([*argv, *other])
+        assert stop.value.code == 2
+        assert "was trained with" in capsys.readouterr().err
