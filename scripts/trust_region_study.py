@@ -75,7 +75,7 @@ def table(rows: list[dict]) -> str:
             f"| {row['seed']} | {row['rwr_max_step']} | {s['final_reward_mean']:.4f} +- "
             f"{s['final_reward_std']:.3f} | {s['tip_mm_mean']:.2f} ({s['tip_mm_median']:.2f}, "
             f"{s['tip_mm_worst']:.2f}) | {s['runs_at_or_below_1mm']} | "
-            f"{s['best_reward_after_10_iterations']:.3f} |"
+            f"{s['best_reward_after_11_iterations']:.3f} |"
         )
     return "\n".join(lines) + "\n"
 
