@@ -94,12 +94,17 @@ REPRODUCTION_COMPONENTS = 24
 REPRODUCTION_RESTARTS = 8
 KP = 400.0  # DS stiffness per unit movement time (see module docstring, point 4)
 CHANNEL_STD = 3.0  # std of every scaled surface channel (module docstring, point 3)
-# The least spread a surface channel is scaled by: 1 urad for the angles, 1 nm for Delta L,
-# below anything a recording resolves.  A channel that does not vary (a motion in one plane
-# has theta_x = theta_z = 0 throughout) is held constant by the model rather than divided by
-# its round-off (a spread of 0, or 1e-17, that the scaling would blow up to the size of the
-# real channels).
-CHANNEL_STD_FLOOR = np.array([1e-6, 1e-6, 1e-6, 1e-9])  # rad, rad, rad, m
+# The least spread a surface channel is scaled by: 1 urad for the angles, below anything a
+# recording resolves, and 25 um for Delta L, 1 % of a link of the 0.118 m arm (2.4 mm).  A
+# channel that does not vary (a motion in one plane has theta_x = theta_z = 0 throughout; an
+# arm that does not stretch, Delta L constant) is held constant by the model rather than divided
+# by its round-off or its jitter.  The Delta L floor was 1 nm until the recordings study
+# (docs/recordings_study.md): an arm that does not stretch still shows 0.6-10 um of Delta L
+# spread from the smoothing, which that scaling blew up to the size of the real channels, so
+# the GMM spent its fit on the jitter and the search explored Delta L by under 1 um (planar
+# bend, kinematic, 6 runs: 0.81 -> 0.06 mm with the floor).  The octopus reach's Delta L
+# varies by 335 um, above the floor, so its figures do not change.
+CHANNEL_STD_FLOOR = np.array([1e-6, 1e-6, 1e-6, 25e-6])  # rad, rad, rad, m
 GMM_SEED = 0  # k-means++ seed of the demonstration's GMM
 # Built-in motions by name: raw recordings (T, N, 3) m.  The octopus reach is the only one so far
 # (the paper's experiment); a user's recording is given as a file instead.
@@ -303,7 +308,7 @@ def build_demonstration(
     # spread of the GMM data xi = [t, s, y] per dimension (y: the fitted attractor surfaces)
     y = attractor_surfaces(x / channel_scale, t, kp, kv).reshape(-1, 4)
     grid_t, grid_s = np.meshgrid(t, s, indexing="ij")
-    # a channel held constant (``CHANNEL_STD_FLOOR``) is explored by its floor: 1 urad or 1 nm
+    # a channel held constant (``CHANNEL_STD_FLOOR``) is explored by its floor: 1 urad or 25 um
     y_std = np.maximum(y.std(axis=0), CHANNEL_STD_FLOOR / channel_scale)
     xi_std = np.concatenate([[grid_t.std(), grid_s.std()], y_std])
     natural_scale = np.tile(np.concatenate([xi_std, xi_std]), n_components)  # [mu_k, u_k] * K

@@ -25,6 +25,7 @@ CORE_MODULES = (
     "stiffflop_learning.pipeline",
     "stiffflop_learning.policy",
     "stiffflop_learning.primitives",
+    "stiffflop_learning.realisations",
     "stiffflop_learning.recordings",
     "stiffflop_learning.retarget",
     "stiffflop_learning.rwr",

@@ -150,8 +150,9 @@ def test_a_planar_recording_refines(tmp_path):
 
 
 def test_a_channel_that_does_not_vary_keeps_the_octopus_scaling():
-    # the floor only acts on a channel below 1 urad / 1 nm of spread: the octopus is unchanged
+    # the floor only acts on a channel below 1 urad / 25 um of spread: the octopus is unchanged
+    # (its Delta L varies by 335 um, 13 times the floor; its angles by far more than 1 urad)
     demo = task.demonstration()
     x = demo.x.reshape(-1, 4)
     np.testing.assert_array_equal(demo.decoder.channel_scale, x.std(axis=0) / pipeline.CHANNEL_STD)
-    assert np.all(x.std(axis=0) > 100 * pipeline.CHANNEL_STD_FLOOR)
+    assert np.all(x.std(axis=0) > 10 * pipeline.CHANNEL_STD_FLOOR)

@@ -4,12 +4,21 @@ the experiment's check); the mm recording encodes to the metre one."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
 from stiffflop_learning import pipeline, recordings
 
 ROBOT_LENGTH = 0.118  # m: the experiment's two-module arm
+
+
+@functools.cache
+def _scaled(name: str) -> np.ndarray:
+    """The recording pre-processed and scaled as the experiment does (once per session: the
+    degree-7 surface fit is the costly part of these tests)."""
+    return pipeline.scale_recording(recordings.RECORDINGS[name][0](), ROBOT_LENGTH)
 
 
 @pytest.mark.parametrize("name", sorted(recordings.RECORDINGS))
@@ -21,16 +30,13 @@ def test_each_recording_is_a_finite_backbone_that_encodes(name):
     assert np.all(np.isfinite(points))
     assert np.array_equal(points, make())  # deterministic
     assert description and "\n" not in description
-    scaled = pipeline.scale_recording(points, ROBOT_LENGTH)
+    scaled = _scaled(name)
     length = np.linalg.norm(np.diff(scaled[0], axis=0), axis=-1).sum()
     assert length == pytest.approx(ROBOT_LENGTH, rel=1e-9)
 
 
 def test_there_are_at_least_eight_distinct_motions():
-    scaled = {
-        name: pipeline.scale_recording(make(), ROBOT_LENGTH)
-        for name, (make, _) in recordings.RECORDINGS.items()
-    }
+    scaled = {name: _scaled(name) for name in recordings.RECORDINGS}
     assert len(scaled) >= 8
     tips = {
         name: np.round(points[[10, 25, 50], -1], 4).tobytes() for name, points in scaled.items()
@@ -47,8 +53,7 @@ def test_noise_is_seeded():
 
 
 def test_the_mm_recording_encodes_to_the_metre_one():
-    metres = pipeline.scale_recording(recordings.planar_bend(), ROBOT_LENGTH)
-    millimetres = pipeline.scale_recording(recordings.planar_bend_mm(), ROBOT_LENGTH)
+    metres, millimetres = _scaled("planar_bend"), _scaled("planar_bend_mm")
     assert np.max(np.abs(millimetres - metres)) < 1e-12  # m: round-off on a 0.118 m arm
     assert np.max(np.abs(recordings.planar_bend_mm())) > 100.0  # it is in mm
 
@@ -58,5 +63,5 @@ def test_short_and_long_arms_differ_in_size_and_sampling_only():
     assert short.shape != reference.shape != long.shape
     lengths = [np.linalg.norm(np.diff(p[0], axis=0), axis=-1).sum() for p in (short, long)]
     assert lengths == pytest.approx([0.05, 0.50], rel=1e-9)
-    goals = [pipeline.scale_recording(p, ROBOT_LENGTH)[[10, 25, 50], -1] for p in (long, reference)]
+    goals = [_scaled(name)[[10, 25, 50], -1] for name in ("long_arm", "planar_bend")]
     assert np.max(np.abs(goals[0] - goals[1])) < 1e-3  # m: the same motion, resampled
