@@ -10,9 +10,15 @@ defines its own fixture of the same name, which takes precedence in that module.
 the robot file ``text`` (one per text and session: writing one identifies its map).
 ``refused(argv)``: runs the command line and checks it ends in one line on stderr, exit 2;
 returns that line.
+``described_default``: what ``stiffflop model --describe`` prints for the shipped arm, parsed
+(once per session: the description measures the arm's workspace and tip stiffness, ~14 s).
 """
 
 from __future__ import annotations
+
+import contextlib
+import io
+import json
 
 import pytest
 
@@ -57,3 +63,11 @@ def refused(capsys):
         return err
 
     return run
+
+
+@pytest.fixture(scope="session")
+def described_default() -> dict:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(["model", "--describe"]) == 0
+    return json.loads(out.getvalue())

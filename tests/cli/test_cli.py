@@ -154,13 +154,15 @@ def test_tip_errors_writes_its_report_and_figures(tmp_path):
 
 
 def test_a_reader_that_stops_early_gets_no_traceback():
-    """``stiffflop model --describe | head -1``: the closed pipe ends the command quietly.  The
-    pipe's reading end is closed before the command writes, so every write meets it closed."""
+    """``stiffflop model --check | head -0``: the closed pipe ends the command quietly.  The
+    pipe's reading end is closed before the command writes, so every write meets it closed.
+    (``--check`` prints one line in under a second; every command's output goes through the
+    same handler, ``stiffflop_sim.cli.main``.)"""
     read_end, write_end = os.pipe()
     os.close(read_end)
     try:
         result = subprocess.run(
-            [sys.executable, "-m", "stiffflop_sim.cli", "model", "--describe"],
+            [sys.executable, "-m", "stiffflop_sim.cli", "model", "--check"],
             stdout=write_end,
             stderr=subprocess.PIPE,
             text=True,

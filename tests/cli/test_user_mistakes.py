@@ -73,9 +73,8 @@ def test_a_single_sample_without_a_duration_ends_with_one_line(tmp_path, capsys,
     assert code == 2 and "needs a duration" in out.err and out.err.count("\n") == 1
 
 
-def test_model_describe_states_the_real_workspace(capsys):
-    assert cli.main(["model", "--describe"]) == 0
-    workspace = json.loads(capsys.readouterr().out)["workspace"]
+def test_model_describe_states_the_real_workspace(described_default):
+    workspace = described_default["workspace"]
     assert workspace["pressure_band_Pa"]["value"] == [10e3, 190e3]
     low, high = np.array(workspace["length_range_straight_m"]["value"]).T
     np.testing.assert_allclose(low, 0.052, atol=2e-5)  # 10 kPa in all three: 2 mm longer

@@ -4,7 +4,9 @@
 Measured (kinematic, 1 run, 15 iterations, seeds 0-4): the gain over the imitation is 0.147,
 0.179, 0.113, 0.063, 0.080 on the planar bend and 0.045, 0.107, 0.087, 0.066, 0.100 on the
 helix.  MARGIN = 0.03 is two thirds of the smallest of them (the helix, seed 0, the seed the
-test runs): a search that returns the imitation, or one that explores nothing, gains 0."""
+test runs): a search that returns the imitation, or one that explores nothing, gains 0.
+The planar bend is also the regression test of a recording in one plane, which once crashed
+the encoding (its theta_y and theta_z channels are zero throughout)."""
 
 from __future__ import annotations
 

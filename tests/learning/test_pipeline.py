@@ -133,22 +133,6 @@ def test_a_recording_in_one_plane_encodes_and_decodes(plane_angle):
     assert spread < (1e-9 if plane_angle in (0.0, np.pi / 2) else 1e-3)
 
 
-def test_a_planar_recording_refines(tmp_path):
-    from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
-    from stiffflop_learning.octopus import save_recording
-
-    save_recording(tmp_path / "planar.npz", planar_bend())
-    config = ExperimentConfig(
-        demo=str(tmp_path / "planar.npz"), runs=1, iterations=5, evaluator="kinematic"
-    )
-    options = ReproduceOptions(workers=1, video=None, progress=False)
-    report = reproduce(config, tmp_path / "out", options)
-    summary = report["methods"]["rwr"]["summary"]
-    assert (
-        report["imitation"]["ok"] and summary["final_reward_mean"] > report["imitation"]["reward"]
-    )
-
-
 def test_a_channel_that_does_not_vary_keeps_the_octopus_scaling():
     # the floor only acts on a channel below 1 urad / 25 um of spread: the octopus is unchanged
     # (its Delta L varies by 335 um, 13 times the floor; its angles by far more than 1 urad)

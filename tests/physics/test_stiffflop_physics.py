@@ -8,8 +8,6 @@ the tissue's flat-punch stiffness (``params.TissueParams``).
 
 from __future__ import annotations
 
-import json
-
 import mujoco
 import numpy as np
 import pytest
@@ -227,9 +225,8 @@ def test_an_unknown_scene_ends_with_one_line(tmp_path, capsys):
     assert code == 2 and "unknown scene 'abdomen'" in err and err.count("\n") == 1
 
 
-def test_model_describe_gives_each_parameter_its_source(capsys):
-    assert cli.main(["model", "--describe"]) == 0
-    described = json.loads(capsys.readouterr().out)
+def test_model_describe_gives_each_parameter_its_source(described_default):
+    described = described_default
     assert described["jamming.k_max"]["value"] == JAM.k_max
     assert "Ranzani" in described["jamming.k_max"]["source"]
     assert described["pneumatic.tau"]["value"] == DEFAULT.pneumatic.tau
