@@ -66,6 +66,11 @@ COMMANDS = {
         "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "
         "under a tip load",
     ),
+    "variability-demos": (
+        "stiffflop_learning.experiment.studies.variability_demos",
+        "jamming schedules from the spread of several demonstrations of the reach vs soft, "
+        "stiff and a hand-made one, under a tip load",
+    ),
 }
 
 

@@ -53,6 +53,7 @@ def _commands(out: str, run_dir: pathlib.Path, tmp: pathlib.Path) -> dict:
         "bench": ["bench", "--seconds", "0.1", "--out", out],
         "primitives": ["primitives", "--out", out],
         "variability": ["variability", "--out", out],
+        "variability-demos": ["variability-demos", "--out", out],
         "reproduce": ["reproduce", "--runs", "1", "--out", out],
         "new-goals": ["new-goals", "--from", str(tmp), "--write-goals", f"{out}/goals.npz"],
     }
@@ -60,7 +61,7 @@ def _commands(out: str, run_dir: pathlib.Path, tmp: pathlib.Path) -> dict:
 
 COMMANDS = (
     "simulate", "render", "view", "tip-errors", "bench", "primitives", "variability",
-    "reproduce", "new-goals",
+    "variability-demos", "reproduce", "new-goals",
 )  # fmt: skip
 
 

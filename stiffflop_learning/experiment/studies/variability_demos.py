@@ -21,8 +21,7 @@ imitation's module targets under the ``variability`` study's disturbances
 disturbances of the tip error RMS in their windows (``variability.mean_window_error``).
 
 Writes ``report.json`` into ``--out``; the console prints one line per schedule.  25
-rollouts, about 40 s.  ``python -m stiffflop_learning.experiment.studies.variability_demos
---out DIR``.
+rollouts, about 30 s: ``stiffflop variability-demos --out DIR`` (or ``python -m`` this module).
 """
 
 from __future__ import annotations
