@@ -15,11 +15,12 @@ kinematic evaluator and on physics, and counts what the issue asks of it:
 
 The experiments run through ``stiffflop_learning.experiment.runner.reproduce``, each in its
 own folder under ``--out`` (an interrupted study resumes; a finished one is only re-read).
-``--physics DIR`` reads a finished ``stiffflop reproduce --runs 30`` folder instead of running
-one (about 8 min at 2 workers).  Writes ``figure13.json``, ``figure13.md`` and
-``figure13.png`` into ``--out``; ``docs/figure13.*`` come from it.
+``--physics DIR [DIR ...]`` reads finished ``stiffflop reproduce --runs 30`` folders (each row
+named by its ``n_initial``) instead of running the default one (about 6 min at 2 workers).
+Writes ``figure13.json``, ``figure13.md`` and ``figure13.png`` into ``--out``;
+``docs/figure13.*`` come from it.
 
-Usage: .venv/bin/python scripts/figure13.py --out results/figure13 [--physics DIR]
+Usage: .venv/bin/python scripts/figure13.py --out results/figure13 [--physics DIR ...]
        [--workers 2] [--seed 0]
 """
 
@@ -53,7 +54,7 @@ TARGET_REWARD = 0.95  # the issue's "near reward 1"
 BY_ITERATION = 12  # the paper: all runs by about iteration 10-12
 FAST_ITERATIONS = 10  # physics: 90 % of the final reward within this many iterations
 AT_ROLLOUTS = 50  # physics: the mean tip distance at half the default budget
-N_INITIAL = (20, 40)  # initial policies: the paper's 20, and enough to span 36-D (39 draws)
+N_INITIAL = (20, 30, 40)  # initial policies: the paper's 20, the experiment's 30, 40 (39 draws)
 MAX_STEPS = (4.0, None)  # the experiment's goal-step trust region, and none (the paper's step)
 JACOBIAN_STEP = 1e-4  # finite-difference step in natural-scale units (the map is smooth)
 PROBE_RUNS = 10  # first-step probe: the first runs' seeds
@@ -185,7 +186,9 @@ def table(rows: dict[str, dict]) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=pathlib.Path, required=True)
-    parser.add_argument("--physics", type=pathlib.Path, help="a finished 30-run reproduce folder")
+    parser.add_argument(
+        "--physics", type=pathlib.Path, nargs="+", help="finished 30-run reproduce folders"
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -205,21 +208,24 @@ def main(argv=None) -> int:
             folder = args.out / f"kinematic_n{n}_step{max_step}"
             reports[name] = _experiment(config, folder, args.workers)
             rows[name] = counts(reports[name], n)
-    if args.physics is not None:
-        physics = read_json(args.physics / "report.json")
+    if args.physics:
+        physics = [read_json(folder / "report.json") for folder in args.physics]
     else:
-        physics = _experiment(base, args.out / "physics", args.workers)
-    rows["physics, 20 initial policies"] = counts(physics, base.n_initial)
-    probes = {str(s): first_step(kinematic.replace(rwr_max_step=s)) for s in MAX_STEPS}
+        physics = [_experiment(base, args.out / "physics", args.workers)]
+    panels = []
+    for report in physics:
+        n = int(report["config"]["n_initial"])
+        rows[f"physics, {n} initial policies"] = counts(report, n)
+        panels.append((f"physics (MuJoCo), {RUNS} runs, {n} initial", curves(report)[0]))
+    paper_start = kinematic.replace(n_initial=20)  # the span of the paper's 19 draws
+    probes = {str(s): first_step(paper_start.replace(rwr_max_step=s)) for s in MAX_STEPS}
 
     paper = next(iter(reports))  # 20 initial policies, the experiment's trust region
-    figure(
-        [
-            (f"kinematic model (the paper's setting), {RUNS} runs", curves(reports[paper])[0]),
-            (f"physics (MuJoCo), {RUNS} runs", curves(physics)[0]),
-        ],
-        args.out / "figure13.png",
+    kinematic_panel = (
+        f"kinematic (the paper's setting), {RUNS} runs, 20 initial",
+        curves(reports[paper])[0],
     )
+    figure([kinematic_panel, *panels], args.out / "figure13.png")
     atomic_write_json(args.out / "figure13.json", {"experiments": rows, "first_step": probes})
     text = table(rows) + "\n"
     for max_step, probe in probes.items():

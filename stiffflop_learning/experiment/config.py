@@ -5,8 +5,11 @@ resumes only with the settings that produced its checkpoints.  ``iterations`` ma
 resume, and the output options (video size, worker count, progress bars) are not settings of
 the experiment, so neither is compared.
 
-The defaults are the paper's where it gives them (20 initial policies, 3 Gaussians, the
-reward's form); the others are modelling or tuning choices.  Each default's reason, the
+The defaults are the paper's where it gives them (3 Gaussians, the reward's form); the others
+are modelling or tuning choices.  The paper's 20 initial policies became 30 (with 10 fewer
+iterations, the same 100 rollouts): 19 random draws span only 19 of the policy's 36 dimensions,
+which confines the first regression steps (docs/figure13.md); ``n_initial=20`` is the paper's
+protocol, which ``scripts/figure13.py`` runs.  Each default's reason, the
 figures measured for it and the commands that regenerate them: ``docs/constants.md``
 (section "experiment config"; the tuning history: ``docs/experiment.md``).
 """
@@ -44,11 +47,11 @@ class ExperimentConfig:
     """The experiment's settings (where each default comes from: docs/constants.md)."""
 
     runs: int = 1
-    iterations: int = 80
+    iterations: int = 70  # 30 + 70: the budget of 100 rollouts that 20 + 80 was
     seed: int = 0
     method: str = "rwr"
     evaluator: str = "physics"
-    n_initial: int = 20
+    n_initial: int = 30  # the paper's 20, and 10 more (module docstring; docs/experiment.md)
     initial_spread: float = 0.03
     sigma0: float = 0.005
     n_best: int = 30

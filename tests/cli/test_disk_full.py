@@ -12,6 +12,7 @@ import uuid
 
 import pytest
 
+from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.outputs.report import numbers
 from stiffflop_learning.experiment.search import history
 from stiffflop_learning.experiment.search.history import checkpoint_path
@@ -157,7 +158,7 @@ def test_a_full_disk_at_a_checkpoint_ends_reproduce_in_one_line_and_resume_finis
     path = checkpoint_path(tmp_path, "rwr", 0)
     assert f"cannot write {path}" in line and "no space left" in line and "--resume" in line
     first = json.loads(path.read_text())  # the checkpoint written before the disk filled
-    assert len(first["history"]["rewards"]) == 20  # the initial batch
+    assert len(first["history"]["rewards"]) == ExperimentConfig().n_initial  # the initial batch
     assert _leftovers(path.parent) == []
     monkeypatch.setattr(history, "atomic_write_text", real)  # space freed
     assert _reproduce(tmp_path, "--resume") == 0

@@ -179,7 +179,8 @@ def test_an_interrupt_between_checkpoint_writes_resumes_to_the_same_numbers(
     from stiffflop_learning.experiment import runner
     from stiffflop_learning.experiment.search import schedule
 
-    config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12)
+    # 20 initial policies: the limits above fall in run 1's initial batch and in the iterations
+    config = ExperimentConfig(evaluator="kinematic", runs=2, iterations=12, n_initial=20)
     options = ReproduceOptions(workers=1, video=None, progress=False)
     fresh = reproduce(config, tmp_path / "fresh", options)
     monkeypatch.setattr(schedule, "CHECKPOINT_EVERY_S", 3600.0)  # only the last flush writes

@@ -27,7 +27,10 @@ from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.run import trajectory as trajectory_module
 from stiffflop_sim.video.options import VideoOptions
 
-KINEMATIC = ExperimentConfig(runs=2, iterations=4, evaluator="kinematic", method="both")
+# the paper's 20 initial policies: the counts below are written for them
+KINEMATIC = ExperimentConfig(
+    runs=2, iterations=4, n_initial=20, evaluator="kinematic", method="both"
+)
 
 
 def run(out, config=KINEMATIC, **options) -> dict:

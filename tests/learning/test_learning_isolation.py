@@ -88,7 +88,7 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
     from stiffflop_sim import cli
 
     modules = [module for module, _ in cli.COMMANDS.values() if module.startswith("stiffflop_l")]
-    assert {"reproduce", "primitives", "new-goals", "variability"} == {
+    assert {"reproduce", "primitives", "new-goals", "variability", "variability-demos"} == {
         name for name, (module, _) in cli.COMMANDS.items() if module in modules
     }
     assert all(importlib.util.find_spec(module) is not None for module in modules)

@@ -21,12 +21,12 @@ def _load():
 
 def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path):
     figure13 = _load()
-    config = ExperimentConfig(evaluator="kinematic", runs=3, iterations=32)
+    config = ExperimentConfig(evaluator="kinematic", runs=3, n_initial=20, iterations=32)
     report = reproduce(config, tmp_path, ReproduceOptions(workers=1, video=None, progress=False))
     counts = figure13.counts(report, config.n_initial)
     runs = report["methods"]["rwr"]["runs"]
     at_12 = [run["iterations"][12]["reward"] for run in runs]
-    at_50 = [np.mean(run["iterations"][50 - 20]["distances_mm"]) for run in runs]
+    at_50 = [np.mean(run["iterations"][50 - config.n_initial]["distances_mm"]) for run in runs]
     assert counts["runs"] == 3 and counts["iterations"] == 32
     assert counts["runs_at_0.95_by_iteration_12"] == sum(r >= 0.95 for r in at_12)
     assert counts["best_reward_at_iteration_12_min"] == min(at_12)
@@ -37,7 +37,7 @@ def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path):
 
 def test_the_first_step_is_longer_than_gauss_newton_and_the_trust_region_shortens_it():
     figure13 = _load()
-    config = ExperimentConfig(evaluator="kinematic", runs=2)
+    config = ExperimentConfig(evaluator="kinematic", runs=2, n_initial=20)  # the paper's
     free = figure13.first_step(config.replace(rwr_max_step=None), runs=2)
     held = figure13.first_step(config, runs=2)
     # one Gauss-Newton step of the exact Jacobian more than halves the imitation's goal error
