@@ -11,7 +11,8 @@ study resumes: an unfinished experiment continues from its checkpoints, a finish
 re-read.  The table in ``docs/recordings_study.md`` comes from it.
 
 Usage: .venv/bin/python scripts/recordings_study.py --out results/recordings
-       [--evaluator physics] [--runs 2] [--iterations 80] [--workers 1]
+       [--evaluator physics] [--runs 2] [--iterations N] [--workers 1]
+(``--iterations``: the experiment's default, ``ExperimentConfig().iterations``.)
        [--recordings planar_bend,helix,...] [--no-octopus]
 """
 
@@ -140,7 +141,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=pathlib.Path, required=True)
     parser.add_argument("--evaluator", choices=EVALUATORS, default="physics")
     parser.add_argument("--runs", type=int, default=2)
-    parser.add_argument("--iterations", type=int, default=80)
+    parser.add_argument("--iterations", type=int, default=ExperimentConfig().iterations)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--recordings", default=",".join(recordings.RECORDINGS))
     parser.add_argument("--no-octopus", action="store_true", help="skip the reference row")
