@@ -1,26 +1,17 @@
 """scripts/bench_all.py: the JSON it writes, on a tiny budget (correctness only, no timings)."""
 
-import importlib.util
 import json
-import pathlib
 
 import numpy as np
 
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_sim.params import DEFAULT
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "bench_all.py"
 
-
-def _load():
-    spec = importlib.util.spec_from_file_location("bench_all", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(tmp_path, monkeypatch):
-    bench_all = _load()
+def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(
+    tmp_path, monkeypatch, load_script
+):
+    bench_all = load_script("bench_all")
     tiny = ExperimentConfig(n_initial=2, n_best=2)
     real_run_all = bench_all.run_all
 

@@ -1,9 +1,7 @@
 """scripts/elastica_check.py: the Cosserat rod on one small case, and its refusal without the
 extra.  The rod test runs only where PyElastica is installed (the ``elastica`` extra)."""
 
-import importlib.util
 import math
-import pathlib
 import sys
 
 import numpy as np
@@ -12,19 +10,11 @@ import pytest
 from stiffflop_sim.cli.options import load_scene
 from stiffflop_sim.params import DEFAULT
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "elastica_check.py"
 ELEMENTS = 20  # few elements: the closed forms hold for any count (docs/elastica.md)
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("elastica_check", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_refuses_with_one_line_naming_the_extra(monkeypatch, capsys):
-    check = _load()
+def test_refuses_with_one_line_naming_the_extra(monkeypatch, capsys, load_script):
+    check = load_script("elastica_check")
     monkeypatch.setitem(sys.modules, "elastica", None)  # import elastica raises ImportError
     with pytest.raises(SystemExit) as exit_info:
         check.main([])
@@ -33,9 +23,9 @@ def test_refuses_with_one_line_naming_the_extra(monkeypatch, capsys):
     assert len(err.splitlines()) == 1 and "[elastica]" in err
 
 
-def test_one_chamber_at_a_quarter_p_max_matches_the_chain_and_both_closed_forms():
+def test_one_chamber_at_a_quarter_p_max_matches_the_chain_and_both_closed_forms(load_script):
     ea = pytest.importorskip("elastica")
-    check = _load()
+    check = load_script("elastica_check")
     pressures = np.array([0.25 * DEFAULT.module.max_pressure, 0.0, 0.0])
     want = check.analytic(pressures, ELEMENTS)
     model, _ = load_scene(None)

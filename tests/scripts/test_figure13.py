@@ -1,26 +1,14 @@
 """scripts/figure13.py: its counts agree with the report they come from, and the first-step
 probe measures what its docstring says (the span of the initial draws, the trust region)."""
 
-import importlib.util
-import pathlib
-
 import numpy as np
 
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "figure13.py"
 
-
-def _load():
-    spec = importlib.util.spec_from_file_location("figure13", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path):
-    figure13 = _load()
+def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path, load_script):
+    figure13 = load_script("figure13")
     config = ExperimentConfig(evaluator="kinematic", runs=3, n_initial=20, iterations=32)
     report = reproduce(config, tmp_path, ReproduceOptions(workers=1, video=None, progress=False))
     counts = figure13.counts(report, config.n_initial)
@@ -35,8 +23,8 @@ def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path):
     assert counts["runs_at_90pct_within_10"] == sum(i <= 10 for i in fast)
 
 
-def test_the_first_step_is_longer_than_gauss_newton_and_the_trust_region_shortens_it():
-    figure13 = _load()
+def test_the_first_step_is_longer_than_gauss_newton_and_the_trust_region_shortens_it(load_script):
+    figure13 = load_script("figure13")
     config = ExperimentConfig(evaluator="kinematic", runs=2, n_initial=20)  # the paper's
     free = figure13.first_step(config.replace(rwr_max_step=None), runs=2)
     held = figure13.first_step(config, runs=2)

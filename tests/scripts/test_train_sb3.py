@@ -2,22 +2,11 @@
 folder trained with other options, and a rerun that skips finished seeds and writes the
 curve, its table and its figure from them (no Stable-Baselines3 needed)."""
 
-import importlib.util
 import json
-import pathlib
 
 import pytest
 
 pytest.importorskip("gymnasium")
-
-SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "train_sb3.py"
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("train_sb3", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.mark.parametrize(
@@ -31,9 +20,9 @@ def _load():
         (["--reward", "sparse"], "argument --reward: invalid choice: 'sparse'"),
     ],
 )
-def test_bad_arguments_are_one_line_and_exit_2(tmp_path, capsys, argv, message):
+def test_bad_arguments_are_one_line_and_exit_2(tmp_path, capsys, argv, message, load_script):
     with pytest.raises(SystemExit) as stop:
-        _load().main(["--out", str(tmp_path / "out"), *argv])
+        load_script("train_sb3").main(["--out", str(tmp_path / "out"), *argv])
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"train_sb3: error: {message}")
@@ -55,8 +44,8 @@ def _fake_seed(module, out, seed, options, mean):
     (out / f"seed{seed}.json").write_text(json.dumps(blob))
 
 
-def test_a_rerun_skips_finished_seeds_and_refuses_other_options(tmp_path, capsys):
-    module = _load()
+def test_a_rerun_skips_finished_seeds_and_refuses_other_options(tmp_path, capsys, load_script):
+    module = load_script("train_sb3")
     out = tmp_path / "run"
     out.mkdir()
     options = {"steps": 100, "eval_every": 100, "time_limit": 0.05, "reward": "task", "algo": "ppo"}

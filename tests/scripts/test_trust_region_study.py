@@ -1,21 +1,9 @@
 """scripts/trust_region_study.py: its table is written from the summaries it computes (a key
 the table read under another name than summarise wrote it failed every finished study)."""
 
-import importlib.util
-import pathlib
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "trust_region_study.py"
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("trust_region_study", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_table_reads_what_summarise_writes():
-    study = _load()
+def test_the_table_reads_what_summarise_writes(load_script):
+    study = load_script("trust_region_study")
     run = {
         "iterations": [
             {"reward": 0.6 + 0.01 * k, "distances_mm": [1.0, 2.0, 3.0]} for k in range(20)
