@@ -1,10 +1,12 @@
 """Two recordings of the family refine on a small budget: one kinematic run of 15 iterations
-(35 rollouts) ends with a best reward above the imitation's by MARGIN.
+(45 rollouts: 30 initial, then 15) ends with a best reward above the imitation's by MARGIN.
 
-Measured (kinematic, 1 run, 15 iterations, seeds 0-4): the gain over the imitation is 0.147,
-0.179, 0.113, 0.063, 0.080 on the planar bend and 0.045, 0.107, 0.087, 0.066, 0.100 on the
-helix.  MARGIN = 0.03 is two thirds of the smallest of them (the helix, seed 0, the seed the
-test runs): a search that returns the imitation, or one that explores nothing, gains 0.
+Measured (kinematic, 1 run, 15 iterations, seeds 0-4, the experiment's defaults: 30 initial
+policies, the Delta L floor of 25 um): the gain over the imitation is 0.120, 0.125, 0.124,
+0.125, 0.134 on the planar bend and 0.169, 0.040, 0.090, 0.055, 0.133 on the helix (seed 0 is
+the one the test runs).  MARGIN = 0.03 is three quarters of the smallest of them (the helix,
+seed 1), so another CPU's last bits, which can send the search down another seed's path,
+still clear it: a search that returns the imitation, or one that explores nothing, gains 0.
 The planar bend is also the regression test of a recording in one plane, which once crashed
 the encoding (its theta_y and theta_z channels are zero throughout)."""
 
