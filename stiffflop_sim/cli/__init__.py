@@ -61,6 +61,11 @@ COMMANDS = {
         "stiffflop_learning.experiment.studies.new_goals",
         "condition a finished reproduce run's eq. 5 model on new goals, and measure them",
     ),
+    "contextual-goals": (
+        "stiffflop_learning.experiment.studies.contextual_goals",
+        "train a contextual policy on goals drawn within a radius of the demonstration's, and "
+        "measure it on held-out goals at 0 rollouts against a fresh search per goal",
+    ),
     "variability": (
         "stiffflop_learning.experiment.studies.variability",
         "a jamming schedule from the demonstration's GMR covariance vs soft and stiff, "

@@ -56,12 +56,13 @@ def _commands(out: str, run_dir: pathlib.Path, tmp: pathlib.Path) -> dict:
         "variability-demos": ["variability-demos", "--out", out],
         "reproduce": ["reproduce", "--runs", "1", "--out", out],
         "new-goals": ["new-goals", "--from", str(tmp), "--write-goals", f"{out}/goals.npz"],
+        "contextual-goals": ["contextual-goals", "--out", out],
     }
 
 
 COMMANDS = (
     "simulate", "render", "view", "tip-errors", "bench", "primitives", "variability",
-    "variability-demos", "reproduce", "new-goals",
+    "variability-demos", "reproduce", "new-goals", "contextual-goals",
 )  # fmt: skip
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 CORE_MODULES = (
     "stiffflop_learning",
+    "stiffflop_learning.contextual",
     "stiffflop_learning.dsgmr",
     "stiffflop_learning.gmm",
     "stiffflop_learning.gmr",
@@ -88,7 +89,8 @@ def test_no_simulator_module_but_the_command_line_imports_learning():
     from stiffflop_sim import cli
 
     modules = [module for module, _ in cli.COMMANDS.values() if module.startswith("stiffflop_l")]
-    assert {"reproduce", "primitives", "new-goals", "variability", "variability-demos"} == {
+    learning = {"reproduce", "primitives", "new-goals", "contextual-goals", "variability"}
+    assert learning | {"variability-demos"} == {
         name for name, (module, _) in cli.COMMANDS.items() if module in modules
     }
     assert all(importlib.util.find_spec(module) is not None for module in modules)

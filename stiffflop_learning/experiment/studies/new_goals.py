@@ -47,6 +47,7 @@ from stiffflop_learning.experiment.rollouts.evaluators import Rollout, make_eval
 from stiffflop_learning.experiment.rollouts.pool import RolloutPool
 from stiffflop_learning.experiment.search.history import load_rwr_search
 from stiffflop_learning.experiment.search.search import RWR, ConditionedRWR
+from stiffflop_learning.experiment.studies import contextual_goals
 from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_npz, read_npz
 from stiffflop_sim.errors import UserInputError
@@ -167,12 +168,14 @@ def _summary(rollouts: list[Rollout]) -> dict:
     }
 
 
-def _one_goal(goal, seed, source, demo, config, pool, imitation, settings) -> dict:
-    """Both searches for one goal, in lockstep (their rollouts share the pool's batches)."""
+def _one_goal(goal, seed, source, demo, config, pool, imitation, settings, conditioning) -> dict:
+    """Both searches for one goal, in lockstep (their rollouts share the pool's batches);
+    ``conditioning``: the (delta, goal ridge) that eq. (5) is refitted with for the goal."""
     seed_cond, seed_fresh = seed.spawn(2)
     iterations = settings.iterations
+    delta, ridge = conditioning
     arms = {
-        "conditioned": ConditionedRWR(source, goal, config.delta, settings.goal_ridge, seed_cond),
+        "conditioned": ConditionedRWR(source, goal, delta, ridge, seed_cond),
         "fresh": RWR(demo, config, seed_fresh, desired_goal=goal),
     }
     budget = config.n_initial + iterations  # both: the fresh search's usual budget
@@ -250,20 +253,21 @@ class NewGoalsSettings:
     run : which RWR run of the source folder (default None: its best).
     seed : seed of the new searches' ``SeedSequence`` (default 0).
     evaluator : "physics" or "kinematic" rollouts (default None: the source folder's).
-    goal_ridge : m, std of the goal-block ridge (default ``GOAL_RIDGE``; module docstring).
+    goal_ridge : m, std of the goal-block ridge (default None: the source's, ``GOAL_RIDGE`` for
+        a reproduce folder, the policy's own for a contextual one; module docstring).
     """
 
     iterations: int = 10
     run: int | None = None
     seed: int = 0
     evaluator: str | None = None
-    goal_ridge: float = GOAL_RIDGE
+    goal_ridge: float | None = None
 
     def __post_init__(self) -> None:
         iterations, goal_ridge = self.iterations, self.goal_ridge
         if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
             raise UserInputError(f"--iterations {iterations!r}; must be an integer >= 0")
-        if not (np.isfinite(goal_ridge) and goal_ridge >= 0.0):
+        if goal_ridge is not None and not (np.isfinite(goal_ridge) and goal_ridge >= 0.0):
             raise UserInputError(f"--goal-ridge-mm {1e3 * goal_ridge!r}; must be finite and >= 0")
 
 
@@ -298,16 +302,28 @@ def measure_new_goals(
     if settings.evaluator is not None:
         config = config.replace(evaluator=settings.evaluator)  # checked by ExperimentConfig
     names, goals = read_goals(goals_path, max_reach(config.n_modules))
-    run = _best_run(source_dir, config) if run is None else run
-    source = load_rwr_search(source_dir, run)
+    contextual = (source_dir / contextual_goals.STATE).is_file()
+    if contextual:  # a contextual policy: its samples, with its own bandwidth and ridge
+        if run is not None:
+            raise UserInputError(f"--run {run!r}: {source_dir} holds a contextual policy, no runs")
+        policy, _ = contextual_goals.load_contextual(source_dir)
+        source = policy.as_rwr_search()
+        delta, ridge = policy.settings.delta, policy.settings.sigma0_goal
+    else:
+        run = _best_run(source_dir, config) if run is None else run
+        source = load_rwr_search(source_dir, run)
+        delta, ridge = config.delta, GOAL_RIDGE
+    ridge = ridge if settings.goal_ridge is None else settings.goal_ridge
     _prepare(out_dir, resume, force)
     recorded = {  # the settings, as each goal's file and the report record them
         "source": str(source_dir.resolve()),
+        "source_kind": "contextual" if contextual else "reproduce",
         "run": run,
         "source_samples": source.n_samples,
+        "delta_per_m": delta,
         "iterations": settings.iterations,
         "seed": settings.seed,
-        "goal_ridge_m": settings.goal_ridge,
+        "goal_ridge_m": ridge,
         "config": config.to_json(),
     }
     demo = task.demonstration(config)
@@ -325,7 +341,9 @@ def measure_new_goals(
                 if {k: stored.get(k) for k in key} == key:
                     rows.append(stored)
                     continue
-            row = key | _one_goal(goal, seeds[i], source, demo, config, pool, imitation, settings)
+            row = key | _one_goal(
+                goal, seeds[i], source, demo, config, pool, imitation, settings, (delta, ridge)
+            )
             atomic_write_json(path, row)
             rows.append(row)
             if progress:
@@ -379,7 +397,8 @@ def add_arguments(parser):
         dest="source",
         type=pathlib.Path,
         required=True,
-        help="a finished `stiffflop reproduce` output folder (RWR)",
+        help="a finished `stiffflop reproduce` output folder (RWR), or a `stiffflop "
+        "contextual-goals` folder (its contextual policy)",
     )
     parser.add_argument(
         "--goals",
@@ -416,8 +435,9 @@ def add_arguments(parser):
     parser.add_argument(
         "--goal-ridge-mm",
         type=float,
-        default=1e3 * GOAL_RIDGE,
-        help=f"std of the goal-block ridge, mm (default: {1e3 * GOAL_RIDGE:g})",
+        default=None,
+        help=f"std of the goal-block ridge, mm (default: {1e3 * GOAL_RIDGE:g} for a reproduce "
+        "folder, a contextual policy's own for a contextual-goals folder)",
     )
     parser.add_argument("--resume", action="store_true", help="keep the finished goals in --out")
     parser.add_argument("--force", action="store_true", help="start --out afresh")
@@ -453,7 +473,7 @@ def main(args) -> int:
         run=args.run,
         seed=args.seed,
         evaluator=args.evaluator,
-        goal_ridge=1e-3 * args.goal_ridge_mm,
+        goal_ridge=None if args.goal_ridge_mm is None else 1e-3 * args.goal_ridge_mm,
     )
     report = measure_new_goals(
         args.source,

@@ -1,0 +1,431 @@
+"""Goals anywhere within a radius of the demonstration's, at no new rollout: a contextual
+policy trained on goals drawn around it (``stiffflop_learning.contextual``), measured against a
+fresh search per goal at the same total budget.
+
+``stiffflop contextual-goals --out DIR`` (or ``python -m`` this module):
+
+1. **Held-out goals.**  ``test_goals`` goals of the family (the octopus reach's three tips
+   translated together within ``radius``, ``contextual.GoalFamily``) from their own seed: no
+   training goal is one of them.
+2. **Training.**  ``budget`` rollouts on the experiment's evaluator (physics by default), in
+   rounds of ``batch``: a goal drawn from the family per rollout, a policy for it from
+   ``ContextualRWR.ask``, every achieved goal told.  The search's state is written after every
+   round (``contextual.json``), so an interrupted run resumes where it stopped.
+3. **The curve.**  At ``n_initial`` rollouts and then every ``every``, the contextual policy's
+   mean for each held-out goal is rolled out once (not told: no training sample) and its mean
+   tip distance to that goal recorded (``curve.json``).  The last point is the figure: the
+   accuracy at 0 new rollouts after ``budget`` training rollouts.
+4. **A fresh search per goal** at the same total budget (``--fresh``, on by default): for each
+   held-out goal, the experiment's RWR from the imitation (rollout 0 the imitation, then
+   ``n_initial`` random policies, then one per iteration) for ``budget // test_goals``
+   rollouts, its best rollout's mean tip distance (``fresh/NNN.json``, one per goal).
+
+Writes ``config.json``, ``study.json`` (these settings, compared on ``--resume``),
+``contextual.json``, ``curve.json``, ``fresh/`` and ``report.json`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import sys
+
+import numpy as np
+
+from stiffflop_learning.contextual import ContextualRWR, ContextualSettings, GoalFamily
+from stiffflop_learning.experiment import task
+from stiffflop_learning.experiment.config import ExperimentConfig, read_config, read_json
+from stiffflop_learning.experiment.rollouts.evaluators import make_evaluator
+from stiffflop_learning.experiment.rollouts.pool import RolloutPool
+from stiffflop_learning.experiment.search.search import RWR
+from stiffflop_learning.pipeline import goal_distances
+from stiffflop_sim.atomic import atomic_write_json
+from stiffflop_sim.errors import UserInputError
+from stiffflop_sim.output import check_writable
+
+__all__ = ["ContextualStudy", "add_arguments", "load_contextual", "main", "measure"]
+
+STUDY_FORMAT = "stiffflop-contextual-goals"
+STUDY_VERSION = 1
+STATE = "contextual.json"
+CURVE = "curve.json"
+STUDY = "study.json"
+REPORT = "report.json"
+FRESH_DIR = "fresh"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ContextualStudy:
+    """What ``measure`` runs (module docstring).  Checked when made: one ``UserInputError``
+    line naming the command line's option.
+
+    budget : training rollouts (default 2000).
+    batch : rollouts per round (default 50): the goals of a round are asked for from one fit.
+    radius : m, how far the family's goals move (default 0.02, the issue's 20 mm).
+    test_goals : held-out goals (default 20).
+    every : rollouts between two points of the curve (default 250).
+    fresh : run the fresh search per goal (default True).
+    seed, test_seed : the training's and the held-out goals' seeds (default 0 and 1).
+    settings : the contextual policy's (``ContextualSettings``).
+    """
+
+    budget: int = 2000
+    batch: int = 50
+    radius: float = 0.02
+    test_goals: int = 20
+    every: int = 250
+    fresh: bool = True
+    seed: int = 0
+    test_seed: int = 1
+    settings: ContextualSettings = dataclasses.field(default_factory=ContextualSettings)
+
+    def __post_init__(self) -> None:
+        for option, name, low in (
+            ("--batch", "batch", 1),
+            ("--test-goals", "test_goals", 1),
+            ("--every", "every", 1),
+            ("--seed", "seed", 0),
+            ("--test-seed", "test_seed", 0),
+        ):
+            _check_int(option, getattr(self, name), low)
+        _check_int("--budget", self.budget, self.settings.n_initial)
+        if not (np.isfinite(self.radius) and self.radius > 0):
+            raise UserInputError(f"--radius-mm {1e3 * self.radius!r}; must be finite and > 0")
+        if self.fresh and self.budget // self.test_goals < 2:
+            raise UserInputError(
+                f"--budget {self.budget} over --test-goals {self.test_goals} leaves "
+                f"{self.budget // self.test_goals} rollouts per fresh search; allowed: >= 2 "
+                "(or --no-fresh)"
+            )
+
+    def to_json(self) -> dict:
+        blob = dataclasses.asdict(self)
+        blob["settings"] = dataclasses.asdict(self.settings)
+        return blob
+
+    @property
+    def per_goal(self) -> int:
+        """The fresh search's rollouts per held-out goal: the same total budget."""
+        return self.budget // self.test_goals
+
+
+def _check_int(option: str, value, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise UserInputError(f"{option} {value!r}; must be an integer >= {low}")
+
+
+# ---- the search's state ----------------------------------------------------------------------
+def _to_json(state: dict) -> dict:
+    return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in state.items()}
+
+
+def save_contextual(out_dir: pathlib.Path, search: ContextualRWR, failed: int) -> None:
+    """The search's state and its failed rollouts, atomically (``contextual.json``)."""
+    atomic_write_json(out_dir / STATE, {"search": _to_json(search.state_dict()), "failed": failed})
+
+
+def load_contextual(folder) -> tuple[ContextualRWR, int]:
+    """(the contextual policy, its failed rollouts) of a ``contextual-goals`` folder."""
+    path = pathlib.Path(folder) / STATE
+    blob = read_json(path)
+    try:
+        return ContextualRWR.from_state_dict(blob["search"]), int(blob["failed"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise UserInputError(f"{path} is not a contextual policy's state: {error}") from None
+
+
+def new_search(config: ExperimentConfig, demo, study: ContextualStudy) -> ContextualRWR:
+    """The contextual policy at the experiment's start: its noise, spread and demonstration."""
+    return ContextualRWR(
+        demo.policy,
+        sigma0_policy=config.sigma0 * demo.natural_scale,
+        initial_sigma=config.initial_spread * demo.natural_scale,
+        settings=study.settings,
+        seed=np.random.SeedSequence(study.seed),
+    )
+
+
+# ---- the measurement --------------------------------------------------------------------------
+def _distances_mm(rollouts, goals) -> list:
+    """Mean tip distance (mm) of each rollout to its goal; NaN where the rollout failed."""
+    return [
+        float(1e3 * goal_distances(r.goal, g).mean()) if r.ok else float("nan")
+        for r, g in zip(rollouts, goals, strict=True)
+    ]
+
+
+def _point(rollouts: int, distances: list) -> dict:
+    values = np.array(distances)
+    finite = values[np.isfinite(values)]
+    return {
+        "rollouts": rollouts,
+        "mean_mm": float(finite.mean()) if finite.size else None,
+        "median_mm": float(np.median(finite)) if finite.size else None,
+        "max_mm": float(finite.max()) if finite.size else None,
+        "within_1mm": int((finite <= 1.0).sum()),
+        "failed": int((~np.isfinite(values)).sum()),
+        "per_goal_mm": [None if not np.isfinite(v) else v for v in distances],
+    }
+
+
+def _train(search, failed, family, pool, study, test, out_dir, progress) -> list:
+    """Rounds of training until ``budget``, the curve's points on the way (module docstring)."""
+    curve_path = out_dir / CURVE
+    curve = read_json(curve_path) if curve_path.is_file() else []
+    first = study.settings.n_initial
+    wanted = sorted({first, study.budget} | set(range(study.every, study.budget, study.every)))
+    wanted = [n for n in wanted if n >= first]
+    while True:
+        n = search.asked
+        if n in wanted and all(p["rollouts"] != n for p in curve):
+            rollouts = pool.map(list(search.policies_for(test)))
+            curve.append(_point(n, _distances_mm(rollouts, test)))
+            atomic_write_json(curve_path, curve)
+            if progress:
+                print(f"{n} rollouts: held-out goals {curve[-1]['mean_mm']:.2f} mm mean")
+        if n >= study.budget:
+            return curve
+        nxt = min([w for w in wanted if w > n] + [study.budget])
+        size = min(study.batch, nxt - n) if n >= first else first - n
+        goals = family.draw(search.rng, size)
+        policies = search.ask(goals)
+        rollouts = pool.map(list(policies))
+        ok = [i for i, r in enumerate(rollouts) if r.ok]
+        search.tell(policies[ok], np.array([rollouts[i].goal for i in ok]).reshape(-1, 9))
+        failed += len(rollouts) - len(ok)
+        save_contextual(out_dir, search, failed)
+
+
+def _fresh(demo, config, pool, study, test, out_dir, recorded, progress) -> list:
+    """The experiment's RWR afresh for each held-out goal, ``per_goal`` rollouts each, the
+    searches in lockstep (their rollouts share the pool's batches)."""
+    per_goal = study.per_goal
+    fresh_config = config.replace(n_initial=min(config.n_initial, per_goal))
+    seeds = np.random.SeedSequence(study.seed).spawn(len(test) + 1)[1:]
+    rows: dict[int, dict] = {}
+    searches, done = {}, {}
+    for i, goal in enumerate(test):
+        path = out_dir / FRESH_DIR / f"{i:03d}.json"
+        key = {"settings": recorded, "goal_m": goal.tolist()}
+        if path.is_file():
+            stored = read_json(path)
+            if {k: stored.get(k) for k in key} == key:
+                rows[i] = stored
+                continue
+        searches[i] = RWR(demo, fresh_config, seeds[i], desired_goal=goal)
+        done[i] = []
+    imitation = None
+    while searches:
+        batch = [(i, p) for i, s in searches.items() for p in s.ask(per_goal - len(done[i]))]
+        is_demo = [np.array_equal(p, demo.policy) for _, p in batch]
+        if any(is_demo) and imitation is None:
+            imitation = pool.map([demo.policy])[0]
+        simulated = iter(pool.map([p for (_, p), d in zip(batch, is_demo, strict=True) if not d]))
+        results = [imitation if d else next(simulated) for d in is_demo]
+        for i in list(searches):
+            mine = [(p, r) for (j, p), r in zip(batch, results, strict=True) if j == i]
+            scored = [_rescored(r, test[i], config.delta) for _, r in mine]
+            searches[i].tell([p for p, _ in mine], scored)
+            done[i] += scored
+            if len(done[i]) >= per_goal:
+                rows[i] = _fresh_row(done[i], test[i], recorded)
+                atomic_write_json(out_dir / FRESH_DIR / f"{i:03d}.json", rows[i])
+                del searches[i]
+                if progress:
+                    print(f"fresh search, goal {i}: {rows[i]['best_mm']:.2f} mm")
+    return [rows[i] for i in range(len(test))]
+
+
+def _rescored(rollout, goal, delta):
+    from stiffflop_learning.experiment.studies.new_goals import rescore
+
+    return rescore(rollout, goal, delta)
+
+
+def _fresh_row(rollouts, goal, recorded) -> dict:
+    rewards = np.array([r.reward for r in rollouts])
+    best = rollouts[int(np.argmax(rewards))]
+    return {
+        "settings": recorded,
+        "goal_m": goal.tolist(),
+        "rollouts": len(rollouts),
+        "best_mm": float(1e3 * best.distances.mean()) if best.ok else None,
+        "failed": int(sum(not r.ok for r in rollouts)),
+    }
+
+
+def _prepare(out_dir: pathlib.Path, recorded: dict, resume: bool) -> None:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserInputError(f"--out {out_dir} exists and is not a folder")
+    if out_dir.is_dir() and any(out_dir.iterdir()):
+        if not resume:
+            raise UserInputError(
+                f"--out {out_dir} is not empty; choose a new folder, or pass --resume to go on "
+                "from its state"
+            )
+        stored = read_json(out_dir / STUDY) if (out_dir / STUDY).is_file() else None
+        if stored != recorded:
+            raise UserInputError(
+                f"--resume: {out_dir} was started with other settings ({out_dir / STUDY}); "
+                "run with those, or choose a new folder"
+            )
+    check_writable(out_dir)
+
+
+def measure(
+    config: ExperimentConfig,
+    out_dir,
+    study: ContextualStudy | None = None,
+    *,
+    workers: int = 1,
+    resume: bool = False,
+    progress: bool = False,
+) -> dict:
+    """Train, trace and compare (module docstring); writes ``out_dir``/report.json, returns it."""
+    study = ContextualStudy() if study is None else study
+    out_dir = pathlib.Path(out_dir)
+    _check_int("--workers", workers, 1)
+    recorded = {
+        "format": STUDY_FORMAT,
+        "version": STUDY_VERSION,
+        "study": study.to_json(),
+        "config": config.to_json(),
+    }
+    _prepare(out_dir, recorded, resume)
+    atomic_write_json(out_dir / STUDY, recorded)
+    config.write(out_dir)
+    demo = task.demonstration(config)
+    family = GoalFamily(demo.goal, study.radius)
+    test = family.draw(
+        np.random.default_rng(np.random.SeedSequence(study.test_seed)), study.test_goals
+    )
+    if (out_dir / STATE).is_file():
+        search, failed = load_contextual(out_dir)
+    else:
+        search, failed = new_search(config, demo, study), 0
+    evaluator = make_evaluator(config, demo.goal)
+    with RolloutPool(demo.decoder, evaluator, workers, keep_records=False) as pool:
+        curve = _train(search, failed, family, pool, study, test, out_dir, progress)
+        fresh = (
+            _fresh(demo, config, pool, study, test, out_dir, recorded, progress)
+            if study.fresh
+            else []
+        )
+    _, failed = load_contextual(out_dir)
+    report = {
+        **recorded,
+        "test_goals_m": test.tolist(),
+        "curve": curve,
+        "training_failed": failed,
+        "fresh": [{k: v for k, v in row.items() if k != "settings"} for row in fresh],
+        "summary": _summary(curve, fresh, study),
+    }
+    atomic_write_json(out_dir / REPORT, report)
+    return report
+
+
+def _summary(curve: list, fresh: list, study: ContextualStudy) -> dict:
+    last = max(curve, key=lambda p: p["rollouts"])
+    out = {
+        "training_rollouts": last["rollouts"],
+        "zero_rollouts_mean_mm": last["mean_mm"],
+        "zero_rollouts_median_mm": last["median_mm"],
+        "zero_rollouts_max_mm": last["max_mm"],
+        "zero_rollouts_within_1mm": f"{last['within_1mm']}/{study.test_goals}",
+    }
+    if fresh:
+        best = np.array([np.nan if r["best_mm"] is None else r["best_mm"] for r in fresh])
+        mine = np.array([np.nan if v is None else v for v in last["per_goal_mm"]])
+        out |= {
+            "fresh_rollouts_per_goal": study.per_goal,
+            "fresh_mean_mm": float(np.nanmean(best)),
+            "fresh_within_1mm": f"{int((best <= 1.0).sum())}/{study.test_goals}",
+            "contextual_better": f"{int((mine < best).sum())}/{study.test_goals}",
+        }
+    return out
+
+
+# ---- command line ------------------------------------------------------------------------------
+def add_arguments(parser):
+    """Options of ``stiffflop contextual-goals``."""
+    d = ContextualStudy()
+    s = d.settings
+    parser.add_argument("--out", type=pathlib.Path, required=True, help="output folder")
+    numbers = [  # option, type, default, what it is (the default is appended)
+        ("--budget", int, d.budget, "training rollouts"),
+        ("--batch", int, d.batch, "rollouts per round"),
+        ("--radius-mm", float, 1e3 * d.radius, "how far the goals move, mm"),
+        ("--test-goals", int, d.test_goals, "held-out goals"),
+        ("--every", int, d.every, "rollouts between curve points"),
+        ("--seed", int, d.seed, "training seed"),
+        ("--test-seed", int, d.test_seed, "held-out goals' seed"),
+        ("--delta", float, s.delta, "the reward's bandwidth for a goal's samples, 1/m"),
+        ("--goal-ridge-mm", float, 1e3 * s.sigma0_goal, "std of the goal-block ridge, mm"),
+    ]
+    for option, kind, default, what in numbers:
+        parser.add_argument(
+            option, type=kind, default=default, help=f"{what} (default: {default:g})"
+        )
+    parser.add_argument(
+        "--no-fresh", dest="fresh", action="store_false", help="skip the fresh search per goal"
+    )
+    parser.add_argument(
+        "--evaluator",
+        choices=("physics", "kinematic"),
+        default="physics",
+        help="rollouts (default: physics)",
+    )
+    parser.add_argument("--workers", type=int, default=1, help="processes (default: 1)")
+    parser.add_argument("--resume", action="store_true", help="go on from --out's state")
+    parser.add_argument("--quiet", dest="progress", action="store_false", help="no progress lines")
+    return parser
+
+
+def main(args) -> int:
+    """Run from parsed arguments; UserInputError for bad options (one line, exit 2)."""
+    try:
+        settings = ContextualSettings(delta=args.delta, sigma0_goal=1e-3 * args.goal_ridge_mm)
+    except ValueError as error:
+        raise UserInputError(str(error)) from None
+    study = ContextualStudy(
+        budget=args.budget,
+        batch=args.batch,
+        radius=1e-3 * args.radius_mm,
+        test_goals=args.test_goals,
+        every=args.every,
+        fresh=args.fresh,
+        seed=args.seed,
+        test_seed=args.test_seed,
+        settings=settings,
+    )
+    stored = read_config(args.out) if args.resume and args.out.is_dir() else None
+    config = stored if stored is not None else ExperimentConfig(evaluator=args.evaluator)
+    try:
+        report = measure(
+            config,
+            args.out,
+            study,
+            workers=args.workers,
+            resume=args.resume,
+            progress=args.progress,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"interrupted; the training state is in {args.out / STATE}: run the same command "
+            "with --resume to go on",
+            file=sys.stderr,
+        )
+        return 130
+    print(
+        ", ".join(
+            f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in report["summary"].items()
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    from stiffflop_learning.experiment.studies.new_goals import run_as_script
+
+    run_as_script(add_arguments, main, __doc__)
