@@ -29,11 +29,12 @@ goal step g* - mu_g is shortened to at most ``max_goal_step`` (m, the mean over 
 tips), so the samples spread outwards a few mm per round.  ``policy_for`` takes no such
 limit unless asked: it answers the goal itself.
 
-Measured (``docs/contextual.md``, with its commands), the mean tip distance at 0 rollouts over
-held-out goals of the 20 mm family: on kinematics, 9.5 mm at the initial samples and 1.88 mm
-after 2000 rollouts at the default ridge (0.60 mm at a 0.3 mm ridge); on physics, 9.3 mm and
-3.05 mm after 1000 rollouts.  The default ridge is the one measured safe on physics: at
-0.3 mm a physics prototype sent one held-out goal 132 mm off.
+Measured (``docs/contextual.md``, with its commands): the mean tip distance at 0 rollouts over
+held-out goals of the 20 mm family inside the arm's workspace, trained on 2000 physics
+rollouts: 0.59, 1.98 and 2.33 mm over three seeds (13.7-13.9 mm at the initial samples).
+Trained on kinematics and measured on the physics, 1.20-4.65 mm over three seeds: the
+kinematic model has no pressure limits, so on a few goals it finds policies the physics must
+clip.
 """
 
 from __future__ import annotations
@@ -109,20 +110,26 @@ class ContextualSettings:
         300: over the 20 mm family, 300 gave 0.61 mm at 3000 kinematic rollouts, 200 0.85 mm,
         500 0.77 mm; the experiment's 100 fits one goal, not a neighbourhood).
     n_best : M, the samples of eq. (5) (default 30, the experiment's).
-    sigma0_goal : m, std of the goal-block ridge (default 1 mm, safe on physics; 0.3 mm is
-        three times as accurate on kinematics, 0.60 against 1.88 mm at 2000 rollouts, but let
-        a physics goal go 132 mm off; 3 mm stopped the regression).
+    sigma0_goal : m, std of the goal-block ridge (default 0.3 mm: on kinematics 0.60 mm at
+        2000 rollouts, against 1.79 mm at 1 mm; 3 mm stopped the regression).  Trained on
+        physics over unreachable goals too, 0.3 mm alone let a held-out goal go 132 mm off;
+        ``max_policy_step`` 4 bounds that.
     max_goal_step : m, the longest goal step while training (default 8 mm; 2 mm spread the
         samples too slowly, 5.0 mm at 1000 rollouts against 2.8 mm).
     n_initial : the demonstration and random policies around it before the first regression
         (default 30, the experiment's).
+    max_policy_step : the longest step of the conditional mean from the fit's policy mean, in
+        std of the fitted policies (Mahalanobis under their covariance; None: no bound).
+        Default 4: trained on physics, 2000 rollouts reached 0.89 mm with it and 1.69 mm at 8
+        (one round schedule, 10 goals); on kinematics it costs 0.60 -> 0.90 mm.
     """
 
     delta: float = 300.0
     n_best: int = 30
-    sigma0_goal: float = 1e-3
+    sigma0_goal: float = 3e-4
     max_goal_step: float | None = 8e-3
     n_initial: int = 30
+    max_policy_step: float | None = 4.0
 
     def __post_init__(self) -> None:
         for name in ("delta", "sigma0_goal"):
@@ -131,9 +138,12 @@ class ContextualSettings:
                 raise ValueError(f"{name}={value!r}; must be finite and >= 0")
         if self.delta <= 0:
             raise ValueError(f"delta={self.delta!r} 1/m; must be > 0")
-        step = self.max_goal_step
-        if step is not None and (isinstance(step, bool) or not (np.isfinite(step) and step > 0)):
-            raise ValueError(f"max_goal_step={step!r} m; must be finite and > 0, or None")
+        for name in ("max_goal_step", "max_policy_step"):
+            step = getattr(self, name)
+            if step is not None and (
+                isinstance(step, bool) or not (np.isfinite(step) and step > 0)
+            ):
+                raise ValueError(f"{name}={step!r}; must be finite and > 0, or None")
         for name, low in (("n_best", 2), ("n_initial", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -241,13 +251,21 @@ class ContextualRWR:
             length = float(np.linalg.norm(step.reshape(3, 3), axis=1).mean())
             if length > max_goal_step:
                 goal = mu[:9] + step * (max_goal_step / length)
-        return condition_on_goal(mu, sigma, goal)
+        mean, cov = condition_on_goal(mu, sigma, goal)
+        limit = self.settings.max_policy_step
+        if limit is not None:  # no further than ``limit`` std of the fitted policies
+            move = mean - mu[9:]
+            length = float(np.sqrt(max(move @ np.linalg.solve(sigma[9:, 9:], move), 0.0)))
+            if length > limit:
+                mean = mu[9:] + move * (limit / length)
+        return mean, cov
 
     def as_rwr_search(self) -> RWRSearch:
         """An ``RWRSearch`` holding these samples and ridges, for ``RWRSearch.for_goal``: with
         this policy's ``delta`` and ``sigma0_goal``, its first search distribution for a goal is
-        ``policy_for(goal)`` (what ``stiffflop new-goals`` starts from).  Its own desired goal
-        and rewards are placeholders: ``for_goal`` rescores every sample."""
+        ``policy_for(goal)`` where ``max_policy_step`` does not cut it (``stiffflop new-goals``
+        takes ``policy_for``'s answer as its rollout 0 and these samples for the rest).  Its own
+        desired goal and rewards are placeholders: ``for_goal`` rescores every sample."""
         if self.n_samples < 2:
             raise ValueError("tell at least two samples before handing them to a search")
         n_policy = self.initial_policy.size
@@ -316,8 +334,9 @@ class ContextualRWR:
             "delta": s.delta,
             "n_best": s.n_best,
             "sigma0_goal": s.sigma0_goal,
-            "max_goal_step": np.nan if s.max_goal_step is None else s.max_goal_step,
+            "max_goal_step": s.max_goal_step,
             "n_initial": s.n_initial,
+            "max_policy_step": s.max_policy_step,
             "policies": self._policies.copy(),
             "goals": self._goals.copy(),
             "asked": self._asked,
@@ -331,12 +350,12 @@ class ContextualRWR:
                 f"not a contextual policy state (format {state.get('format')!r}, version "
                 f"{state.get('version')!r}; expected {STATE_FORMAT!r} {STATE_VERSION})"
             )
-        step = float(state["max_goal_step"])
+        steps = {k: state[k] for k in ("max_goal_step", "max_policy_step")}
         settings = ContextualSettings(
+            **{k: None if v is None else float(v) for k, v in steps.items()},
             delta=float(state["delta"]),
             n_best=int(state["n_best"]),
             sigma0_goal=float(state["sigma0_goal"]),
-            max_goal_step=None if np.isnan(step) else step,
             n_initial=int(state["n_initial"]),
         )
         search = cls(

@@ -15,7 +15,7 @@ import numpy as np
 from stiffflop_learning import pipeline, retarget, surfaces
 from stiffflop_sim.probes import workspace
 
-__all__ = ["goal_reachability", "goals_to_workspace"]
+__all__ = ["goal_reachability", "goal_to_workspace", "goals_to_workspace"]
 
 
 def goals_to_workspace(controller, points, *, extra_starts: bool = True) -> dict:
@@ -52,6 +52,24 @@ def goals_to_workspace(controller, points, *, extra_starts: bool = True) -> dict
         "distance_m": np.array([r.distance for r in reaches]),
         "cc": np.stack([r.cc for r in reaches]),
     }
+
+
+def goal_to_workspace(controller, goal, cc_demo) -> np.ndarray:
+    """The distance (3,) m of each tip of a 9-D goal to the workspace of ``controller``'s arm,
+    each searched from the demonstration's module variables at its goal time (``cc_demo``
+    (n_t, K, 3) on ``linspace(0, 1, n_t)``, e.g. ``Demonstration.cc_retargeted``): a goal
+    near the demonstration's is found from there in a few seconds, where the generic starts
+    of ``workspace.default_starts`` take tens and may miss it."""
+    cc_demo = np.asarray(cc_demo, dtype=float)
+    t = np.linspace(0.0, 1.0, cc_demo.shape[0])
+    nodes = [int(np.argmin(np.abs(t - g))) for g in pipeline.GOAL_TIMES]
+    points = np.asarray(goal, dtype=float).reshape(3, 3)
+    return np.array(
+        [
+            workspace.closest_reachable_tip(controller, point, [cc_demo[node]]).distance
+            for node, point in zip(nodes, points, strict=True)
+        ]
+    )
 
 
 def goal_reachability(

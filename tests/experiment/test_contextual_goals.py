@@ -23,7 +23,7 @@ from stiffflop_sim import cli
 from stiffflop_sim.errors import UserInputError
 
 KINEMATIC = ExperimentConfig(evaluator="kinematic")
-STUDY = ContextualStudy(budget=400, every=200, test_goals=8, fresh=True)
+STUDY = ContextualStudy(budget=600, every=300, test_goals=8, fresh=True, reachable=False)
 
 
 @pytest.fixture(scope="module")
@@ -38,23 +38,44 @@ def test_held_out_goals_beat_the_imitation_at_no_new_rollout(study):
     demo = demonstration(KINEMATIC)
     imitation_mm = 1e3 * np.mean([goal_distances(demo.goal, g).mean() for g in test])
     curve = {p["rollouts"]: p["mean_mm"] for p in report["curve"]}
-    assert sorted(curve) == [30, 200, 400]
-    # measured: imitation 15.4 mm; the contextual policy 9.59 (30), 5.84 (200), 3.36 (400) mm
-    assert curve[400] < 0.25 * imitation_mm
-    assert curve[400] < 0.6 * curve[30]
+    assert sorted(curve) == [30, 300, 600]
+    # measured, imitation 15.4 mm; the contextual policy at 30, 300, 600 rollouts: seed 0 (this
+    # one) 14.19, 8.29, 2.67 mm; seed 1 14.68, 7.58, 3.84; seed 2 14.58, 8.11, 4.61
+    assert curve[600] < 0.5 * imitation_mm
+    assert curve[600] < curve[30]
     summary = report["summary"]
-    assert summary["training_rollouts"] == 400 and summary["fresh_rollouts_per_goal"] == 50
-    assert len(report["fresh"]) == 8 and all(r["rollouts"] == 50 for r in report["fresh"])
+    assert summary["training_rollouts"] == 600 and summary["fresh_rollouts_per_goal"] == 75
+    assert len(report["fresh"]) == 8 and all(r["rollouts"] == 75 for r in report["fresh"])
 
 
 def test_an_interrupted_study_resumes_to_the_same_numbers(study, tmp_path):
     out, report = study
-    part = ContextualStudy(**{**STUDY.__dict__, "budget": 200, "fresh": False})
-    measure(KINEMATIC, tmp_path, part)  # stops at 200, as an interrupt after 200 would
+    part = ContextualStudy(**{**STUDY.__dict__, "budget": 300, "fresh": False})
+    measure(KINEMATIC, tmp_path, part)  # stops at 300, as an interrupt after 300 would
     (tmp_path / "study.json").write_text((out / "study.json").read_text())  # the full study's
     resumed = measure(KINEMATIC, tmp_path, STUDY, resume=True)
     assert resumed["curve"] == report["curve"]
     assert resumed["fresh"] == report["fresh"]
+
+
+def test_when_the_curve_is_measured_does_not_change_the_training(study, tmp_path):
+    _, report = study
+    denser = ContextualStudy(**{**STUDY.__dict__, "every": 100, "fresh": False})
+    other = measure(KINEMATIC, tmp_path, denser)
+    assert [p["rollouts"] for p in other["curve"]] == [30, 100, 200, 300, 400, 500, 600]
+    by_count = {p["rollouts"]: p for p in other["curve"]}
+    for point in report["curve"]:
+        assert by_count[point["rollouts"]]["per_goal_mm"] == point["per_goal_mm"]
+
+
+def test_another_study_s_held_out_goals_are_measured_as_they_are(study, tmp_path):
+    out, report = study
+    small = ContextualStudy(**{**STUDY.__dict__, "budget": 100, "every": 50, "fresh": False})
+    other = measure(KINEMATIC, tmp_path / "a", small, held_out=out / "held_out.json")
+    assert other["test_goals_m"] == report["test_goals_m"]
+    fewer = ContextualStudy(**{**small.__dict__, "test_goals": 3})
+    with pytest.raises(UserInputError, match=r"allowed: \(3, 9\)"):
+        measure(KINEMATIC, tmp_path / "b", fewer, held_out=out / "held_out.json")
 
 
 def test_a_resume_with_other_settings_is_refused(study, tmp_path):
@@ -79,12 +100,32 @@ def test_new_goals_starts_from_the_contextual_policy(study, tmp_path):
     assert np.allclose(zero, report["curve"][-1]["per_goal_mm"][:2], rtol=0, atol=1e-9)
 
 
+def test_held_out_goals_lie_in_the_arm_workspace():
+    from stiffflop_learning.contextual import GoalFamily
+    from stiffflop_learning.experiment.goals import goal_to_workspace
+    from stiffflop_learning.experiment.rollouts.evaluators import experiment_arm
+    from stiffflop_sim.probes.workspace import REACHED
+
+    demo = demonstration(KINEMATIC)
+    study = ContextualStudy(budget=600, test_goals=1, test_seed=1)
+    family = GoalFamily(demo.goal, study.radius)
+    goals, drawn, distances_mm = contextual_goals._held_out(KINEMATIC, demo, family, study)
+    # seed 1: the first draw lies outside (its first tip 5.1 mm beyond), the second in
+    assert drawn == 2 and goals.shape == (1, 9)
+    _, controller, _ = experiment_arm(KINEMATIC)
+    assert goal_to_workspace(controller, goals[0], demo.cc_retargeted).max() <= REACHED
+    assert max(distances_mm[0]) <= 1e3 * REACHED
+    first = family.draw(np.random.default_rng(np.random.SeedSequence(1)), 1)[0]
+    assert goal_to_workspace(controller, first, demo.cc_retargeted).max() > 1e-3
+
+
 def test_bad_options_are_one_line_each(tmp_path, capsys):
     for argv, words in [
         (["--budget", "10"], "--budget 10"),
         (["--radius-mm", "0"], "--radius-mm 0"),
         (["--budget", "40", "--test-goals", "30"], "rollouts per fresh search"),
         (["--delta", "-1"], "delta=-1"),
+        (["--every", "120"], "--every 120 is not a multiple of --batch 50"),
     ]:
         code = cli.main(["contextual-goals", "--out", str(tmp_path / "x"), *argv])
         err = capsys.readouterr().err.strip()
@@ -95,5 +136,5 @@ def test_bad_options_are_one_line_each(tmp_path, capsys):
 def test_the_report_is_json_with_the_settings(study):
     out, report = study
     blob = json.loads((out / "report.json").read_text())
-    assert blob["study"]["budget"] == 400 and blob["config"]["evaluator"] == "kinematic"
+    assert blob["study"]["budget"] == 600 and blob["config"]["evaluator"] == "kinematic"
     assert blob["study"]["settings"]["delta"] == contextual_goals.ContextualSettings().delta

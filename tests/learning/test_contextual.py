@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from stiffflop_learning.contextual import ContextualRWR, ContextualSettings, GoalFamily
-from stiffflop_learning.rwr_regression import condition_on_goal
+from stiffflop_learning.rwr_regression import condition_on_goal, joint_gaussian
 
 P = 12  # policy dims: a redundant map onto the 9-D goal
 CENTRE = np.array([0.02, -0.09, 0.04, 0.017, -0.074, 0.078, 0.007, -0.067, 0.14])
@@ -27,8 +27,14 @@ def family() -> GoalFamily:
     return GoalFamily(CENTRE, 0.02)
 
 
-def trained(budget: int, seed: int = 0) -> ContextualRWR:
-    search = ContextualRWR(np.zeros(P), sigma0_policy=0.005, initial_sigma=0.02, seed=seed)
+def trained(budget: int, seed: int = 0, **settings) -> ContextualRWR:
+    search = ContextualRWR(
+        np.zeros(P),
+        sigma0_policy=0.005,
+        initial_sigma=0.02,
+        settings=ContextualSettings(**settings),
+        seed=seed,
+    )
     goals = family()
     while search.asked < budget:
         size = search.settings.n_initial if search.in_initial_phase else 20
@@ -65,7 +71,8 @@ def test_goals_across_the_family_are_reached_at_no_new_rollout():
     imitation_mm = held_out_error_mm(lambda goals: np.zeros((len(goals), P)))
     start = held_out_error_mm(trained(30).policies_for)  # the initial samples only
     after = held_out_error_mm(trained(600).policies_for)
-    # measured: the imitation 14.7 mm, 30 samples 2.96 mm, 600 samples 0.72 mm (seed 0)
+    # measured: the imitation 14.7 mm; seeds 0 (this one), 1, 2: 30 samples 8.66, 8.85,
+    # 8.04 mm, 600 samples 0.31, 0.46, 0.52 mm
     assert imitation_mm > 10.0
     assert after < 0.4 * start and after < 1.0
 
@@ -80,8 +87,28 @@ def test_the_step_limit_keeps_the_samples_from_jumping_outwards():
     assert np.linalg.norm(mean - base) < 0.5 * np.linalg.norm(free - base)
 
 
+def test_the_policy_step_stays_within_its_bound():
+    free, bounded = trained(60, max_policy_step=None), trained(60, max_policy_step=2.0)
+    far = CENTRE + np.tile([0.0, 0.02, 0.0], 3)
+
+    def length(search):  # of the conditional mean's step, in std of the fitted policies
+        mu, sigma = joint_gaussian(
+            search.goals,
+            search.policies,
+            search.rewards_for(far),
+            n_best=search.settings.n_best,
+            sigma0_goal=np.eye(9) * search.settings.sigma0_goal**2,
+            sigma0_policy=search.sigma0_policy,
+        )
+        move = search.policy_for(far)[0] - mu[9:]
+        return float(np.sqrt(move @ np.linalg.solve(sigma[9:, 9:], move)))
+
+    assert length(free) > 2.0  # the bound has something to cut
+    assert length(bounded) <= 2.0 + 1e-9
+
+
 def test_the_state_resumes_bit_for_bit():
-    search = trained(90, seed=3)
+    search = trained(90, seed=3, max_policy_step=3.0)
     resumed = ContextualRWR.from_state_dict(search.state_dict())
     goals = family().draw(np.random.default_rng(5), 10)
     assert np.array_equal(search.ask(goals), resumed.ask(goals))
@@ -89,7 +116,7 @@ def test_the_state_resumes_bit_for_bit():
 
 
 def test_for_goal_on_the_handed_over_samples_is_the_contextual_policy():
-    search = trained(120)
+    search = trained(120, max_policy_step=None)  # RWRSearch has no policy-step bound
     goal = family().draw(np.random.default_rng(9), 1)[0]
     s = search.settings
 
@@ -108,7 +135,13 @@ def test_for_goal_on_the_handed_over_samples_is_the_contextual_policy():
 
 @pytest.mark.parametrize(
     "field, value",
-    [("delta", 0.0), ("sigma0_goal", -1e-3), ("max_goal_step", 0.0), ("n_best", 1)],
+    [
+        ("delta", 0.0),
+        ("sigma0_goal", -1e-3),
+        ("max_goal_step", 0.0),
+        ("max_policy_step", -1.0),
+        ("n_best", 1),
+    ],
 )
 def test_bad_settings_are_refused_with_their_name(field, value):
     with pytest.raises(ValueError, match=field):

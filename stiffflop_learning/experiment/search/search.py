@@ -118,16 +118,23 @@ class ConditionedRWR(RWR):
     """RWR for a new goal, started from a refined search's samples (``RWRSearch.for_goal``).
 
     Rollout 0 is the mean of the refined eq. (5) Gaussian conditioned on the new goal: the
-    policy for it with no new rollout.  Then one draw per iteration, as in ``RWR``, with the
-    samples on record kept in the regression (they are not rollouts of this search, so
-    ``ask``/``tell`` and the checkpoint count only the new ones).  ``tell`` and ``state_dict`` are
+    policy for it with no new rollout (or ``first``, where the source's own policy for the goal
+    is more than that conditional mean: ``contextual.ContextualRWR.policy_for``).  Then one
+    draw per iteration, as in ``RWR``, with the samples on record kept in the regression (they
+    are not rollouts of this search, so ``ask``/``tell`` and the checkpoint count only the new
+    ones).  ``tell`` and ``state_dict`` are
     RWR's; ``RWR.__init__`` is not run, as the search comes from ``source``.
     """
 
     name = "conditioned"
 
-    def __init__(self, source: RWRSearch, desired_goal, delta: float, sigma0_goal, seed):
+    def __init__(
+        self, source: RWRSearch, desired_goal, delta: float, sigma0_goal, seed, first=None
+    ):
         goal = np.asarray(desired_goal, dtype=float)
+        # rollout 0 when given (a contextual policy's own answer for the goal), else the
+        # refitted eq. (5) Gaussian's conditional mean
+        self.first = None if first is None else np.asarray(first, dtype=float).copy()
 
         def reward(achieved: np.ndarray) -> float:
             return float(reward_from_distances(pipeline.goal_distances(achieved, goal), delta))
@@ -143,8 +150,8 @@ class ConditionedRWR(RWR):
         self._asked = 0
 
     def ask(self, number: int) -> list[np.ndarray]:
-        if self._asked == 0:
-            out = [self.search.search_distribution()[0]]  # the conditional mean
+        if self._asked == 0:  # the conditional mean, or the policy given for the goal
+            out = [self.search.search_distribution()[0] if self.first is None else self.first]
         else:
             out = [self.search.ask()]
         self._asked += len(out)

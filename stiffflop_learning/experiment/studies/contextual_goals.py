@@ -6,14 +6,21 @@ fresh search per goal at the same total budget.
 
 1. **Held-out goals.**  ``test_goals`` goals of the family (the octopus reach's three tips
    translated together within ``radius``, ``contextual.GoalFamily``) from their own seed: no
-   training goal is one of them.
-2. **Training.**  ``budget`` rollouts on the experiment's evaluator (physics by default), in
-   rounds of ``batch``: a goal drawn from the family per rollout, a policy for it from
-   ``ContextualRWR.ask``, every achieved goal told.  The search's state is written after every
-   round (``contextual.json``), so an interrupted run resumes where it stopped.
+   training goal is one of them.  With ``reachable`` (the default) only goals whose three tips
+   lie in the arm's pressure-feasible static workspace are kept (within ``workspace.REACHED``,
+   ``goals.goal_to_workspace``); the others are drawn again, and the report says how many.
+   The training goals are the whole family: a check costs seconds per goal.
+2. **Training.**  ``budget`` rollouts on the experiment's evaluator (physics by default; or
+   ``train_on``), in rounds of ``batch``: a goal drawn from the family per rollout, a policy
+   for it from ``ContextualRWR.ask``, every achieved goal told.  The search's state is written
+   after every round (``contextual.json``), so an interrupted run resumes where it stopped.
+   ``--train-on kinematic`` trains on the paper's model (2000 rollouts in seconds) and
+   measures on the physics: on most reachable goals the physics tip lies within 0.02-0.4 mm of
+   the kinematic one for the same policy, but not on all (``docs/contextual.md``).
 3. **The curve.**  At ``n_initial`` rollouts and then every ``every``, the contextual policy's
-   mean for each held-out goal is rolled out once (not told: no training sample) and its mean
-   tip distance to that goal recorded (``curve.json``).  The last point is the figure: the
+   mean for each held-out goal is rolled out once on the experiment's evaluator (physics by
+   default; not told: no training sample) and its mean tip distance to that goal recorded
+   (``curve.json``).  The last point is the figure: the
    accuracy at 0 new rollouts after ``budget`` training rollouts.
 4. **A fresh search per goal** at the same total budget (``--fresh``, on by default): for each
    held-out goal, the experiment's RWR from the imitation (rollout 0 the imitation, then
@@ -21,11 +28,13 @@ fresh search per goal at the same total budget.
    rollouts, its best rollout's mean tip distance (``fresh/NNN.json``, one per goal).
 
 Writes ``config.json``, ``study.json`` (these settings, compared on ``--resume``),
-``contextual.json``, ``curve.json``, ``fresh/`` and ``report.json`` into ``--out``.
+``held_out.json``, ``contextual.json``, ``curve.json``, ``fresh/`` and ``report.json`` into
+``--out``.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import pathlib
 import sys
@@ -36,6 +45,7 @@ from stiffflop_learning.contextual import ContextualRWR, ContextualSettings, Goa
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig, read_config, read_json
 from stiffflop_learning.experiment.rollouts.evaluators import make_evaluator
+from stiffflop_learning.experiment.rollouts.kinematic_stack import evaluate_policies
 from stiffflop_learning.experiment.rollouts.pool import RolloutPool
 from stiffflop_learning.experiment.search.search import RWR
 from stiffflop_learning.pipeline import goal_distances
@@ -52,6 +62,7 @@ CURVE = "curve.json"
 STUDY = "study.json"
 REPORT = "report.json"
 FRESH_DIR = "fresh"
+HELD_OUT = "held_out.json"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -65,6 +76,10 @@ class ContextualStudy:
     test_goals : held-out goals (default 20).
     every : rollouts between two points of the curve (default 250).
     fresh : run the fresh search per goal (default True).
+    reachable : held-out goals only inside the static workspace (default True).
+    train_on : the training rollouts' evaluator: None (default: the experiment's), or
+        "kinematic" (the paper's model, a rollout in microseconds) or "physics".  The curve and
+        the fresh searches are measured on the experiment's evaluator.
     seed, test_seed : the training's and the held-out goals' seeds (default 0 and 1).
     settings : the contextual policy's (``ContextualSettings``).
     """
@@ -75,6 +90,8 @@ class ContextualStudy:
     test_goals: int = 20
     every: int = 250
     fresh: bool = True
+    reachable: bool = True
+    train_on: str | None = None
     seed: int = 0
     test_seed: int = 1
     settings: ContextualSettings = dataclasses.field(default_factory=ContextualSettings)
@@ -89,6 +106,16 @@ class ContextualStudy:
         ):
             _check_int(option, getattr(self, name), low)
         _check_int("--budget", self.budget, self.settings.n_initial)
+        if self.every % self.batch:
+            raise UserInputError(
+                f"--every {self.every} is not a multiple of --batch {self.batch}; the curve's "
+                "points fall where rounds end"
+            )
+        if self.train_on not in (None, "kinematic", "physics"):
+            raise UserInputError(
+                f"--train-on {self.train_on!r}; allowed: kinematic, physics (or None: the "
+                "experiment's evaluator)"
+            )
         if not (np.isfinite(self.radius) and self.radius > 0):
             raise UserInputError(f"--radius-mm {1e3 * self.radius!r}; must be finite and > 0")
         if self.fresh and self.budget // self.test_goals < 2:
@@ -146,6 +173,48 @@ def new_search(config: ExperimentConfig, demo, study: ContextualStudy) -> Contex
 
 
 # ---- the measurement --------------------------------------------------------------------------
+MAX_DRAWS_PER_GOAL = 20  # a family with fewer than 1 in 20 goals reachable is refused
+
+
+def _read_held_out(path, study) -> dict:
+    """The held-out goals of another study's held_out.json, checked (one line if not)."""
+    blob = read_json(pathlib.Path(path))
+    goals = np.asarray(blob.get("goals_m", []) if isinstance(blob, dict) else [], dtype=float)
+    if goals.shape != (study.test_goals, 9) or not np.all(np.isfinite(goals)):
+        raise UserInputError(
+            f"--held-out {path}: goals of shape {goals.shape}; allowed: ({study.test_goals}, 9) "
+            "finite, m (a contextual-goals folder's held_out.json with --test-goals as many)"
+        )
+    return {k: blob.get(k) for k in ("goals_m", "drawn", "workspace_mm")}
+
+
+def _held_out(config, demo, family, study) -> tuple[np.ndarray, int, list]:
+    """(held-out goals (n, 9), candidates drawn, their tips' distances to the workspace in mm)."""
+    rng = np.random.default_rng(np.random.SeedSequence(study.test_seed))
+    if not study.reachable:
+        return family.draw(rng, study.test_goals), study.test_goals, []
+    from stiffflop_learning.experiment.goals import goal_to_workspace
+    from stiffflop_learning.experiment.rollouts.evaluators import experiment_arm
+    from stiffflop_sim.probes.workspace import REACHED
+
+    _, controller, _ = experiment_arm(config)
+    kept, distances, drawn = [], [], 0
+    while len(kept) < study.test_goals:
+        if drawn >= MAX_DRAWS_PER_GOAL * study.test_goals:
+            raise UserInputError(
+                f"{len(kept)} of {drawn} goals within --radius-mm {1e3 * study.radius:g} lie in "
+                "the arm's workspace; allowed: 1 in "
+                f"{MAX_DRAWS_PER_GOAL} at least (a smaller radius, or --all-goals)"
+            )
+        goal = family.draw(rng, 1)[0]
+        drawn += 1
+        distance = goal_to_workspace(controller, goal, demo.cc_retargeted)
+        if distance.max() <= REACHED:
+            kept.append(goal)
+            distances.append((1e3 * distance).tolist())
+    return np.array(kept), drawn, distances
+
+
 def _distances_mm(rollouts, goals) -> list:
     """Mean tip distance (mm) of each rollout to its goal; NaN where the rollout failed."""
     return [
@@ -168,8 +237,9 @@ def _point(rollouts: int, distances: list) -> dict:
     }
 
 
-def _train(search, failed, family, pool, study, test, out_dir, progress) -> list:
-    """Rounds of training until ``budget``, the curve's points on the way (module docstring)."""
+def _train(search, failed, family, pool, train, study, test, out_dir, progress) -> list:
+    """Rounds of training until ``budget``, the curve's points on the way (module docstring);
+    ``train`` rolls the training policies out, ``pool`` the curve's."""
     curve_path = out_dir / CURVE
     curve = read_json(curve_path) if curve_path.is_file() else []
     first = study.settings.n_initial
@@ -185,11 +255,13 @@ def _train(search, failed, family, pool, study, test, out_dir, progress) -> list
                 print(f"{n} rollouts: held-out goals {curve[-1]['mean_mm']:.2f} mm mean")
         if n >= study.budget:
             return curve
-        nxt = min([w for w in wanted if w > n] + [study.budget])
-        size = min(study.batch, nxt - n) if n >= first else first - n
+        # rounds end at multiples of ``batch`` (the first at ``n_initial``), whatever the
+        # curve's spacing: the training does not depend on when it is measured
+        nxt = min((n // study.batch + 1) * study.batch, study.budget)
+        size = nxt - n if n >= first else first - n
         goals = family.draw(search.rng, size)
         policies = search.ask(goals)
-        rollouts = pool.map(list(policies))
+        rollouts = train(policies)
         ok = [i for i, r in enumerate(rollouts) if r.ok]
         search.tell(policies[ok], np.array([rollouts[i].goal for i in ok]).reshape(-1, 9))
         failed += len(rollouts) - len(ok)
@@ -280,8 +352,11 @@ def measure(
     workers: int = 1,
     resume: bool = False,
     progress: bool = False,
+    held_out=None,
 ) -> dict:
-    """Train, trace and compare (module docstring); writes ``out_dir``/report.json, returns it."""
+    """Train, trace and compare (module docstring); writes ``out_dir``/report.json, returns it.
+    ``held_out``: another study's held_out.json, whose goals are measured instead of drawing
+    (they must be ``test_goals`` many)."""
     study = ContextualStudy() if study is None else study
     out_dir = pathlib.Path(out_dir)
     _check_int("--workers", workers, 1)
@@ -290,22 +365,44 @@ def measure(
         "version": STUDY_VERSION,
         "study": study.to_json(),
         "config": config.to_json(),
+        "held_out_from": None if held_out is None else str(pathlib.Path(held_out).resolve()),
     }
     _prepare(out_dir, recorded, resume)
     atomic_write_json(out_dir / STUDY, recorded)
     config.write(out_dir)
     demo = task.demonstration(config)
     family = GoalFamily(demo.goal, study.radius)
-    test = family.draw(
-        np.random.default_rng(np.random.SeedSequence(study.test_seed)), study.test_goals
-    )
+    held_path = out_dir / HELD_OUT  # chosen once: the workspace checks take seconds a goal
+    if held_path.is_file():
+        held = read_json(held_path)
+    elif held_out is not None:  # another study's, so that two settings meet the same goals
+        held = _read_held_out(held_out, study)
+        atomic_write_json(held_path, held)
+    else:
+        test, drawn, workspace_mm = _held_out(config, demo, family, study)
+        held = {"goals_m": test.tolist(), "drawn": drawn, "workspace_mm": workspace_mm}
+        atomic_write_json(held_path, held)
+    test, drawn, workspace_mm = np.array(held["goals_m"]), held["drawn"], held["workspace_mm"]
     if (out_dir / STATE).is_file():
         search, failed = load_contextual(out_dir)
     else:
         search, failed = new_search(config, demo, study), 0
     evaluator = make_evaluator(config, demo.goal)
+    trainer = make_evaluator(
+        config.replace(evaluator=study.train_on or config.evaluator), demo.goal
+    )
+    if trainer.name == "kinematic":  # in this process, a stack at a time: 10 us a rollout
+
+        def train(policies):
+            return evaluate_policies(policies, demo.decoder, trainer)
+
     with RolloutPool(demo.decoder, evaluator, workers, keep_records=False) as pool:
-        curve = _train(search, failed, family, pool, study, test, out_dir, progress)
+        if trainer.name != "kinematic":
+
+            def train(policies):
+                return pool.map(list(policies))
+
+        curve = _train(search, failed, family, pool, train, study, test, out_dir, progress)
         fresh = (
             _fresh(demo, config, pool, study, test, out_dir, recorded, progress)
             if study.fresh
@@ -315,6 +412,8 @@ def measure(
     report = {
         **recorded,
         "test_goals_m": test.tolist(),
+        "test_goals_drawn": drawn,
+        "test_goals_workspace_mm": workspace_mm,
         "curve": curve,
         "training_failed": failed,
         "fresh": [{k: v for k, v in row.items() if k != "settings"} for row in fresh],
@@ -370,21 +469,62 @@ def add_arguments(parser):
         "--no-fresh", dest="fresh", action="store_false", help="skip the fresh search per goal"
     )
     parser.add_argument(
+        "--all-goals",
+        dest="reachable",
+        action="store_false",
+        help="held-out goals from the whole family, not only those in the arm's static workspace",
+    )
+    step = s.max_policy_step
+    parser.add_argument(
+        "--max-policy-step",
+        type=_number_or_none,
+        default=step,
+        help="longest step of a goal's policy from its fit's mean, in std of the fitted "
+        f"policies, or 'none' (default: {'none' if step is None else f'{step:g}'})",
+    )
+    parser.add_argument(
         "--evaluator",
         choices=("physics", "kinematic"),
         default="physics",
-        help="rollouts (default: physics)",
+        help="the measurement's rollouts: the curve and the fresh searches (default: physics)",
+    )
+    parser.add_argument(
+        "--train-on",
+        choices=("kinematic", "physics"),
+        default=None,
+        help="the training's rollouts (default: --evaluator's)",
     )
     parser.add_argument("--workers", type=int, default=1, help="processes (default: 1)")
+    parser.add_argument(
+        "--held-out",
+        type=pathlib.Path,
+        default=None,
+        metavar="FILE",
+        help="measure the goals of another study's held_out.json instead of drawing them",
+    )
     parser.add_argument("--resume", action="store_true", help="go on from --out's state")
     parser.add_argument("--quiet", dest="progress", action="store_false", help="no progress lines")
     return parser
 
 
+def _number_or_none(text: str) -> float | None:
+    """An option's number, or None for 'none'."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number or 'none'") from None
+
+
 def main(args) -> int:
     """Run from parsed arguments; UserInputError for bad options (one line, exit 2)."""
     try:
-        settings = ContextualSettings(delta=args.delta, sigma0_goal=1e-3 * args.goal_ridge_mm)
+        settings = ContextualSettings(
+            delta=args.delta,
+            sigma0_goal=1e-3 * args.goal_ridge_mm,
+            max_policy_step=args.max_policy_step,
+        )
     except ValueError as error:
         raise UserInputError(str(error)) from None
     study = ContextualStudy(
@@ -394,6 +534,8 @@ def main(args) -> int:
         test_goals=args.test_goals,
         every=args.every,
         fresh=args.fresh,
+        reachable=args.reachable,
+        train_on=args.train_on,
         seed=args.seed,
         test_seed=args.test_seed,
         settings=settings,
@@ -408,6 +550,7 @@ def main(args) -> int:
             workers=args.workers,
             resume=args.resume,
             progress=args.progress,
+            held_out=args.held_out,
         )
     except KeyboardInterrupt:
         print(

@@ -170,12 +170,14 @@ def _summary(rollouts: list[Rollout]) -> dict:
 
 def _one_goal(goal, seed, source, demo, config, pool, imitation, settings, conditioning) -> dict:
     """Both searches for one goal, in lockstep (their rollouts share the pool's batches);
-    ``conditioning``: the (delta, goal ridge) that eq. (5) is refitted with for the goal."""
+    ``conditioning``: the (delta, goal ridge) that eq. (5) is refitted with for the goal, and
+    the contextual policy (or None) whose answer for the goal is rollout 0."""
     seed_cond, seed_fresh = seed.spawn(2)
     iterations = settings.iterations
-    delta, ridge = conditioning
+    delta, ridge, contextual = conditioning
+    first = None if contextual is None else contextual.policy_for(goal)[0]
     arms = {
-        "conditioned": ConditionedRWR(source, goal, delta, ridge, seed_cond),
+        "conditioned": ConditionedRWR(source, goal, delta, ridge, seed_cond, first),
         "fresh": RWR(demo, config, seed_fresh, desired_goal=goal),
     }
     budget = config.n_initial + iterations  # both: the fresh search's usual budget
@@ -307,10 +309,10 @@ def measure_new_goals(
         if run is not None:
             raise UserInputError(f"--run {run!r}: {source_dir} holds a contextual policy, no runs")
         policy, _ = contextual_goals.load_contextual(source_dir)
-        source = policy.as_rwr_search()
+        source = policy.as_rwr_search()  # its samples, for the iterations after rollout 0
         delta, ridge = policy.settings.delta, policy.settings.sigma0_goal
     else:
-        run = _best_run(source_dir, config) if run is None else run
+        run, policy = _best_run(source_dir, config) if run is None else run, None
         source = load_rwr_search(source_dir, run)
         delta, ridge = config.delta, GOAL_RIDGE
     ridge = ridge if settings.goal_ridge is None else settings.goal_ridge
@@ -342,7 +344,15 @@ def measure_new_goals(
                     rows.append(stored)
                     continue
             row = key | _one_goal(
-                goal, seeds[i], source, demo, config, pool, imitation, settings, (delta, ridge)
+                goal,
+                seeds[i],
+                source,
+                demo,
+                config,
+                pool,
+                imitation,
+                settings,
+                (delta, ridge, policy),
             )
             atomic_write_json(path, row)
             rows.append(row)
