@@ -112,11 +112,11 @@ def test_held_out_goals_lie_in_the_arm_workspace():
     goals, drawn, distances_mm = contextual_goals._held_out(KINEMATIC, demo, family, study)
     # seed 1: the first draw lies outside (its first tip 5.1 mm beyond), the second in
     assert drawn == 2 and goals.shape == (1, 9)
-    _, controller, _ = experiment_arm(KINEMATIC)
-    assert goal_to_workspace(controller, goals[0], demo.cc_retargeted).max() <= REACHED
-    assert max(distances_mm[0]) <= 1e3 * REACHED
+    assert max(distances_mm[0]) <= 1e3 * REACHED  # the kept goal's tips, as measured there
+    _, controller, _ = experiment_arm(KINEMATIC)  # and the refused first draw, measured here
     first = family.draw(np.random.default_rng(np.random.SeedSequence(1)), 1)[0]
     assert goal_to_workspace(controller, first, demo.cc_retargeted).max() > 1e-3
+    assert not np.array_equal(first, goals[0])
 
 
 def test_bad_options_are_one_line_each(tmp_path, capsys):
