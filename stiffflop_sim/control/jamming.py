@@ -12,7 +12,6 @@ instant of locking this is 0: engaging the jamming does not move the arm.
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from stiffflop_sim.errors import UserInputError
@@ -41,9 +40,10 @@ class JamLock:
         self.engaged = False  # is any module locked (locked.any(), as a plain bool)
         self._written = False  # whether the jam ctrl holds non-zero values
 
-    def update(self, data: mujoco.MjData, v: np.ndarray, p_elastic: np.ndarray):
-        """Lock or release the modules for inputs ``v`` (K,); returns (k(v) (K,), extra (K, 3))
-        Pa, the feed-forward that the locked modules' added stiffness needs."""
+    def update(self, qpos: np.ndarray, v: np.ndarray, p_elastic: np.ndarray):
+        """Lock or release the modules for inputs ``v`` (K,) at the arm's joint positions
+        ``qpos`` (nq,) (``MjData.qpos``, or a batch's row of it); returns (k(v) (K,), extra
+        (K, 3)) Pa, the feed-forward that the locked modules' added stiffness needs."""
         if not self.engaged and not v.any():  # v >= 0: nothing on, nothing was locked
             return self.ratio, 0.0
         on = v > 0.0
@@ -51,7 +51,7 @@ class JamLock:
             raise UserInputError("this model has no jamming actuators (m{i}_j{j}_*_jam)")
         start = on & ~self.locked
         if start.any():
-            self.q_lock[start] = data.qpos[self.layout.jam_qpos[start]]
+            self.q_lock[start] = qpos[self.layout.jam_qpos[start]]
             self.p_lock[start] = p_elastic[start]
         self.locked = on
         self.engaged = bool(on.any())

@@ -283,8 +283,9 @@ class ArmLayout:
         return data.qvel[self._rate_dofs].sum(axis=-1) * self._rate_sign
 
     def readout(self, data: mujoco.MjData) -> Readout:
-        """The control loop's read-outs of ``data``, its arrays fetched once (``Readout``)."""
-        return Readout(self, data)
+        """The control loop's read-outs of ``data`` as a batch of one, its arrays fetched once
+        (``Readout.of_data``)."""
+        return Readout.of_data(self, data)
 
     def ctrl_from_pressures(self, pressures: np.ndarray) -> np.ndarray:
         """(K, 3) chamber pressures -> (nu,) ctrl vector, every other input at 0."""

@@ -314,7 +314,7 @@ class _ArmTask(base.Task):
         if self.stiffness_actions:
             stiffness = np.clip(action[n_chambers:], 0.0, 1.0)
             lock = self._jam_lock(physics)
-            lock.update(physics.data.ptr, stiffness, np.zeros((layout.n_modules, 3)))
+            lock.update(physics.data.ptr.qpos, stiffness, np.zeros((layout.n_modules, 3)))
             lock.write(ctrl)
         physics.set_control(ctrl)
 

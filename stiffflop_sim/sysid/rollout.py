@@ -103,7 +103,7 @@ def predicted_tip(params: RobotParams, exp: Experiment, model: mujoco.MjModel | 
     for k in range(pressure.shape[0]):
         ctrl[chambers] = pressure[k]
         if jam is not None:
-            jam.update(data, v[k], no_feedforward)
+            jam.update(data.qpos, v[k], no_feedforward)
             jam.write(ctrl)
         if load is not None:
             ctrl[force_ctrl] = load[k]

@@ -33,7 +33,7 @@ def test_a_command_arrives_two_updates_late_and_the_replay_stays_exact(delayed):
     computed = ctl.feedback._delayed
 
     def spy(read, valve):
-        sent.append(valve.copy())
+        sent.append(valve[0].copy())  # the batch of one's commands
         return computed(read, valve)
 
     ctl.feedback._delayed = spy
