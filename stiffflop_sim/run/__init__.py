@@ -13,15 +13,18 @@ Its contract (``__all__``, importable from ``stiffflop_sim.run``)::
   the record names, the home keyframe;
 - ``run``: a controlled run of ``controller.model``, its ``RunRecord`` (every physics step;
   ``run.npz``, ``summary.json``); ``trace``: the same physics, its ``ControlTrace`` (the tip at
-  the control instants alone, for a search);
+  the control instants alone, for a search); ``trace_batch``: many traces of one arm at once
+  on a ``mujoco.batch.Batch``, each its own trace to the bit;
 - ``replay_tips``: a record's plain-MuJoCo replay; ``locate_model``: the scene file a record or
   trajectory names.
 
 The modules: ``trajectory``, ``simulate`` (``run``, ``trace``; a newcomer opens it first),
-``stepping`` (the stepping loops), ``record`` (the records, their replay, how a record names
-its model).
+``start`` (the options, checks, references and static start that every run shares),
+``stepping`` (the recorded run's stepping loop), ``batch`` (``trace_batch``: the batched
+loop), ``record`` (the records, their replay, how a record names its model).
 """
 
+from stiffflop_sim.run.batch import trace_batch
 from stiffflop_sim.run.record import ControlTrace, RunRecord, locate_model, replay_tips
 from stiffflop_sim.run.simulate import RunOptions, run, trace
 from stiffflop_sim.run.trajectory import (
@@ -45,4 +48,5 @@ __all__ = [
     "run",
     "save_trajectory",
     "trace",
+    "trace_batch",
 ]

@@ -30,6 +30,7 @@ from stiffflop_sim.model.scenes import SCENES
 from stiffflop_sim.physics.layout import ArmLayout
 
 __all__ = [
+    "BAD_STATE",
     "ControlTrace",
     "RecordedSteps",
     "RunRecord",
@@ -242,7 +243,8 @@ def replay_tips(model: mujoco.MjModel, qpos0, qvel0, ctrl, act0=None) -> np.ndar
     return tips
 
 
-_BAD_STATE = (
+# the warnings of a non-finite state (MuJoCo resets the data after them)
+BAD_STATE = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -251,7 +253,7 @@ _BAD_STATE = (
 
 def bad_state_flags(data: mujoco.MjData) -> list:
     """MuJoCo's warning counters for a non-finite state (live views into ``data``)."""
-    return [data.warning[w] for w in _BAD_STATE]
+    return [data.warning[w] for w in BAD_STATE]
 
 
 def unstable(data: mujoco.MjData, layout: ArmLayout, flags: list | None = None, qpos=None) -> bool:

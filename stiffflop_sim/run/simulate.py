@@ -4,101 +4,32 @@
 t (T,) s, module targets cc (T, K, 3); optionally a jamming schedule and a tip load) with a
 ``CCController`` and returns its ``record.RunRecord``, every physics step; ``trace`` runs the
 same physics, to the bit, and keeps only the measured tip at the control instants
-(``record.ControlTrace``: what a search needs).  How long, from where and what else to keep
-are the ``RunOptions``.  Trajectories and their files are ``run.trajectory``'s, records
-``run.record``'s.
+(``record.ControlTrace``: what a search needs), as a batch of one of ``batch.trace_batch``,
+which runs many arms at once.  How long, from where and what else to keep are the
+``RunOptions`` (``start``, with what every run does before its physics).  Trajectories and
+their files are ``run.trajectory``'s, records ``run.record``'s.
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
-import os
-import pathlib
 import time
 
 import mujoco
-import numpy as np
-from scipy.interpolate import PchipInterpolator
 
-from stiffflop_sim.choices import INITIAL_STATES
 from stiffflop_sim.control.controller import CCController
-from stiffflop_sim.errors import (
-    InfeasibleTargetError,
-    SimulationUnstableError,
-    UserInputError,
-    shown,
-)
-from stiffflop_sim.kinematics import cc as kinematics
-from stiffflop_sim.model.actuators import JAMMING_GROUP
-from stiffflop_sim.run.record import (
-    ControlTrace,
-    RecordedSteps,
-    RunRecord,
-    derive_record,
-    model_names,
-    unstable,
-)
-from stiffflop_sim.run.stepping import step_at_control_instants, step_recorded
-from stiffflop_sim.run.trajectory import (
-    Trajectory,
-    check_units,
-    validate_tip_force,
-)
+from stiffflop_sim.errors import SimulationUnstableError
+from stiffflop_sim.run import start
+from stiffflop_sim.run.record import ControlTrace, RecordedSteps, RunRecord, derive_record, unstable
+from stiffflop_sim.run.start import RunOptions, jamming_disabled
+from stiffflop_sim.run.stepping import step_recorded
+from stiffflop_sim.run.trajectory import Trajectory
 
 __all__ = [
     "RunOptions",
+    "jamming_disabled",
     "run",
     "trace",
 ]
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class RunOptions:
-    """How a run is run, apart from the controller and the trajectory; checked when made (one
-    ``UserInputError`` line per bad value), so a run refuses nothing of these after it starts.
-
-    - ``duration`` s: how long the recorded run lasts (None: the trajectory's span, t[-1] -
-      t[0]; a one-knot trajectory needs one: how long to hold it);
-    - ``settle`` s: first bring the arm to the first target and hold it there this long,
-      unrecorded; the record then starts (time 0, ``qpos0``) from that settled state;
-    - ``initial``: where the arm starts (``choices.INITIAL_STATES``): ``"home"`` (the keyframe
-      ``keyframe``: straight, at rest) or ``"static"`` (at rest at the first target, in the
-      static equilibrium under its feed-forward pressures, so a settle starts without a
-      transient from home);
-    - ``max_tip_shift`` m: refuse a trajectory whose infeasible targets would have to move the
-      commanded tip further than this (None or inf: any);
-    - ``progress``: show a progress bar (tqdm) on stderr;
-    - ``model_file``: the scene file the model was loaded from, which the record names by path
-      and sha256 (``record.model_names``; None: unnamed);
-    - ``keyframe``: the model's keyframe a ``"home"`` start resets to (None, or a name the model
-      lacks: ``mj_resetData``'s defaults).
-
-    The ``settle``, ``duration`` and ``initial`` that a ``Trajectory`` read from a file carries
-    are not read by the run: a caller that wants them passes them here.
-    """
-
-    duration: float | None = None
-    settle: float = 0.0
-    initial: str = "home"
-    max_tip_shift: float | None = None
-    progress: bool = False
-    model_file: str | pathlib.Path | None = None
-    keyframe: str | None = "home"
-
-    def __post_init__(self):
-        if self.initial not in INITIAL_STATES:
-            raise UserInputError(
-                f"initial={self.initial!r}; allowed: {', '.join(map(repr, INITIAL_STATES))}"
-            )
-        if not (np.isfinite(self.settle) and self.settle >= 0):
-            raise UserInputError(f"settle={self.settle} s must be finite and >= 0")
-        duration = self.duration
-        if duration is not None and not (np.isfinite(duration) and duration >= 0):
-            raise UserInputError(f"duration={duration} s must be finite and >= 0")
-        shift = self.max_tip_shift
-        if shift is not None and not shift >= 0:  # NaN fails too
-            raise UserInputError(f"max_tip_shift={shown(shift)} m; must be >= 0 (inf: any)")
 
 
 def run(
@@ -122,7 +53,12 @@ def run(
     physics diverges.  The controller is reset first; the ``Reference`` its ``prepare`` returns
     is not changed (where the run differs from it, a changed copy is used).
     """
-    return _simulate(controller, trajectory, options, record=True)
+    ctl = controller
+    inputs = start.checked(ctl, trajectory, options)
+    start.check_memory(ctl.model, ctl, inputs.n_steps, inputs.duration, True)
+    unjammed = ctl.layout.has_jamming and not inputs.jams
+    with start.jamming_disabled(ctl.model, unjammed):
+        return _recorded_run(ctl, inputs, options, unjammed)
 
 
 def trace(
@@ -130,79 +66,24 @@ def trace(
 ) -> ControlTrace:
     """``run``'s physics, the same to the bit, stepped in C between control updates, keeping
     only the measured tip (M, 3) m at the control instants and the summary (``ControlTrace``;
-    no per-step record, no contact): what a search needs, ~10 kB instead of ~4 MB.  Raises
-    ``SimulationUnstableError`` (no record) when the physics diverges."""
-    return _simulate(controller, trajectory, options, record=False)
+    no per-step record, no contact): what a search needs, ~10 kB instead of ~4 MB.  A batch
+    of one of ``batch.trace_batch``.  Raises ``SimulationUnstableError`` (no record) when the
+    physics diverges, and ``InfeasibleTargetError`` where ``run`` does."""
+    from stiffflop_sim.run.batch import trace_batch
+
+    (outcome,) = trace_batch(controller, [trajectory], options, nthread=1)
+    if isinstance(outcome, Exception):
+        raise outcome
+    return outcome
 
 
-@contextlib.contextmanager
-def jamming_disabled(model: mujoco.MjModel, disable: bool):
-    """While it lasts, ``model``'s jamming actuators (``JAMMING_GROUP``) are disabled
-    (``opt.disableactuator``) if ``disable``; the option is restored afterwards.
-
-    A run that never jams writes 0 to every jamming input, so those actuators apply exactly
-    zero force, and adding a zero force leaves every other number as it was: the run is the
-    same to the bit with them disabled (tested), the recorded ctrl still holds their zeros, and
-    the record replays exactly on the model file as written.  Disabled, ``mj_step`` skips their
-    force and is about 4 % faster on the shipped arm (docs/physics.md, "Unjammed steps").
-    """
-    before = int(model.opt.disableactuator)
-    if disable:
-        model.opt.disableactuator = before | (1 << JAMMING_GROUP)
-    try:
-        yield
-    finally:
-        model.opt.disableactuator = before
-
-
-def _simulate(
-    ctl: CCController, trajectory: Trajectory, options: RunOptions, record: bool
-) -> RunRecord | ControlTrace:
-    """``run`` (``record``) or ``trace``; the jamming actuators are disabled while a run that
-    does not jam steps (``jamming_disabled``)."""
-    stiffness = trajectory.stiffness
-    jams = stiffness is not None and bool(np.any(np.asarray(stiffness) > 0))
-    unjammed = ctl.layout.has_jamming and not jams
-    with jamming_disabled(ctl.model, unjammed):
-        return _simulate_run(ctl, trajectory, options, record, unjammed)
-
-
-def _simulate_run(
-    ctl: CCController,
-    trajectory: Trajectory,
-    options: RunOptions,
-    record: bool,
-    jamming_off: bool,
-) -> RunRecord | ControlTrace:
-    """``_simulate``'s run, ``jamming_off`` recorded in its summary."""
-    model = ctl.model
-    settle, initial = options.settle, options.initial
+def _recorded_run(
+    ctl: CCController, inputs: start.Inputs, options: RunOptions, jamming_off: bool
+) -> RunRecord:
+    """``run``'s run on the controller's MjData, ``jamming_off`` recorded in its summary."""
+    model, layout = ctl.model, ctl.layout
+    settle = options.settle
     ctl.reset()
-    layout = ctl.layout
-    t, cc = np.asarray(trajectory.t, float), np.asarray(trajectory.cc, float)
-    stiffness, tip_force = trajectory.stiffness, trajectory.tip_force
-    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
-    duration = span if options.duration is None else float(options.duration)
-    # every check before any simulation
-    n_steps = int(round(duration / model.opt.timestep))
-    if n_steps == 0:
-        raise UserInputError(
-            f"duration={duration} s leaves nothing to simulate; a trajectory with one sample "
-            "needs a duration (--duration), how long to hold it"
-        )
-    _check_memory(model, ctl, n_steps, duration, record)
-    check_units(cc, layout.rest_length)
-    if tip_force is not None:
-        # the most this arm's chambers can push together (params.MAX_TIP_FORCE_SOURCE's rule
-        # applied to the loaded model's weakest module)
-        thrust = (ctl.map.chamber_area * ctl.map.max_pressure).sum(axis=-1).min()
-        tip_force = validate_tip_force(tip_force, t.size, limit=float(thrust))
-        if layout.tip_force_ctrl is None:
-            raise UserInputError("this model has no tip_force_{x,y,z} actuators for a tip load")
-    if stiffness is not None and np.any(np.asarray(stiffness) > 0) and not layout.has_jamming:
-        raise UserInputError("this model has no jamming actuators for a stiffness schedule")
-    if options.max_tip_shift is not None:
-        _check_tip_shift(ctl, cc, options.max_tip_shift)
     data = ctl.run_data()
     keyframe = options.keyframe
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
@@ -211,76 +92,47 @@ def _simulate_run(
     else:
         mujoco.mj_resetData(model, data)
     mujoco.mj_forward(model, data)
-    ctl.make_feasible(cc)  # once for the run: the first target's projection is part of it
-    hold = _hold_reference(ctl, data, cc, settle, initial, stiffness)
-    if initial == "static":
-        _rest_at_first_target(ctl, data, hold)
+    arm = start.prepare_arm(ctl, inputs, options, layout.bending_states(data))
+    if arm.rest is not None:
+        start.write_rest(ctl, data, arm.rest)
     spc = ctl.steps_per_control
     if settle > 0:
-        if tip_force is not None:
-            data.ctrl[layout.tip_force_ctrl] = tip_force[0]
-        for n in range(int(round(settle / ctl.control_period))):
-            ctl.update(data, hold, n)
+        if inputs.tip_force is not None:
+            data.ctrl[layout.tip_force_ctrl] = inputs.tip_force[0]
+        for n in range(start.settle_updates(ctl, settle)):
+            ctl.update(data, arm.hold, n)
             mujoco.mj_step(model, data, spc)
         if unstable(data, layout):
-            raise SimulationUnstableError("simulation went unstable while settling", None, 0)
+            raise SimulationUnstableError(start.SETTLE_UNSTABLE, None, 0)
         data.time = 0.0
         mujoco.mj_forward(model, data)
         # the feedback state carries over; only the bookkeeping restarts
         ctl.saturated_updates = 0
     # a replay starts the constraint solver cold: so does the record (bit-identical in contact)
     data.qacc_warmstart[:] = 0.0
-    # from rest, blend into the first target; after settling, the arm is already there
-    start = layout.bending_states(data) if settle == 0 and initial == "home" else None
-    ref = ctl.prepare(t, cc, duration, start=start, stiffness=stiffness)
-    if start is not None:  # jamming engages once the ramp from home reached the first target
-        ref = _unjammed_before(ref, ctl.gains.ramp_time)
-    load = None if tip_force is None else _at_control_instants(t, tip_force, ref.times)
+    ref = arm.ref
     qpos0, qvel0, act0 = data.qpos.copy(), data.qvel.copy(), data.act.copy()
     bar = None
     if options.progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
+        bar = tqdm(total=inputs.n_steps, unit="step", desc="simulate", leave=False)
     wall = time.perf_counter()
-    loop = step_recorded if record else step_at_control_instants
-    arrays, step, failed_at = loop(model, data, ctl, ref, load, n_steps, bar)
+    arrays, n_done, failed_at = step_recorded(model, data, ctl, ref, arm.load, inputs.n_steps, bar)
     wall = time.perf_counter() - wall
     if bar is not None:
         bar.close()
-    n_done = step
-    extra = {
-        "n_clipped_targets": int(ref.n_clipped),
-        "projection_tip_shift_mm": 1e3 * ref.projection_tip_shift,
-        "moved_targets": [
-            {
-                "sample": int(n),
-                "modules": [int(i) for i in np.flatnonzero(ref.knot_moved[n])],
-                "tip_shift_mm": 1e3 * float(ref.knot_tip_shift[n]),
-            }
-            for n in np.flatnonzero(ref.knot_moved.any(axis=-1))
-        ],
-        "saturated_control_updates": int(ctl.saturated_updates),
-        "wall_time_s": wall,
-        "real_time_factor": (n_done * model.opt.timestep / wall) if wall > 0 else None,
-        "steps_per_second": n_done / wall if wall > 0 else None,
-        "timestep_s": float(model.opt.timestep),
-        "control_period_s": float(ctl.control_period),
-        "duration_s": duration,
-        **model_names(options.model_file),  # found from any folder (``record.locate_model``)
-        "stable": failed_at is None,
-        "scene": "tissue" if layout.contact_sensor is not None else "default",
-        "initial": initial,
-        "pneumatic_tau_s": float(model.actuator_dynprm[layout.actuators[0, 0], 0]),
-        "jamming_k_max": layout.max_stiffness_ratio,
-        "jamming_actuators_disabled": jamming_off,
-    }
-    if not record:
-        kept = ControlTrace(arrays["time"], arrays["tip"], {"n_steps": int(n_done), **extra})
-        if failed_at is not None:
-            kept.summary["unstable_at_step"] = int(failed_at)
-            raise SimulationUnstableError(_unstable_message(failed_at, model), None, failed_at)
-        return kept
+    extra = start.summary(
+        ctl,
+        ref,
+        options,
+        duration=inputs.duration,
+        n_done=n_done,
+        saturated=ctl.saturated_updates,
+        wall=wall,
+        jamming_off=jamming_off,
+    )
+    extra["stable"] = failed_at is None
     base_rot = data.site_xmat[layout.base_site].reshape(3, 3)  # the mount does not move
     frames = None if arrays["xpos"] is None else (arrays["xpos"][:n_done], arrays["xmat"][:n_done])
     steps = RecordedSteps(
@@ -296,130 +148,6 @@ def _simulate_run(
     made = derive_record(model, layout, steps, ref, extra)
     if failed_at is not None:
         made.summary["unstable_at_step"] = int(failed_at)
-        raise SimulationUnstableError(_unstable_message(failed_at, model), made, failed_at)
+        message = start.unstable_message(failed_at, model)
+        raise SimulationUnstableError(message, made, failed_at)
     return made
-
-
-def _unjammed_before(ref, ramp_time: float):
-    """``ref`` with its jamming input zero at the control instants before ``ramp_time`` s: a
-    copy (``dataclasses.replace``; the other arrays shared), as the controller's loop binds a
-    reference by identity (``FeedbackLoop._bind``) and ``prepare``'s is not ours to change."""
-    stiffness = ref.stiffness.copy()
-    stiffness[ref.times < ramp_time] = 0.0
-    return dataclasses.replace(ref, stiffness=stiffness)
-
-
-# What a run keeps, in float64 values.  A record, per step: its time, ctrl, qpos, contact
-# force, tip and tip target, measured and target cc, stiffness and load (``RunRecord``: 2.0 kB
-# a step with 2 modules, measured), and the loop's own qpos, contact and ctrl held, from which
-# the record is derived (so about twice the record while it is made).  A trace, per control
-# instant: its time and the tip (``ControlTrace``).
-def _run_bytes(model: mujoco.MjModel, ctl: CCController, n_steps: int, record: bool) -> float:
-    if record:
-        k = ctl.layout.n_modules
-        per_step = 1 + 2 * model.nu + 2 * model.nq + 2 * 3 + 2 * 3 + 2 * 3 * k + k + 3
-        return 8.0 * n_steps * per_step
-    return 8.0 * -(-n_steps // ctl.steps_per_control) * (1 + 3)
-
-
-def available_memory() -> float:
-    """Bytes of memory available to a new allocation (Linux: MemAvailable; else physical)."""
-    try:
-        with open("/proc/meminfo") as handle:
-            for line in handle:
-                if line.startswith("MemAvailable:"):
-                    return 1024.0 * float(line.split()[1])
-    except OSError:
-        pass
-    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-
-
-def _check_memory(model, ctl, n_steps: int, duration: float, record: bool) -> None:
-    """Refuse a run whose arrays would take more than half the memory available now, before
-    anything is allocated (``--duration 1e9`` asked for 1.46 TiB and died in numpy)."""
-    needed, free = _run_bytes(model, ctl, n_steps, record), available_memory()
-    if needed > 0.5 * free:
-        raise UserInputError(
-            f"duration={duration:g} s is {n_steps:,} steps of {1e3 * model.opt.timestep:g} ms; "
-            f"its {'record' if record else 'trace'} would take {_gib(needed)}, more than half "
-            f"the {_gib(free)} of memory available; simulate shorter pieces"
-        )
-
-
-def _gib(n_bytes: float) -> str:
-    return f"{n_bytes / 2**30:.3g} GiB" if n_bytes < 2**40 else f"{n_bytes / 2**40:.3g} TiB"
-
-
-def _unstable_message(failed_at: int, model) -> str:
-    return (
-        f"simulation went unstable at step {failed_at} "
-        f"(t = {failed_at * model.opt.timestep:.3f} s): non-finite or diverging state"
-    )
-
-
-def _check_tip_shift(ctl: CCController, cc: np.ndarray, limit: float) -> None:
-    """Refuse a trajectory whose projection moves the commanded tip more than ``limit`` m."""
-    feasible, _ = ctl.make_feasible(cc)
-    shift = np.linalg.norm(kinematics.tip_pose(feasible)[0] - kinematics.tip_pose(cc)[0], axis=-1)
-    worst = np.argsort(-shift)[:3]
-    if shift[worst[0]] <= limit:
-        return
-    samples = "; ".join(
-        f"sample {n}: cc = {np.round(cc[n], 4).tolist()}, tip moved {1e3 * shift[n]:.1f} mm"
-        for n in worst
-        if shift[n] > limit
-    )
-    raise InfeasibleTargetError(
-        f"reaching the workspace would move the tip by up to {1e3 * shift[worst[0]]:.1f} mm, "
-        f"more than the {1e3 * limit:g} mm allowed (--max-tip-shift): {samples}"
-    )
-
-
-def _hold_reference(ctl: CCController, data, cc, settle: float, initial: str, stiffness):
-    """The reference that holds the first target for the settle (from home: ramped in over at
-    most half the settle time, and unjammed; the jamming engages once settled there), whose
-    first instant the static start reads too (``_rest_at_first_target``; one prepared
-    reference instead of two); None when neither is asked for."""
-    if settle == 0 and initial != "static":
-        return None
-    ramped = initial == "home"
-    hold = ctl.prepare(
-        np.zeros(1),
-        cc[:1],
-        settle,
-        start=ctl.layout.bending_states(data) if ramped else None,
-        ramp_time=min(ctl.gains.ramp_time, 0.5 * settle),
-        stiffness=None if stiffness is None else np.asarray(stiffness, float)[:1],
-    )
-    if ramped:  # jam once settled at the first target, not straight at home (a new Reference)
-        hold = dataclasses.replace(hold, stiffness=np.zeros_like(hold.stiffness))
-    return hold
-
-
-def _rest_at_first_target(ctl: CCController, data: mujoco.MjData, hold) -> None:
-    """Put ``data`` at rest in the static equilibrium of the first target (the first instant
-    of ``hold``, the reference that holds it) under its feed-forward pressures (valve command
-    and chamber pressure alike).  Contact is not part of the solve: a first target inside the tissue
-    starts the arm inside it."""
-    pressures = hold.p_ff[0]
-    try:
-        data.qpos[:] = ctl.statics.equilibrium(hold.cc[0], pressures)
-    except RuntimeError as error:  # a first target the arm cannot rest at, open loop
-        raise InfeasibleTargetError(
-            f"{error}: the arm cannot rest there under its feed-forward pressures; start from "
-            "home (--initial home)"
-        ) from error
-    data.qvel[:] = 0.0
-    data.act[ctl.layout.chamber_act.ravel()] = pressures.ravel()
-    data.ctrl[ctl.layout.chamber_ctrl] = pressures.ravel()
-    mujoco.mj_forward(ctl.model, data)
-
-
-def _at_control_instants(t, values: np.ndarray, instants: np.ndarray) -> np.ndarray:
-    """``values`` (T, ...) at knots ``t`` interpolated like cc (PCHIP) at ``instants`` (M,) s
-    from the first knot, held at the ends."""
-    t = np.asarray(t, dtype=float)
-    if t.size == 1:
-        return np.repeat(values[:1], instants.size, axis=0)
-    span = np.clip(instants, 0.0, t[-1] - t[0])
-    return PchipInterpolator(t - t[0], values, axis=0)(span)

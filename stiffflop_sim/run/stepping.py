@@ -1,13 +1,13 @@
-"""The stepping loops of ``simulate.run`` and ``simulate.trace``: the controller at its rate, the
-physics in between, and what each keeps for the record (``record``).
+"""The stepping loop of ``simulate.run``: the controller at its rate, the physics in between,
+and what it keeps for the record (``record``).
 
 - ``step_recorded``: every physics step from Python, recording the time, the ctrl, the state
   before the step, the contact sensor and the frames of ``record.record_sites`` (for
   ``record.derive_record``, as ``record.RecordedSteps``);
-- ``step_at_control_instants``: the physics stepped in C between control updates
-  (``mj_step(..., nstep)``), keeping the measured tip at the control instants alone (a
-  ``record.ControlTrace``): the same physics, bit for bit;
 - after every control update, ``record.unstable``.
+
+``simulate.trace`` steps in C between control updates instead, as a batch of one
+(``batch.trace_batch``): the same physics, bit for bit.
 
 The frames are copied whole from ``MjData`` at every step (a plain copy) and the record's sites
 picked per block of copies (``FRAME_BLOCK``): picking rows by fancy indexing at every step cost
@@ -19,9 +19,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from stiffflop_sim.run.record import bad_state_flags, record_sites, tips_in_base, unstable
+from stiffflop_sim.run.record import bad_state_flags, record_sites, unstable
 
-__all__ = ["FRAME_BLOCK", "step_at_control_instants", "step_recorded"]
+__all__ = ["FRAME_BLOCK", "step_recorded"]
 
 # Site frames are copied whole (a plain copy of MjData's (nsite, 3) and (nsite, 9) arrays, 0.3 us,
 # against 1.4 us for picking the record's rows by fancy indexing) into a block of this many
@@ -120,56 +120,3 @@ def step_recorded(model, data, ctl, ref, load, n_steps: int, bar):
     arrays["time"] = (starts[:, None] + timestep * np.arange(spc)).reshape(-1)[:n_steps]
     arrays["ctrl"] = np.repeat(ctrl_held, spc, axis=0)[:n_steps]
     return arrays, step, failed_at
-
-
-def step_at_control_instants(model, data, ctl, ref, load, n_steps: int, bar):
-    """Step the controlled run in C between control updates (``mj_step(..., nstep)``), keeping
-    only the measured tip at each control instant: the same physics as ``step_recorded``, bit
-    for bit, without the per-step record.  The tip comes from the first step's forward pass,
-    which sees the state at the instant (RK4: ``mj_kinematics`` of it); the frames are copied
-    whole and picked per block, as in ``step_recorded``."""
-    layout, spc = ctl.layout, ctl.steps_per_control
-    sites = record_sites(layout)
-    n_ctrl = -(-n_steps // spc)
-    times = np.empty(n_ctrl)
-    block = _FrameBlock(model, sites, n_ctrl, FRAME_BLOCK)
-    block_x, block_m, size = block.x, block.m, block.size
-    rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    flags, qpos = bad_state_flags(data), data.qpos
-    bad_qpos, bad_qvel, bad_qacc = flags
-    site_xpos, site_xmat, ctrl = data.site_xpos, data.site_xmat, data.ctrl  # views, once
-    mj_step, step, failed_at, first, k = mujoco.mj_step, 0, None, 0, 0
-    for n in range(n_ctrl):
-        chunk = min(spc, n_steps - step)
-        ctl.update(data, ref, n)
-        if load is not None:
-            ctrl[layout.tip_force_ctrl] = load[min(n, load.shape[0] - 1)]
-        times[n] = data.time
-        if k == size:
-            block.flush(first, k)
-            first, k = n, 0
-        if rk4:
-            mujoco.mj_kinematics(model, data)
-            block_x[k] = site_xpos
-            block_m[k] = site_xmat
-            mj_step(model, data, chunk)
-        else:
-            mj_step(model, data)
-            block_x[k] = site_xpos
-            block_m[k] = site_xmat
-            if chunk > 1:
-                mj_step(model, data, chunk - 1)  # nstep, positional: cheaper to pass
-        k += 1
-        step += chunk
-        # ``record.unstable``'s first, cheap part inline (it runs after every update); the
-        # whole check only where that part does not clear the state
-        suspect = bad_qpos.number or bad_qvel.number or bad_qacc.number
-        if (suspect or not qpos.dot(qpos) <= 9.0) and unstable(data, layout, flags, qpos):
-            failed_at = step - 1
-            n_ctrl = n + 1
-            break
-        if bar is not None:
-            bar.update(chunk)
-    block.flush(first, k)
-    tips = tips_in_base(block.xpos[:n_ctrl], block.xmat[:n_ctrl])
-    return {"time": times[:n_ctrl], "tip": tips}, step, failed_at

@@ -13,7 +13,7 @@ from stiffflop_sim.control.jamming import JamLock
 from stiffflop_sim.model import generator as model
 from stiffflop_sim.params import DEFAULT
 from stiffflop_sim.physics.calibration_files import load_or_identify
-from stiffflop_sim.run import RunOptions, Trajectory, record, simulate, trajectory
+from stiffflop_sim.run import RunOptions, Trajectory, record, simulate, start, trajectory
 
 BENT = np.array([[0.055, 0.3, 0.5], [0.055, -1.0, 0.4]])
 
@@ -114,9 +114,9 @@ def test_a_settled_run_is_the_two_references_run_to_the_bit(scene, controller, i
     mujoco.mj_forward(m, data)
     ctl.reset()
     if initial == "static":
-        simulate._rest_at_first_target(ctl, data, ctl.prepare(t[:1], cc[:1], 0.0))
-    start = ctl.layout.bending_states(data) if initial == "home" else None
-    hold = ctl.prepare(np.zeros(1), cc[:1], 0.2, start=start, ramp_time=0.1)
+        start.rest_at_first_target(ctl, data, ctl.prepare(t[:1], cc[:1], 0.0))
+    home = ctl.layout.bending_states(data) if initial == "home" else None
+    hold = ctl.prepare(np.zeros(1), cc[:1], 0.2, start=home, ramp_time=0.1)
     for n in range(int(round(0.2 / ctl.control_period))):
         ctl.update(data, hold, n)
         mujoco.mj_step(m, data, nstep=ctl.steps_per_control)

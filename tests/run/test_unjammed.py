@@ -6,7 +6,7 @@ import contextlib
 import numpy as np
 
 from stiffflop_sim.model.actuators import JAMMING_GROUP
-from stiffflop_sim.run import RunOptions, Trajectory, simulate, trace, trajectory
+from stiffflop_sim.run import RunOptions, Trajectory, simulate, start, trace, trajectory
 
 
 def _sweep(ctl, seconds=0.3):
@@ -18,20 +18,18 @@ def test_an_unjammed_run_is_the_same_to_the_bit_with_the_jamming_group_off(contr
     t, cc = _sweep(controller)
     options = RunOptions(settle=0.05)
     seen = []
-    real = simulate.jamming_disabled
+    real = start.jamming_disabled
 
     def spy(model, disable):
         seen.append(disable)
         return real(model, disable)
 
-    monkeypatch.setattr(simulate, "jamming_disabled", spy)
+    monkeypatch.setattr(start, "jamming_disabled", spy)
     off = trace(controller, Trajectory(t, cc), options)
     # the group's bit was set during the run and is cleared after it
     assert seen == [True] and controller.model.opt.disableactuator == 0
     assert off.summary["jamming_actuators_disabled"] is True
-    monkeypatch.setattr(
-        simulate, "jamming_disabled", lambda model, disable: contextlib.nullcontext()
-    )
+    monkeypatch.setattr(start, "jamming_disabled", lambda model, disable: contextlib.nullcontext())
     on = trace(controller, Trajectory(t, cc), options)
     np.testing.assert_array_equal(off.tip, on.tip)
     np.testing.assert_array_equal(off.time, on.time)
