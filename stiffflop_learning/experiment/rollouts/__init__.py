@@ -2,10 +2,13 @@
 
 - ``evaluators``: ``PhysicsEvaluator`` (a controlled MuJoCo rollout) and ``KinematicEvaluator``
   (the paper's own setting), ``make_evaluator``, ``evaluate_policy`` (one policy -> one
-  ``Rollout``), and ``experiment_arm``/``experiment_run``, the one builder of the experiment's
-  arm and run (the studies and ``scripts/timestep_study.py`` simulate through it too);
+  ``Rollout``), ``evaluate_batch`` (a batch of policies: their physics on one
+  ``mujoco.batch.Batch``, the numbers of one at a time to the bit), and
+  ``experiment_arm``/``experiment_run``, the one builder of the experiment's arm and run
+  (the studies and ``scripts/timestep_study.py`` simulate through it too);
 - ``pool``: ``RolloutPool``, rollouts in this process or in worker processes, as a queue,
   robust to dead workers and Ctrl-C;
+- ``chunks``: ``Chunks``, the pools' queue, which sends the rollouts in batches (``MAX_BATCH``);
 - ``ray_backend``: ``RayPool`` (``RolloutPool``'s queue on a Ray cluster), ``RaySession``,
   ``RayTasks`` (what ``search.ray_runs`` builds on);
 - ``kinematic_stack``: ``evaluate_policies``, kinematic rollouts of a stack of policies in one
@@ -20,10 +23,12 @@ matplotlib: a rollout worker unpickles ``pool._work`` and so imports this packag
 Ray backend is asked for.
 """
 
+from stiffflop_learning.experiment.rollouts.chunks import MAX_BATCH, Chunks
 from stiffflop_learning.experiment.rollouts.evaluators import (
     KinematicEvaluator,
     PhysicsEvaluator,
     Rollout,
+    evaluate_batch,
     evaluate_policy,
     experiment_arm,
     experiment_run,
@@ -41,7 +46,9 @@ from stiffflop_learning.experiment.rollouts.ray_backend import (
 )
 
 __all__ = [
+    "MAX_BATCH",
     "MAX_RESTARTS",
+    "Chunks",
     "KinematicEvaluator",
     "PhysicsEvaluator",
     "RayPool",
@@ -51,6 +58,7 @@ __all__ = [
     "RolloutPool",
     "WorkersKeepDying",
     "check_address",
+    "evaluate_batch",
     "evaluate_policies",
     "evaluate_policy",
     "experiment_arm",

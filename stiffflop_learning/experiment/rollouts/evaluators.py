@@ -37,7 +37,14 @@ from stiffflop_learning.rwr_regression import reward_from_distances
 from stiffflop_sim.errors import InfeasibleTargetError, SimulationUnstableError
 from stiffflop_sim.kinematics import cc as kinematics
 
-__all__ = ["KinematicEvaluator", "PhysicsEvaluator", "Rollout", "evaluate_policy", "make_evaluator"]
+__all__ = [
+    "KinematicEvaluator",
+    "PhysicsEvaluator",
+    "Rollout",
+    "evaluate_batch",
+    "evaluate_policy",
+    "make_evaluator",
+]
 
 
 @dataclasses.dataclass
@@ -145,22 +152,33 @@ def experiment_run(
     the experiment's timing and start (``motion_duration``, ``tail``, ``settle``,
     ``initial``), optionally with a jamming schedule (T, K) and a tip load (T, 3) N: the
     ``RunRecord`` (it names its model), or with ``record=False`` the ``ControlTrace``."""
-    from stiffflop_sim.run import RunOptions, Trajectory, run, trace
+    from stiffflop_sim.run import run, trace
 
     _, controller, path = arm
-    trajectory = Trajectory(
-        config.motion_duration * np.asarray(t, dtype=float),
-        cc,
-        stiffness=stiffness,
-        tip_force=tip_force,
-    )
-    options = RunOptions(
+    trajectory = experiment_trajectory(config, cc, t, stiffness=stiffness, tip_force=tip_force)
+    options = experiment_options(config, path if record else None)
+    return (run if record else trace)(controller, trajectory, options)
+
+
+def experiment_trajectory(config: ExperimentConfig, cc, t, **loads):
+    """The ``Trajectory`` of cc (T, K, 3) on the normalised grid t (T,): the movement lasts
+    ``config.motion_duration``; ``loads``: ``stiffness`` and ``tip_force`` (or None)."""
+    from stiffflop_sim.run import Trajectory
+
+    return Trajectory(config.motion_duration * np.asarray(t, dtype=float), cc, **loads)
+
+
+def experiment_options(config: ExperimentConfig, model_file=None):
+    """The experiment's ``RunOptions``: its duration (the movement and ``tail``), ``settle``
+    and ``initial``; ``model_file``, the scene a record names (None: none)."""
+    from stiffflop_sim.run import RunOptions
+
+    return RunOptions(
         duration=config.motion_duration + config.tail,
         settle=config.settle,
         initial=config.initial,
-        model_file=path if record else None,
+        model_file=model_file,
     )
-    return (run if record else trace)(controller, trajectory, options)
 
 
 class PhysicsEvaluator(_Evaluator):
@@ -221,10 +239,32 @@ class PhysicsEvaluator(_Evaluator):
         t = np.asarray(t, dtype=float)
         try:
             run = self.run(cc, t, record=self.records)
-        except SimulationUnstableError as error:
-            return failed(f"unstable: {error}", t.size, self.kinematic_goal(cc, t))
-        except InfeasibleTargetError as error:
-            return failed(f"infeasible target: {error}", t.size, self.kinematic_goal(cc, t))
+        except (SimulationUnstableError, InfeasibleTargetError) as error:
+            return self._scored(cc, t, error)
+        return self._scored(cc, t, run)
+
+    def evaluate_many(self, ccs, t: np.ndarray, *, nthread: int = 1) -> list[Rollout]:
+        """``[self.evaluate(cc, t) for cc in ccs]``, the same numbers to the bit: without
+        records, the rollouts run as one batch (``stiffflop_sim.run.batch.trace_batch``) on
+        ``nthread`` threads; with records, one at a time."""
+        t = np.asarray(t, dtype=float)
+        if self.records:
+            return [self.evaluate(cc, t) for cc in ccs]
+        from stiffflop_sim.run.batch import trace_batch
+
+        self.setup()
+        trajectories = [experiment_trajectory(self.config, cc, t) for cc in ccs]
+        options = experiment_options(self.config)
+        outcomes = trace_batch(self._controller, trajectories, options, nthread=nthread)
+        return [self._scored(cc, t, run) for cc, run in zip(ccs, outcomes, strict=True)]
+
+    def _scored(self, cc: np.ndarray, t: np.ndarray, run) -> Rollout:
+        """The rollout of cc from its run (``RunRecord`` or ``ControlTrace``) or the error
+        that ended it (a failed rollout, its goal the CC-kinematic one)."""
+        if isinstance(run, SimulationUnstableError):
+            return failed(f"unstable: {run}", t.size, self.kinematic_goal(cc, t))
+        if isinstance(run, InfeasibleTargetError):
+            return failed(f"infeasible target: {run}", t.size, self.kinematic_goal(cc, t))
         if self.records:  # the tip at the control instants, as a ControlTrace has it
             spc = self._controller.steps_per_control
             when, tip = run.time[::spc], run.tip[::spc]
@@ -252,3 +292,34 @@ def evaluate_policy(theta: np.ndarray, decoder, evaluator: _Evaluator) -> Rollou
     except pipeline.DecodingError as error:
         return failed(f"policy could not be decoded: {error}", decoder.t.size)
     return evaluator.evaluate(cc, decoder.t)
+
+
+def evaluate_batch(policies, decoder, evaluator: _Evaluator, *, nthread: int = 1) -> list[Rollout]:
+    """``[evaluate_policy(theta, decoder, evaluator) for theta in policies]`` as a batch:
+
+    - physics: the same numbers to the bit, each policy decoded alone, then the rollouts of
+      those that decode as one batch (``PhysicsEvaluator.evaluate_many``, ``nthread``
+      threads);
+    - kinematic: the stack of ``kinematic_stack.evaluate_policies``, equal to the one at a
+      time to round-off (1e-16 m measured), and a policy's numbers the same to the bit
+      whatever stack it is in (tested);
+    - any other evaluator: one at a time."""
+    if type(evaluator) is KinematicEvaluator:
+        from stiffflop_learning.experiment.rollouts.kinematic_stack import evaluate_policies
+
+        return evaluate_policies(np.asarray(policies, dtype=float), decoder, evaluator)
+    rollouts: list = [None] * len(policies)
+    decoded, ccs = [], []
+    for i, theta in enumerate(policies):
+        try:
+            ccs.append(decoder.cc(np.asarray(theta, dtype=float)))
+            decoded.append(i)
+        except pipeline.DecodingError as error:
+            rollouts[i] = failed(f"policy could not be decoded: {error}", decoder.t.size)
+    if isinstance(evaluator, PhysicsEvaluator):
+        done = evaluator.evaluate_many(ccs, decoder.t, nthread=nthread) if ccs else []
+    else:
+        done = [evaluator.evaluate(cc, decoder.t) for cc in ccs]
+    for i, rollout in zip(decoded, done, strict=True):
+        rollouts[i] = rollout
+    return rollouts

@@ -4,7 +4,9 @@ The experiment's scheduler (``schedule.advance``) submits each rollout under a k
 finished ones back in any order (``submit``/``next_done``); a run's search is told its
 rollouts in the order it asked for them, so the numbers never depend on which worker was
 faster.  ``map`` evaluates a list in order.  ``ray_backend.RayPool`` offers the same methods on
-Ray.
+Ray.  The rollouts go to the workers in batches (``chunks.Chunks``): a worker runs a batch's
+physics on one ``mujoco.batch.Batch`` (``evaluators.evaluate_batch``), and a rollout's numbers
+do not depend on the batch it ran in.
 
 Each worker builds its evaluator once (model, controller) in the pool's initializer.  Rollouts
 are deterministic (the controller is reset per run) and nothing random runs in the workers, so
@@ -38,7 +40,6 @@ What a long run on a shared machine needs from a pool:
 
 from __future__ import annotations
 
-import collections
 import concurrent.futures
 import multiprocessing
 import os
@@ -49,7 +50,8 @@ from concurrent.futures.process import BrokenProcessPool
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from stiffflop_learning.experiment.rollouts.evaluators import Rollout, evaluate_policy
+from stiffflop_learning.experiment.rollouts.chunks import MAX_BATCH, Chunks
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout, evaluate_batch
 from stiffflop_sim import interrupts
 
 __all__ = ["MAX_RESTARTS", "POLL_S", "RolloutPool", "WorkersKeepDying"]
@@ -82,8 +84,9 @@ def _init_worker(decoder, evaluator, owner: int, deathsig: bool) -> None:
     _WORKER.update(decoder=decoder, evaluator=evaluator)
 
 
-def _work(theta: np.ndarray) -> Rollout:
-    return evaluate_policy(theta, _WORKER["decoder"], _WORKER["evaluator"])
+def _work(policies: np.ndarray) -> list[Rollout]:
+    """The rollouts of a batch of policies (B, P), in order (``evaluate_batch``)."""
+    return evaluate_batch(policies, _WORKER["decoder"], _WORKER["evaluator"])
 
 
 def _ready() -> None:
@@ -109,6 +112,7 @@ class RolloutPool:
     returns ``(key, rollout)`` of a finished one (the earliest submitted among those finished);
     ``pending`` counts those not yet returned.  ``map(policies)`` returns rollouts in order.
     ``keep_records=False`` simulates without physics records (module docstring).
+    ``max_batch``: the most rollouts a worker runs as one batch (``chunks.MAX_BATCH``).
 
     Inside the pool (and in every worker) BLAS runs one thread (``threadpoolctl``): the
     rollouts' matrices are tiny, so threads only add overhead and, with rollouts already one
@@ -120,16 +124,23 @@ class RolloutPool:
 
     backend = "process"
 
-    def __init__(self, decoder, evaluator, workers: int = 1, *, keep_records: bool = True):
+    def __init__(
+        self,
+        decoder,
+        evaluator,
+        workers: int = 1,
+        *,
+        keep_records: bool = True,
+        max_batch: int = MAX_BATCH,
+    ):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers={workers!r}; must be an integer >= 1")
         self.decoder, self.workers = decoder, workers
         self.evaluator = evaluator.with_records(keep_records)
         self.restarts = 0  # broken pools replaced so far (for the record)
         self._executor = None
-        self._queue: collections.OrderedDict = collections.OrderedDict()  # seq -> (key, policy)
-        self._futures: dict = {}  # future -> seq
-        self._seq = 0
+        self._chunks = Chunks(workers, max_batch)
+        self._futures: dict = {}  # future -> the seqs of its batch
         self._failures_in_a_row = 0
 
     def __enter__(self) -> RolloutPool:
@@ -176,7 +187,7 @@ class RolloutPool:
         """Shut the workers down; ``kill`` ends them at once (after an interrupt or error).
         Rollouts not yet returned are dropped."""
         executor, self._executor = self._executor, None
-        self._queue.clear()
+        self._chunks.clear()
         self._futures.clear()
         if executor is None:
             return
@@ -192,30 +203,37 @@ class RolloutPool:
     # ---- evaluation ---------------------------------------------------------------------
     @property
     def pending(self) -> int:
-        return len(self._queue)
+        return self._chunks.pending
 
     def submit(self, key, policy) -> None:
-        """Queue the rollout of ``policy``; ``next_done`` gives it back with ``key``."""
-        policy = np.asarray(policy, dtype=float)
-        self._queue[self._seq] = (key, policy)
+        """Queue the rollout of ``policy``; ``next_done`` gives it back with ``key``.  It is
+        sent to a worker with the next batch (``_dispatch``)."""
+        self._chunks.add(key, policy)
         if self.workers > 1:
-            self._submit(self._seq, policy)
-        self._seq += 1
+            self._dispatch()
 
-    def _submit(self, seq: int, policy: np.ndarray) -> None:
-        with interrupts.deferred():
-            try:
-                self._futures[self._start().submit(_work, policy)] = seq
-            except BrokenProcessPool:  # found broken: ``next_done`` replaces it
-                self._futures[_broken_future()] = seq
+    def _dispatch(self) -> None:
+        """Send the unsent rollouts in batches while batches in flight leave a slot free."""
+        while (seqs := self._chunks.next_chunk(len(self._futures))) is not None:
+            policies = self._chunks.policies(seqs)
+            with interrupts.deferred():
+                try:
+                    self._futures[self._start().submit(_work, policies)] = seqs
+                except BrokenProcessPool:  # found broken: ``next_done`` replaces it
+                    self._futures[_broken_future()] = seqs
 
     def next_done(self) -> tuple[object, Rollout]:
         """``(key, rollout)`` of a finished rollout; blocks until one is."""
-        if not self._queue:
+        if not self._chunks.pending:
             raise RuntimeError("next_done() with no rollout pending")
         if self.workers == 1:  # the evaluator sets itself up on first use
-            seq, (key, policy) = self._queue.popitem(last=False)
-            return key, evaluate_policy(policy, self.decoder, self.evaluator)
+            done = self._chunks.pop_done()
+            if done is None:
+                seqs = self._chunks.next_chunk(0)
+                policies = self._chunks.policies(seqs)
+                self._chunks.finished(seqs, evaluate_batch(policies, self.decoder, self.evaluator))
+                done = self._chunks.pop_done()
+            return done
         try:
             return self._next_from_pool()
         except BaseException:
@@ -224,35 +242,38 @@ class RolloutPool:
 
     def _next_from_pool(self) -> tuple[object, Rollout]:
         while True:
+            done = self._chunks.pop_done()
+            if done is not None:
+                return done
+            self._dispatch()
             with interrupts.deferred():  # a signal is raised below, out of the executor
-                done, _ = concurrent.futures.wait(
+                ready, _ = concurrent.futures.wait(
                     self._futures, POLL_S, return_when=concurrent.futures.FIRST_COMPLETED
                 )
-            if not done:
+            if not ready:
                 continue
-            future = min(done, key=self._futures.__getitem__)
+            future = min(ready, key=lambda f: self._futures[f][0])
             try:
-                rollout = future.result()
+                rollouts = future.result()
             except BrokenProcessPool:
                 self._restart()
                 continue
             self._failures_in_a_row = 0
-            key, _ = self._queue.pop(self._futures.pop(future))
-            return key, rollout
+            self._chunks.finished(self._futures.pop(future), rollouts)
 
     def _restart(self) -> None:
-        """Replace a broken pool and re-submit every rollout not yet returned, in order."""
+        """Replace a broken pool and send again every rollout not yet back, in order."""
         self._failures_in_a_row += 1
         self.restarts += 1
         if self._failures_in_a_row >= MAX_RESTARTS:
             raise WorkersKeepDying(keep_dying_message())
-        queue = list(self._queue.items())
+        lost = [seq for seqs in self._futures.values() for seq in seqs]
         executor, self._executor = self._executor, None
         self._futures.clear()
         if executor is not None:
             _kill(executor)
-        for seq, (_, policy) in queue:
-            self._submit(seq, policy)
+        self._chunks.resend(lost)
+        self._dispatch()
 
     def map(self, policies) -> list[Rollout]:
         """Rollouts of ``policies``, in order (nothing else may be pending)."""

@@ -48,7 +48,8 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from stiffflop_learning.experiment.rollouts.evaluators import Rollout, evaluate_policy
+from stiffflop_learning.experiment.rollouts.chunks import Chunks
+from stiffflop_learning.experiment.rollouts.evaluators import Rollout, evaluate_batch
 from stiffflop_learning.experiment.rollouts.pool import MAX_RESTARTS, WorkersKeepDying
 from stiffflop_sim import interrupts
 from stiffflop_sim.errors import UserInputError
@@ -240,10 +241,11 @@ def worker_context(context: list) -> tuple:
     return _CONTEXTS[key]
 
 
-def _rollout(context: list, policy: np.ndarray) -> Rollout:
-    """One rollout in a Ray worker; ``context``: [ObjectRef of (decoder, evaluator)]."""
+def _rollouts(context: list, policies: np.ndarray) -> list[Rollout]:
+    """A batch of rollouts in a Ray worker (``evaluate_batch``: their physics on one
+    ``mujoco.batch.Batch``); ``context``: [ObjectRef of (decoder, evaluator)]."""
     decoder, evaluator = worker_context(context)
-    return evaluate_policy(policy, decoder, evaluator)
+    return evaluate_batch(policies, decoder, evaluator)
 
 
 class RayTasks:
@@ -311,44 +313,53 @@ class RayTasks:
 
 
 class RayPool(RayTasks):
-    """``RolloutPool``'s queue on Ray: one task per rollout (module docstring)."""
+    """``RolloutPool``'s queue on Ray: one task per batch of rollouts (``chunks.Chunks``,
+    ``2 x`` the session's CPUs batches in flight; module docstring)."""
 
     def __init__(self, decoder, evaluator, session: RaySession, *, keep_records: bool = False):
-        super().__init__(session, _rollout)
+        super().__init__(session, _rollouts)
+        self._chunks = Chunks(self.workers)
         with interrupts.deferred():
             self._context = [self.ray.put((decoder, evaluator.with_records(keep_records)))]
 
     @property
     def pending(self) -> int:
-        return len(self._running)
+        return self._chunks.pending
 
     def submit(self, key, policy) -> None:
-        policy = np.asarray(policy, dtype=float)
-        self._running[self._submit(self._context, policy)] = key
+        self._chunks.add(key, policy)
+        self._dispatch()
+
+    def _dispatch(self) -> None:
+        while (seqs := self._chunks.next_chunk(len(self._running))) is not None:
+            self._running[self._submit(self._context, self._chunks.policies(seqs))] = seqs
 
     def next_done(self) -> tuple[object, Rollout]:
         """``(key, rollout)`` of a finished rollout; blocks until one is."""
-        if not self._running:
+        if not self._chunks.pending:
             raise RuntimeError("next_done() with no rollout pending")
         exceptions = self.ray.exceptions
         try:
-            ref = self._next_ready()
-            rollout = self._get(ref)
-            return self._running.pop(ref), rollout
+            while (done := self._chunks.pop_done()) is None:
+                self._dispatch()
+                ref = self._next_ready()
+                rollouts = self._get(ref)
+                self._chunks.finished(self._running.pop(ref), rollouts)
+            return done
         except (exceptions.WorkerCrashedError, exceptions.NodeDiedError) as error:
-            raise self._died("a rollout", error) from None
+            raise self._died("a batch of rollouts", error) from None
         except BaseException:
             self.close()  # interrupt or a bug: nothing left running for this experiment
             raise
 
     def map(self, policies) -> list[Rollout]:
         """Rollouts of ``policies``, in order (nothing else may be pending)."""
-        if self._running:
+        if self.pending:
             raise RuntimeError("map() while other rollouts are pending")
         for index, policy in enumerate(policies):
             self.submit(index, policy)
         out: dict = {}
-        while self._running:
+        while self.pending:
             index, rollout = self.next_done()
             out[index] = rollout
         return [out[i] for i in range(len(out))]
