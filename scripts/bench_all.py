@@ -28,7 +28,16 @@ other jobs, less disturbed by them.
   same N, side by side on the same seeded random actions, and against the bare-physics bound:
   N arms of 8 bare ``mj_step`` per agent step, spread over the threads (``bare_mj_step``'s one
   core times ``nthread``);
-- ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included);
+- ``batched_rollouts``: the same rollouts as batches (``evaluators.evaluate_batch``: one
+  ``mujoco.batch.Batch``, one batched controller update per control instant) of ``nsim`` arms
+  on ``nthread`` threads, each against one core's bare ``mj_step`` over the batch's steps
+  times ``nthread`` (the bare-physics bound on that many cores) and, with ``rollouts``'
+  own-steps factor, against the rollouts' own steps; with the one-at-a-time rollouts' speed
+  timed beside it (``over_one_at_a_time``, same policies, one thread);
+- ``thirty_runs`` (``--thirty-runs``, ~5 min): the wall time of ``stiffflop reproduce --runs 30
+  --workers 2 --no-video``'s search, and its summary (the batched pool of this tree);
+- ``kinematic``: rollouts/s of the kinematic evaluator on one core (decoding included), one
+  at a time and as one stack (``evaluate_batch``);
 - ``gmr``: 2,500 queries of a 3-component GMM (2 inputs, 4 outputs) with covariances, and
   means alone, against the ``gmr`` package's means if it is installed.
 
@@ -52,7 +61,11 @@ from threadpoolctl import threadpool_limits
 
 from stiffflop_learning.experiment import runner, task
 from stiffflop_learning.experiment.config import ExperimentConfig
-from stiffflop_learning.experiment.rollouts.evaluators import evaluate_policy, make_evaluator
+from stiffflop_learning.experiment.rollouts.evaluators import (
+    evaluate_batch,
+    evaluate_policy,
+    make_evaluator,
+)
 from stiffflop_learning.gmm import GMM
 from stiffflop_learning.gmr import condition as gmr_condition
 from stiffflop_learning.gmr import gmr as gmr_query
@@ -225,6 +238,72 @@ def rollout_efficiency(config: ExperimentConfig, model, n_rollouts: int) -> dict
     }
 
 
+def batched_rollouts(config: ExperimentConfig, model, sizes, threads, own_factor: float) -> dict:
+    """Rollouts/s of batches of ``sizes`` arms on ``threads`` threads (module docstring)."""
+    demo = task.demonstration(config)
+    evaluator = make_evaluator(config, demo.goal).with_records(False)
+    evaluator.setup()
+    per_rollout = steps_per_rollout(config, model)
+    cases = []
+    with threadpool_limits(1):
+        evaluate_batch(_policies(demo, 2, seed=7), demo.decoder, evaluator)  # warm
+        for nsim in sizes:
+            policies = _policies(demo, nsim, seed=nsim)
+            one = _bracketed(
+                model,
+                nsim * per_rollout,
+                lambda p=policies: [evaluate_policy(x, demo.decoder, evaluator) for x in p],
+            )
+            for nthread in threads:
+                timed = _bracketed(
+                    model,
+                    nsim * per_rollout,
+                    lambda p=policies, n=nthread: evaluate_batch(
+                        p, demo.decoder, evaluator, nthread=n
+                    ),
+                )
+                same = all(
+                    np.array_equal(a.goal, b.goal)
+                    for a, b in zip(timed.pop("result"), one["result"], strict=True)
+                )
+                efficiency = timed["efficiency"] / nthread  # against nthread cores' bare physics
+                cases.append(
+                    {
+                        "nsim": nsim,
+                        "nthread": nthread,
+                        "rollouts_per_second": nsim / timed["wall_time_s"],
+                        "wall_time_s": timed["wall_time_s"],
+                        "efficiency": efficiency,
+                        "efficiency_own_steps": efficiency * own_factor,
+                        "efficiency_cpu": timed["efficiency_cpu"],
+                        "over_one_at_a_time": one["wall_time_s"] / timed["wall_time_s"],
+                        "one_at_a_time_efficiency": one["efficiency"],
+                        "same_goals_as_one_at_a_time": same,
+                    }
+                )
+    return {"steps_per_rollout": per_rollout, "cases": cases}
+
+
+def thirty_runs(config: ExperimentConfig) -> dict:
+    """``reproduce --runs 30 --workers 2 --no-video``: its search's wall time and summary."""
+    config = dataclasses.replace(config, runs=30)
+    with tempfile.TemporaryDirectory() as out:
+        started = time.perf_counter()
+        options = runner.ReproduceOptions(workers=2, force=True, video=None, progress=False)
+        report = runner.reproduce(config, out, options)
+        wall = time.perf_counter() - started
+    timing = report["timing"][config.methods[0]]
+    final = report["methods"][config.methods[0]] if "methods" in report else {}
+    return {
+        "runs": 30,
+        "workers": 2,
+        "reproduce_wall_time_s": wall,
+        "search_wall_time_s": timing["wall_time_s"],
+        "rollouts": int(timing["rollouts"]),
+        "summary": final,
+    }
+
+
 def search_efficiency(config: ExperimentConfig, model) -> dict:
     """A 1-worker ``reproduce``: its search's rollouts against bare ``mj_step`` per step, timed
     right before and right after it (over the steps of the search's budget)."""
@@ -271,7 +350,16 @@ def kinematic_rate(config: ExperimentConfig, n_rollouts: int) -> dict:
         for policy in policies:
             evaluate_policy(policy, demo.decoder, evaluator)
         wall = time.perf_counter() - start
-    return {"rollouts": n_rollouts, "wall_time_s": wall, "rollouts_per_second": n_rollouts / wall}
+        start = time.perf_counter()
+        evaluate_batch(policies, demo.decoder, evaluator)
+        stacked = time.perf_counter() - start
+    return {
+        "rollouts": n_rollouts,
+        "wall_time_s": wall,
+        "rollouts_per_second": n_rollouts / wall,
+        "stacked_rollouts_per_second": n_rollouts / stacked,
+        "stacked_over_one_at_a_time": wall / stacked,
+    }
 
 
 def _gmm(seed: int = 0) -> GMM:
@@ -335,6 +423,9 @@ def run_all(
     n_kinematic: int = 2000,
     config: ExperimentConfig | None = None,
     vector: tuple[int, int] = (64, 40),
+    batch_sizes: tuple = (1, 4, 16, 32),
+    batch_threads: tuple = (1, 2),
+    thirty: bool = False,
 ) -> dict:
     """Every figure, in one process (module docstring); returns the JSON document."""
     model = model_module.load_model()
@@ -344,7 +435,10 @@ def run_all(
     bare = [bare_seconds(model, n_bare) for _ in range(repeats)]
     rollouts = rollout_efficiency(config, model, n_rollouts)
     search = search_efficiency(search_config, model)
-    return {
+    batched = batched_rollouts(
+        config, model, batch_sizes, batch_threads, rollouts["own_steps_over_bare"]
+    )
+    document = {
         "format": SCHEMA,
         "version": SCHEMA_VERSION,
         "mujoco": mujoco.__version__,
@@ -361,11 +455,15 @@ def run_all(
             # the rollouts' own-steps factor, measured on the rollouts above (other policies)
             "efficiency_own_steps": search["efficiency"] * rollouts["own_steps_over_bare"],
         },
+        "batched_rollouts": batched,
         "unjammed_step": unjammed_gain(model, min(n_bare, 2000), max(repeats, 1) * 7),
         "vector_env": vector_env_rate(*vector, nthread=os.cpu_count() or 1),
         "kinematic": kinematic_rate(config, n_kinematic),
         "gmr": gmr_timing(),
     }
+    if thirty:
+        document["thirty_runs"] = thirty_runs(config)
+    return document
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -376,6 +474,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=10, help="search iterations")
     parser.add_argument("--rollouts", type=int, default=10, help="rollouts of the slim evaluator")
     parser.add_argument("--kinematic", type=int, default=2000, help="kinematic rollouts")
+    parser.add_argument(
+        "--thirty-runs", action="store_true", help="also time the 30-run experiment (~5 min)"
+    )
     args = parser.parse_args(argv)
     report = run_all(
         seconds=args.seconds,
@@ -383,6 +484,7 @@ def main(argv: list[str] | None = None) -> int:
         iterations=args.iterations,
         n_rollouts=args.rollouts,
         n_kinematic=args.kinematic,
+        thirty=args.thirty_runs,
     )
     path = pathlib.Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
