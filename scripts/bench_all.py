@@ -292,15 +292,15 @@ def thirty_runs(config: ExperimentConfig) -> dict:
         options = runner.ReproduceOptions(workers=2, force=True, video=None, progress=False)
         report = runner.reproduce(config, out, options)
         wall = time.perf_counter() - started
-    timing = report["timing"][config.methods[0]]
-    final = report["methods"][config.methods[0]] if "methods" in report else {}
+    method = config.methods[0]
+    timing = report["timing"][method]
     return {
         "runs": 30,
         "workers": 2,
         "reproduce_wall_time_s": wall,
         "search_wall_time_s": timing["wall_time_s"],
         "rollouts": int(timing["rollouts"]),
-        "summary": final,
+        "summary": report["methods"][method]["summary"],
     }
 
 

@@ -16,7 +16,7 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(
     real_run_all = bench_all.run_all
 
     def run_tiny(**kwargs):
-        return real_run_all(**kwargs, config=tiny, vector=(2, 3))
+        return real_run_all(**kwargs, config=tiny, vector=(2, 3), batch_sizes=(2,))
 
     monkeypatch.setattr(bench_all, "run_all", run_tiny)
     out = tmp_path / "bench.json"
@@ -45,6 +45,15 @@ def test_bench_all_writes_every_figure_as_a_ratio_beside_its_baseline(
     assert 2 <= search["rollouts"] <= 3 and search["steps"] == search["rollouts"] * per_rollout
     assert search["reproduce_wall_time_s"] >= search["search_wall_time_s"] > 0
     assert 0 < search["efficiency_whole_command"] <= search["efficiency"]
+    batched = report["batched_rollouts"]
+    assert [(c["nsim"], c["nthread"]) for c in batched["cases"]] == [(2, 1), (2, 2)]
+    for case in batched["cases"]:  # each batch's goals those of its rollouts one at a time
+        assert case["same_goals_as_one_at_a_time"] is True and case["rollouts_per_second"] > 0
+        assert np.isclose(
+            case["efficiency_own_steps"], case["efficiency"] * rollouts["own_steps_over_bare"]
+        )
+    assert report["kinematic"]["stacked_rollouts_per_second"] > 0
+    assert "thirty_runs" not in report  # only with --thirty-runs
     unjammed = report["unjammed_step"]
     assert unjammed["actuators"] == 153 and unjammed["actuators_without_jamming"] == 9
     assert unjammed["disabled_over_enabled"] > 0 and unjammed["removed_over_enabled"] > 0
