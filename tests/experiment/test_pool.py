@@ -19,7 +19,11 @@ import pytest
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.outputs.report import numbers
-from stiffflop_learning.experiment.rollouts.evaluators import KinematicEvaluator, make_evaluator
+from stiffflop_learning.experiment.rollouts.evaluators import (
+    KinematicEvaluator,
+    evaluate_policy,
+    make_evaluator,
+)
 from stiffflop_learning.experiment.rollouts.pool import RolloutPool, WorkersKeepDying
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 
@@ -50,8 +54,9 @@ def _policies(n: int) -> list[np.ndarray]:
 def test_a_killed_worker_is_replaced_and_its_rollouts_rerun(tmp_path):
     demo, policies = task.demonstration(), _policies(8)
     plain = KinematicEvaluator(demo.goal, ExperimentConfig())
-    with RolloutPool(demo.decoder, plain, workers=1) as pool:
-        expected = pool.map(policies)
+    # one at a time, as the dying evaluator (a subclass) is evaluated: a pool's kinematic
+    # batches are the stack's, equal to these to round-off only
+    expected = [evaluate_policy(policy, demo.decoder, plain) for policy in policies]
     dying = _DiesOnce(demo.goal, ExperimentConfig(), tmp_path / "marker")
     with RolloutPool(demo.decoder, dying, workers=2) as pool:
         got = pool.map(policies)
