@@ -87,6 +87,15 @@ def test_a_resume_with_other_settings_is_refused(study, tmp_path):
         measure(KINEMATIC, out, STUDY)
 
 
+def test_a_resume_with_another_evaluator_is_refused_on_one_line(study, capsys):
+    """The folder's evaluator is not taken over silently from its config.json."""
+    out, _ = study
+    code = cli.main(["contextual-goals", "--out", str(out), "--resume", "--budget", "600"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "--evaluator kinematic (got physics)" in err
+
+
 def test_new_goals_starts_from_the_contextual_policy(study, tmp_path):
     out, report = study
     goals = np.array(report["test_goals_m"])[:2]

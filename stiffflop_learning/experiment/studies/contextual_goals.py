@@ -541,6 +541,11 @@ def main(args) -> int:
         settings=settings,
     )
     stored = read_config(args.out) if args.resume and args.out.is_dir() else None
+    if stored is not None and stored.evaluator != args.evaluator:  # not the stored one, silently
+        raise UserInputError(
+            f"--resume: {args.out} was measured with --evaluator {stored.evaluator}; pass "
+            f"--evaluator {stored.evaluator} (got {args.evaluator})"
+        )
     config = stored if stored is not None else ExperimentConfig(evaluator=args.evaluator)
     try:
         report = measure(
