@@ -12,8 +12,9 @@ reads one ``MjData`` (``Readout.of_data``); ``update_batch(read, refs, n)`` the 
 Every operation is per arm in an order that does not depend on B: elementwise arithmetic,
 ``np.matmul`` over stacks of matrix-vector products (one BLAS gemv per arm, the numbers of
 ``ndarray.dot``), and the saturation branch chosen per arm.  So an arm's commands are the same
-to the bit whatever batch it runs in, and a batch of one gives the numbers of the loop as it
-was before it had a batch axis (tested against stored runs).
+to the bit whatever batch it runs in (``tests/run/test_batch.py``), and a batch of one gave the
+numbers of the loop as it was before it had a batch axis, to the bit (checked on experiment
+rollouts, a recorded sweep and a jamming run when it was written: ``docs/batched_rollouts.md``).
 
 ``update`` runs 200 times per simulated second, between control periods of physics steps that
 evict what it touched from the caches, so it does as little as it can: the references' arrays
