@@ -55,7 +55,9 @@ BY_ITERATION = 12  # the paper: all runs by about iteration 10-12
 FAST_ITERATIONS = 10  # physics: 90 % of the final reward within this many iterations
 AT_ROLLOUTS = 50  # physics: the mean tip distance at half the default budget
 N_INITIAL = (20, 30, 40)  # initial policies: the paper's 20, the experiment's 30, 40 (39 draws)
-MAX_STEPS = (4.0, None)  # the experiment's goal-step trust region, and none (the paper's step)
+# the experiment's goal-step trust region (its ball of 4 std, with its cap per direction), and
+# none at all (the paper's step)
+MAX_STEPS = (4.0, None)
 JACOBIAN_STEP = 1e-4  # finite-difference step in natural-scale units (the map is smooth)
 PROBE_RUNS = 10  # first-step probe: the first runs' seeds
 
@@ -99,6 +101,14 @@ def counts(report: dict, n_initial: int) -> dict:
         "final_tip_mm_mean": float(tips[:, -1].mean()),
         "final_tip_mm_worst": float(tips[:, -1].max()),
     }
+
+
+def trust_region(config: ExperimentConfig, max_step: float | None) -> ExperimentConfig:
+    """``config`` with the goal step's ball of ``max_step`` std and its own cap per direction,
+    or, for None, neither (the paper's plain step)."""
+    if max_step is None:
+        return config.replace(rwr_max_step=None, rwr_direction_step=None)
+    return config.replace(rwr_max_step=max_step)
 
 
 def first_step(config: ExperimentConfig, runs: int = PROBE_RUNS) -> dict:
@@ -201,8 +211,8 @@ def main(argv=None) -> int:
     rows, reports = {}, {}
     for n in N_INITIAL:
         for max_step in MAX_STEPS:
-            config = kinematic.replace(
-                n_initial=n, n_best=max(base.n_best, n), rwr_max_step=max_step
+            config = trust_region(
+                kinematic.replace(n_initial=n, n_best=max(base.n_best, n)), max_step
             )
             name = f"kinematic, {n} initial policies, trust region {max_step}"
             folder = args.out / f"kinematic_n{n}_step{max_step}"
@@ -218,7 +228,7 @@ def main(argv=None) -> int:
         rows[f"physics, {n} initial policies"] = counts(report, n)
         panels.append((f"physics (MuJoCo), {RUNS} runs, {n} initial", curves(report)[0]))
     paper_start = kinematic.replace(n_initial=20)  # the span of the paper's 19 draws
-    probes = {str(s): first_step(paper_start.replace(rwr_max_step=s)) for s in MAX_STEPS}
+    probes = {str(s): first_step(trust_region(paper_start, s)) for s in MAX_STEPS}
 
     paper = next(iter(reports))  # 20 initial policies, the experiment's trust region
     kinematic_panel = (

@@ -4,8 +4,9 @@ Runs the paper's experiment (``stiffflop reproduce``: 30 runs, the default budge
 rollouts) once per seed and trust region, each in its own folder under ``--out`` (an
 interrupted study resumes: each experiment continues from its checkpoints, a finished one is
 only re-read), and writes ``trust_region.json`` and ``trust_region.md`` there: per seed and
-``rwr_max_step``, the mean final reward and its std, the mean over runs of the best rollout's
-mean tip distance with its median and worst, the runs at or below 1 mm, and the mean best
+``rwr_max_step`` (the cap per direction, ``rwr_direction_step``, at the config's default), the
+mean final reward and its std, the mean over runs of the best rollout's mean tip distance with
+its median and worst, the runs at or below 1 mm, and the mean best
 reward after 11 iterations.  The table in ``docs/experiment.md`` comes from it.  About 4-6 min
 per experiment at 2 workers.
 

@@ -35,6 +35,14 @@ steps there extrapolate from 20 initial samples to a goal many of their std away
 by up to 40 mm, and those samples then steer the kept set; the experiment sets
 ``ExperimentConfig.rwr_max_step`` = 4 (measured in ``docs/experiment.md``).
 
+Per direction (``direction_step``, default None = off).  Before that, the goal step's component
+along each principal direction of Sigma_gg (as its pseudo-inverse keeps them) can be capped at
+``direction_step`` of that direction's std.  The ball alone lets one direction that the kept
+samples span thinly, and that the goal lies far along, take the whole length, and shortens the
+step along the well-spanned ones with it (the imitation of a helix: 43 std along a direction
+of 62 um spread, 3.6 along the widest).  The experiment sets
+``ExperimentConfig.rwr_direction_step`` = 2 (measured in ``docs/recordings_study.md``).
+
 Before ``n_initial`` samples have been told (the paper: 20 random policies), ``ask`` draws from
 N(initial_policy, initial covariance) instead.  Hard limits: ``feasible`` (policy -> bool) makes
 ``ask`` redraw up to ``max_resample`` times, then ``constraint`` (policy -> projected policy) is
@@ -70,6 +78,7 @@ from .rwr_regression import (
 
 __all__ = [
     "DEFAULT_BACKTRACK",
+    "DEFAULT_DIRECTION_STEP",
     "DEFAULT_MAX_STEP",
     "DEFAULT_RECOVERY",
     "RWRSearch",
@@ -79,6 +88,7 @@ __all__ = [
 DEFAULT_BACKTRACK = 0.5  # regression step factor on a miss (see module docstring)
 DEFAULT_RECOVERY = DEFAULT_BACKTRACK**-0.5  # and on an entry, capped at a full step
 DEFAULT_MAX_STEP = None  # longest goal step in std of the kept goals; None: no limit
+DEFAULT_DIRECTION_STEP = None  # longest goal step along each principal direction; None: none
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
@@ -105,6 +115,8 @@ class RWRSettings:
     recovery : factor on it after an entry, capped at 1, >= 1 (default None:
         backtrack**-0.5; 1 = plain).
     max_step : longest goal step, in std of the kept goals (default None: no limit).
+    direction_step : longest goal step along each principal direction of the kept goals, in
+        that direction's std, applied before ``max_step`` (default None: no limit).
     """
 
     sigma0_policy: float | np.ndarray
@@ -116,6 +128,7 @@ class RWRSettings:
     backtrack: float = DEFAULT_BACKTRACK
     recovery: float | None = None
     max_step: float | None = DEFAULT_MAX_STEP
+    direction_step: float | None = DEFAULT_DIRECTION_STEP
 
     def __post_init__(self) -> None:
         n_best, n_initial, max_resample = self.n_best, self.n_initial, self.max_resample
@@ -130,8 +143,9 @@ class RWRSettings:
             raise ValueError(f"backtrack={backtrack!r}; allowed 0 < backtrack <= 1 (1 disables it)")
         if recovery is not None and not (np.isfinite(recovery) and recovery >= 1.0):
             raise ValueError(f"recovery={recovery!r}; allowed: a finite factor >= 1")
-        if max_step is not None and not (np.isfinite(max_step) and max_step > 0.0):
-            raise ValueError(f"max_step={max_step!r}; allowed: None or a finite value > 0")
+        for name, value in (("max_step", max_step), ("direction_step", self.direction_step)):
+            if value is not None and not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name}={value!r}; allowed: None or a finite value > 0")
 
 
 class RWRSearch:
@@ -183,6 +197,8 @@ class RWRSearch:
         backtrack, recovery = settings.backtrack, settings.recovery
         recovery = float(backtrack) ** -0.5 if recovery is None else recovery
         self.max_step = None if settings.max_step is None else float(settings.max_step)
+        direction_step = settings.direction_step
+        self.direction_step = None if direction_step is None else float(direction_step)
         self.backtrack = float(backtrack)
         self.recovery = float(recovery)
         self.n_best = int(n_best)
@@ -221,6 +237,7 @@ class RWRSearch:
             backtrack=self.backtrack,
             recovery=self.recovery,
             max_step=self.max_step,
+            direction_step=self.direction_step,
         )
 
     # ------------------------------------------------------------------ sizes and records
@@ -309,7 +326,12 @@ class RWRSearch:
             raise ValueError("tell at least one sample first, or give initial_policy")
         mu, sigma = self.joint_gaussian()
         mean, cov = condition_on_goal(
-            mu, sigma, self.desired_goal, max_step=self.max_step, step_scale=self._step_scale
+            mu,
+            sigma,
+            self.desired_goal,
+            max_step=self.max_step,
+            direction_step=self.direction_step,
+            step_scale=self._step_scale,
         )
         return mean, cov
 
@@ -330,7 +352,8 @@ class RWRSearch:
         (``n_initial`` 0, step factor 1); its first ``search_distribution()`` is that refitted
         joint Gaussian conditioned on ``desired_goal``.  ``sigma0_goal`` replaces the goal-block
         ridge (default: this search's), ``max_step`` the trust region (default "same": this
-        search's; None: off), ``seed`` seeds its draws.  Settings otherwise as here.
+        search's ``max_step`` and ``direction_step``; None or a value: that ``max_step`` and no
+        ``direction_step``), ``seed`` seeds its draws.  Settings otherwise as here.
         """
         goal = np.asarray(desired_goal, dtype=float)
         if goal.shape != (self.goal_dim,) or not np.all(np.isfinite(goal)):
@@ -343,6 +366,7 @@ class RWRSearch:
             initial_sigma=None,  # no initial batch: its covariance is Sigma0_policy
             n_initial=0,
             max_step=self.max_step if max_step == "same" else max_step,
+            direction_step=self.direction_step if max_step == "same" else None,
         )
         search = RWRSearch(
             goal,
@@ -405,6 +429,7 @@ class RWRSearch:
             "backtrack": self.backtrack,
             "recovery": self.recovery,
             "max_step": self.max_step,
+            "direction_step": self.direction_step,
             "step_scale": self._step_scale,
             "policies": self._policies.copy(),
             "goals": self._goals.copy(),
@@ -432,6 +457,8 @@ class RWRSearch:
             backtrack=float(state["backtrack"]),
             recovery=float(state["recovery"]),
             max_step=state["max_step"],
+            # a checkpoint written before the setting: no per-direction limit then
+            direction_step=state.get("direction_step"),
         )
         search = cls(
             state["desired_goal"],

@@ -25,8 +25,14 @@ Sigma0_goal (default 0) is added to it and it is inverted with a symmetric pseud
 eigenvalue cutoff 1e-10), so the regression only uses goal directions that the kept samples span.
 cov_p >= Sigma0_policy always (Schur complements are monotone), so exploration never falls below the
 minimal noise.  A goal-block ridge Sigma0_goal > 0 damps every direction whose goal spread is below
-it, which slows the search (measured on ``stiffflop_learning.rwr``'s synthetic problem: 0.03 std
-gives a median of 5 iterations instead of 3; 0.1 std fails 59/200 runs), hence the default 0.
+it.  A ridge near the spread of the goals that matter slows the search (measured on
+``stiffflop_learning.rwr``'s synthetic problem: 0.03 std gives a median of 5 iterations instead of
+3; 0.1 std fails 59/200 runs), hence the default 0 here.  A ridge far below it is what the physics
+needs: a goal component that the policies barely move (the out-of-plane tip of a planar bend: a
+few um of spread, from the arm's asymmetries, and 30 um off the goal) is otherwise spanned, and
+counts tens of its std in the trust region's Mahalanobis length, which then shortens the step in
+every direction.  The experiment's ridge is 10 um (``ExperimentConfig.rwr_goal_ridge``; the
+measurements: docs/recordings_study.md).
 
 The search that uses these (ask/tell, the kept set, step size, trust region, checkpoints) is
 ``stiffflop_learning.rwr.RWRSearch``, which imports them from here.
@@ -135,22 +141,35 @@ def condition_on_goal(
     goal: np.ndarray,
     *,
     max_step: float | None = None,
+    direction_step: float | None = None,
     step_scale: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """N(mu, Sigma) of zeta = [g; p] conditioned on g = ``goal`` (G,): GMR with one component.
 
     mean = mu_p + s Sigma_pg Sigma_gg^+ (goal - mu_g), cov = Sigma_pp - Sigma_pg Sigma_gg^+
     Sigma_gp (the Schur complement), with the symmetric pseudo-inverse of the module docstring
-    (the inverse where Sigma_gg is well conditioned).  ``max_step``: the goal step shortened to
-    at most that many std of Sigma_gg (Mahalanobis); ``step_scale`` s in (0, 1].
+    (the inverse where Sigma_gg is well conditioned).  ``direction_step``: the goal step's
+    component along each principal direction of Sigma_gg shortened to at most that many of its
+    std, and the directions the pseudo-inverse drops removed; then ``max_step``: the goal step
+    shortened to at most that many std of Sigma_gg (Mahalanobis); ``step_scale`` s in (0, 1].
     """
     n_goal = np.asarray(goal).size
     s_gg = sigma[:n_goal, :n_goal]
     s_pg = sigma[n_goal:, :n_goal]
     s_pp = sigma[n_goal:, n_goal:]
-    s_gg_pinv = np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)
-    gain = s_pg @ s_gg_pinv  # S_pg S_gg^+
     goal_step = goal - mu[:n_goal]
+    if direction_step is None:
+        s_gg_pinv = np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)
+    else:  # the pseudo-inverse from the principal directions that the cap works in
+        values, directions = np.linalg.eigh(s_gg)
+        kept = values > PINV_RCOND * values.max()
+        inverse = np.where(kept, 1.0 / np.where(kept, values, 1.0), 0.0)
+        s_gg_pinv = (directions * inverse) @ directions.T
+        along = directions.T @ goal_step  # the step's components, in the goal's units
+        in_std = np.abs(along) * np.sqrt(inverse)
+        factor = np.minimum(1.0, direction_step / np.maximum(in_std, 1e-300))
+        goal_step = directions @ (along * np.where(kept, factor, 0.0))
+    gain = s_pg @ s_gg_pinv  # S_pg S_gg^+
     if max_step is not None:  # trust the linear regression only near its data
         length = float(np.sqrt(max(goal_step @ s_gg_pinv @ goal_step, 0.0)))
         if length > max_step:

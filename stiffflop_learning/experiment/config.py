@@ -38,8 +38,9 @@ RESUMABLE = ("iterations",)
 ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over two modules (docs/constants.md)
 RECORDING_SUFFIXES = (".npz", ".csv")  # stiffflop_learning.octopus.load_recording
 # settings added after version 1 was written, and their value in a config.json without them:
-# such a file was written by a search that had no trust region
-WRITTEN_BEFORE = {"rwr_max_step": None}
+# such a file was written by a search that had no trust region, per direction or at all, and
+# no goal ridge
+WRITTEN_BEFORE = {"rwr_max_step": None, "rwr_direction_step": None, "rwr_goal_ridge": 0.0}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +59,8 @@ class ExperimentConfig:
     rwr_backtrack: float = rwr.DEFAULT_BACKTRACK
     rwr_recovery: float = rwr.DEFAULT_RECOVERY
     rwr_max_step: float | None = 4.0  # goal-step trust region, std of the kept goals; None: off
+    rwr_direction_step: float | None = 2.0  # per principal direction of the kept goals, std
+    rwr_goal_ridge: float = 1e-5  # m: std of the goal-block ridge (rwr_regression, "Goal block")
     demo: str = "octopus"  # a built-in motion or a recording file
     demo_sha256: str | None = None  # of the recording file; filled in when the config is made
     n_modules: int = resources.DEFAULT_MODULES
@@ -117,8 +120,12 @@ class ExperimentConfig:
                 f"rwr_backtrack={self.rwr_backtrack!r}, rwr_recovery={self.rwr_recovery!r}; "
                 "allowed: 0 < backtrack <= 1 <= recovery"
             )
-        if self.rwr_max_step is not None:
-            _check_positive("rwr_max_step", self.rwr_max_step)
+        for name in ("rwr_max_step", "rwr_direction_step"):
+            if getattr(self, name) is not None:
+                _check_positive(name, getattr(self, name))
+        ridge = self.rwr_goal_ridge
+        if not (_is_real(ridge) and _finite(ridge) and ridge >= 0):
+            raise UserInputError(f"rwr_goal_ridge={ridge!r} m; must be finite and >= 0")
         if self.timestep is not None:
             _check_positive("timestep", self.timestep)
 

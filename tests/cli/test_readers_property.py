@@ -688,6 +688,8 @@ def configs(draw):
         sigma0=draw(st.floats(1e-6, 1.0)),
         n_best=draw(st.integers(1, 50)),
         rwr_max_step=draw(st.none() | st.floats(0.1, 10.0)),
+        rwr_direction_step=draw(st.none() | st.floats(0.1, 10.0)),
+        rwr_goal_ridge=draw(st.floats(0.0, 1e-3)),
         delta=draw(st.floats(1.0, 1e3)),
         settle=draw(st.floats(0.0, 2.0)),
         tail=draw(st.floats(0.0, 0.1)),

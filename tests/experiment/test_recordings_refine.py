@@ -30,3 +30,24 @@ def test_recording_refines_above_the_imitation(tmp_path, name):
     )
     best = report["methods"]["rwr"]["runs"][0]["iterations"][-1]["reward"]
     assert best > report["imitation"]["reward"] + MARGIN
+
+
+# reward over the initial batch's best (test below)
+PHYSICS_MARGIN = 0.03
+
+
+def test_a_planar_recording_refines_on_physics(tmp_path):
+    """The planar bend on physics, one run of 10 iterations (40 rollouts): the search gains
+    on its initial batch's best.  Measured (seeds 0-4): +0.067, 0.047, 0.084, 0.070, 0.089 with
+    the goal ridge of 10 um (``ExperimentConfig.rwr_goal_ridge``), +0, 0, 0.021, 0.008, 0
+    without it, where the out-of-plane tip, a few um of spread, took the trust region's length
+    (``rwr_regression``, "Goal block").  PHYSICS_MARGIN = 0.03: two thirds of the smallest gain
+    with it, above the largest without."""
+    raw = recordings.RECORDINGS["planar_bend"][0]()
+    demo = octopus.save_recording(tmp_path / "planar_bend.npz", raw)
+    config = ExperimentConfig(demo=str(demo), runs=1, iterations=10)
+    report = reproduce(
+        config, tmp_path / "out", ReproduceOptions(workers=1, video=None, progress=False)
+    )
+    iterations = report["methods"]["rwr"]["runs"][0]["iterations"]
+    assert iterations[-1]["reward"] > iterations[0]["reward"] + PHYSICS_MARGIN

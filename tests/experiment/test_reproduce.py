@@ -23,6 +23,7 @@ from stiffflop_learning.experiment.rollouts.evaluators import (
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce
 from stiffflop_learning.experiment.search.history import checkpoint_path
 from stiffflop_learning.experiment.search.search import make_search
+from stiffflop_learning.rwr import RWRSearch
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.run import trajectory as trajectory_module
 from stiffflop_sim.video.options import VideoOptions
@@ -95,6 +96,20 @@ def test_the_trust_region_reaches_the_search_and_an_older_config_reads_without_i
     blob = KINEMATIC.to_json()
     del blob["rwr_max_step"]  # a config.json written before the setting: no trust region then
     assert ExperimentConfig.from_json(blob) == off
+
+
+def test_the_goal_ridge_and_the_cap_per_direction_reach_the_search_and_older_files_lack_them():
+    demo = task.demonstration(KINEMATIC)
+    search = make_search("rwr", demo, KINEMATIC, np.random.SeedSequence(0)).search
+    np.testing.assert_array_equal(search.sigma0_goal, np.diag(np.full(9, 1e-5**2)))
+    assert search.direction_step == KINEMATIC.rwr_direction_step == 2.0
+    blob = KINEMATIC.to_json()
+    del blob["rwr_goal_ridge"], blob["rwr_direction_step"]  # written before the settings
+    older = KINEMATIC.replace(rwr_goal_ridge=0.0, rwr_direction_step=None)
+    assert ExperimentConfig.from_json(blob) == older
+    state = search.state_dict()
+    del state["direction_step"]  # a checkpoint written before the setting: no cap then
+    assert RWRSearch.from_state_dict(state).direction_step is None
 
 
 def test_a_folder_written_before_the_trust_region_resumes_as_it_ran(tmp_path):
@@ -255,6 +270,9 @@ def test_an_internal_error_in_a_rollout_propagates(tmp_path, monkeypatch):
         ({"settle": float("nan")}, "settle=nan"),
         ({"rwr_max_step": 0.0}, "rwr_max_step=0.0"),
         ({"rwr_max_step": float("inf")}, "rwr_max_step=inf"),
+        ({"rwr_direction_step": -2.0}, "rwr_direction_step=-2.0"),
+        ({"rwr_goal_ridge": -1e-5}, "rwr_goal_ridge=-1e-05 m"),
+        ({"rwr_goal_ridge": float("nan")}, "rwr_goal_ridge=nan m"),
     ],
 )
 def test_bad_settings_raise_a_user_input_error_naming_them(options, message):

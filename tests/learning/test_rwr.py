@@ -275,3 +275,68 @@ def test_max_step_limits_the_goal_step_of_the_regression():
     np.testing.assert_allclose(means[1e-9], policies.mean(axis=0), atol=1e-6)  # no step at all
     with pytest.raises(ValueError, match="max_step"):
         RWRSettings(sigma0_policy=np.full(6, 0.01), max_step=0.0)
+
+
+def _first_regression_mean(desired, policies, goals, **settings) -> np.ndarray:
+    """The first regression's mean after telling ``policies`` and their ``goals``, all kept
+    (mu is their mean) at equal rewards (no step factor), in the ball of 4 std."""
+    settings = RWRSettings(
+        sigma0_policy=np.full(POLICY_DIM, 0.01),
+        n_best=len(policies),
+        n_initial=0,
+        backtrack=1.0,
+        max_step=4.0,
+        **settings,
+    )
+    search = RWRSearch(desired, settings, seed=0)
+    for policy, goal in zip(policies, goals, strict=True):
+        search.tell(policy, goal, 1.0)
+    return search.search_distribution()[0]
+
+
+def test_a_goal_ridge_keeps_a_barely_spanned_direction_from_shortening_the_step():
+    """The physics' planar bend, in miniature (rwr_regression, "Goal block"): two goal
+    components the policies move by ~1 mm, a third they move by 2 um and that misses the goal by
+    30 um (15 of its std).  Without a ridge that direction takes the trust region's length and
+    the step towards the other two is cut to a ninth; under a 10 um ridge it is not."""
+    rng = np.random.default_rng(11)
+    policies = rng.normal(size=(12, POLICY_DIM))
+    matrix = 1e-3 * rng.normal(size=(2, POLICY_DIM))
+    goals = np.column_stack([policies @ matrix.T, 3e-5 + 2e-6 * policies[:, 5]])
+    spread = goals[:, :2].std(axis=0)
+    desired = np.append(goals[:, :2].mean(axis=0) + 1.5 * spread, 0.0)
+    reached = {}
+    for ridge in (0.0, 1e-5):
+        mean = _first_regression_mean(desired, policies, goals, sigma0_goal=ridge)
+        needed = desired[:2] - goals[:, :2].mean(axis=0)
+        reached[ridge] = (matrix @ mean - goals[:, :2].mean(axis=0)) / needed
+    assert np.all(reached[0.0] < 0.2)  # cut to 0.11 of the in-plane step by the third component
+    np.testing.assert_allclose(reached[1e-5], 1.0, atol=1e-3)  # the whole in-plane step
+
+
+def test_the_cap_per_direction_keeps_a_thin_direction_from_shortening_the_others():
+    """Two goal components of principal spreads 1e-3 and 1e-5, the goal 1.5 and 40 of their std
+    away: the ball of 4 std alone cuts the whole step to a tenth; capped first at 2 std per
+    direction, the wide one takes its whole step and the thin one 2 of its 40 std."""
+    rng = np.random.default_rng(12)
+    policies = rng.normal(size=(12, POLICY_DIM))
+    centre = policies[:, :2].mean(axis=0)
+    r_factor = np.linalg.qr(policies[:, :2] - centre)[1]
+    # a linear map whose goals are uncorrelated: their axes are the principal directions
+    to_goal = np.linalg.inv(r_factor) @ np.diag([1e-3, 1e-5])
+
+    def goal_of(policy):
+        return (policy[..., :2] - centre) @ to_goal
+
+    goals = goal_of(policies)
+    spread = goals.std(axis=0)
+    needed = np.array([1.5, 40.0]) * spread
+    desired = goals.mean(axis=0) + needed
+    reached = {}
+    for direction_step in (None, 2.0):
+        mean = _first_regression_mean(desired, policies, goals, direction_step=direction_step)
+        reached[direction_step] = (goal_of(mean) - goals.mean(axis=0)) / needed
+    np.testing.assert_allclose(reached[None], 4.0 / np.hypot(1.5, 40.0), rtol=1e-6)
+    np.testing.assert_allclose(reached[2.0], [1.0, 2.0 / 40.0], rtol=1e-6)
+    with pytest.raises(ValueError, match="direction_step=0.0"):
+        RWRSettings(sigma0_policy=np.full(6, 0.01), direction_step=0.0)

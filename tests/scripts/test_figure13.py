@@ -26,11 +26,11 @@ def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path, loa
 def test_the_first_step_is_longer_than_gauss_newton_and_the_trust_region_shortens_it(load_script):
     figure13 = load_script("figure13")
     config = ExperimentConfig(evaluator="kinematic", runs=2, n_initial=20)  # the paper's
-    free = figure13.first_step(config.replace(rwr_max_step=None), runs=2)
+    free = figure13.first_step(figure13.trust_region(config, None), runs=2)
     held = figure13.first_step(config, runs=2)
     # one Gauss-Newton step of the exact Jacobian more than halves the imitation's goal error
     assert free["gauss_newton_error_mm"] < 0.5 * free["demo_error_mm"]
     # the regression step inside the 19 draws' span is longer than the minimum-norm one ...
     assert min(free["rwr_first_step_length"]) > 1.3 * free["gauss_newton_step_length"]
-    # ... and the experiment's trust region (4 std of the kept goals) cuts it below it
+    # ... and the experiment's trust region (4 std of the kept goals, 2 per direction) cuts it
     assert max(held["rwr_first_step_length"]) < free["gauss_newton_step_length"]

@@ -69,6 +69,8 @@ def rwr_settings(config: ExperimentConfig, natural_scale: np.ndarray) -> RWRSett
         backtrack=config.rwr_backtrack,
         recovery=config.rwr_recovery,
         max_step=config.rwr_max_step,
+        direction_step=config.rwr_direction_step,
+        sigma0_goal=config.rwr_goal_ridge,
     )
 
 
