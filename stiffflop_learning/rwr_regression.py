@@ -158,7 +158,7 @@ def condition_on_goal(
     s_pg = sigma[n_goal:, :n_goal]
     s_pp = sigma[n_goal:, n_goal:]
     goal_step = goal - mu[:n_goal]
-    if direction_step is None:
+    if direction_step is None:  # numpy's: what the searches without the cap were measured with
         s_gg_pinv = np.linalg.pinv(s_gg, rcond=PINV_RCOND, hermitian=True)
     else:  # the pseudo-inverse from the principal directions that the cap works in
         values, directions = np.linalg.eigh(s_gg)
