@@ -83,12 +83,16 @@ __all__ = [
     "DEFAULT_RECOVERY",
     "RWRSearch",
     "RWRSettings",
+    "STATE_ADDED",
 ]
 
 DEFAULT_BACKTRACK = 0.5  # regression step factor on a miss (see module docstring)
 DEFAULT_RECOVERY = DEFAULT_BACKTRACK**-0.5  # and on an entry, capped at a full step
 DEFAULT_MAX_STEP = None  # longest goal step in std of the kept goals; None: no limit
 DEFAULT_DIRECTION_STEP = None  # longest goal step along each principal direction; None: none
+# keys of ``state_dict()`` added after the first checkpoints were written, and their value in a
+# state written before them: such a search had no cap per direction
+STATE_ADDED = {"direction_step": None}
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True, eq=False)
@@ -457,8 +461,7 @@ class RWRSearch:
             backtrack=float(state["backtrack"]),
             recovery=float(state["recovery"]),
             max_step=state["max_step"],
-            # a checkpoint written before the setting: no per-direction limit then
-            direction_step=state.get("direction_step"),
+            direction_step=state.get("direction_step", STATE_ADDED["direction_step"]),
         )
         search = cls(
             state["desired_goal"],

@@ -121,8 +121,9 @@ class ExperimentConfig:
                 "allowed: 0 < backtrack <= 1 <= recovery"
             )
         for name in ("rwr_max_step", "rwr_direction_step"):
-            if getattr(self, name) is not None:
-                _check_positive(name, getattr(self, name))
+            value = getattr(self, name)
+            if value is not None and not (_is_real(value) and _finite(value) and value > 0):
+                raise UserInputError(f"{name}={value!r}; must be None (off) or finite and > 0")
         ridge = self.rwr_goal_ridge
         if not (_is_real(ridge) and _finite(ridge) and ridge >= 0):
             raise UserInputError(f"rwr_goal_ridge={ridge!r} m; must be finite and >= 0")

@@ -126,6 +126,24 @@ def test_a_folder_written_before_the_trust_region_resumes_as_it_ran(tmp_path):
         run(tmp_path / "old", plain.replace(rwr_max_step=3.0, iterations=4), resume=True)
 
 
+def test_a_folder_written_before_the_goal_ridge_and_the_cap_resumes_as_it_ran(tmp_path):
+    older = KINEMATIC.replace(runs=1, method="rwr", rwr_goal_ridge=0.0, rwr_direction_step=None)
+    run(tmp_path / "old", older.replace(iterations=2))
+    config_file = tmp_path / "old" / "config.json"
+    blob = json.loads(config_file.read_text())
+    del blob["rwr_goal_ridge"], blob["rwr_direction_step"]  # as the version before wrote it
+    config_file.write_text(json.dumps(blob))
+    checkpoint = checkpoint_path(tmp_path / "old", "rwr", 0)
+    payload = json.loads(checkpoint.read_text())
+    del payload["search"]["search"]["direction_step"]  # nor did its checkpoints hold it
+    checkpoint.write_text(json.dumps(payload))
+    # the command line's config: today's defaults, which the folder did not run with
+    resumed = run(
+        tmp_path / "old", KINEMATIC.replace(runs=1, method="rwr", iterations=4), resume=True
+    )
+    assert numbers(resumed) == numbers(run(tmp_path / "new", older.replace(iterations=4)))
+
+
 def test_a_checkpoint_of_another_version_is_refused(tmp_path):
     config = KINEMATIC.replace(runs=1, iterations=0, method="rwr")
     run(tmp_path, config)

@@ -296,8 +296,8 @@ def _first_regression_mean(desired, policies, goals, **settings) -> np.ndarray:
 
 def test_a_goal_ridge_keeps_a_barely_spanned_direction_from_shortening_the_step():
     """The physics' planar bend, in miniature (rwr_regression, "Goal block"): two goal
-    components the policies move by ~1 mm, a third they move by 2 um and that misses the goal by
-    30 um (15 of its std).  Without a ridge that direction takes the trust region's length and
+    components the policies move by ~1 mm, a third they move by 0.9 um and that misses the goal
+    by 30 um (34 of its std).  Without a ridge that direction takes the trust region's length and
     the step towards the other two is cut to a ninth; under a 10 um ridge it is not."""
     rng = np.random.default_rng(11)
     policies = rng.normal(size=(12, POLICY_DIM))
@@ -310,7 +310,7 @@ def test_a_goal_ridge_keeps_a_barely_spanned_direction_from_shortening_the_step(
         mean = _first_regression_mean(desired, policies, goals, sigma0_goal=ridge)
         needed = desired[:2] - goals[:, :2].mean(axis=0)
         reached[ridge] = (matrix @ mean - goals[:, :2].mean(axis=0)) / needed
-    assert np.all(reached[0.0] < 0.2)  # cut to 0.11 of the in-plane step by the third component
+    assert np.all(reached[0.0] < 0.2)  # cut to 0.11 of the in-plane step by the third one
     np.testing.assert_allclose(reached[1e-5], 1.0, atol=1e-3)  # the whole in-plane step
 
 

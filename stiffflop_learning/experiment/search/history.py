@@ -24,6 +24,7 @@ import numpy as np
 
 from stiffflop_learning.experiment.config import check_format, read_json
 from stiffflop_learning.experiment.rollouts.evaluators import Rollout
+from stiffflop_learning.rwr import STATE_ADDED
 from stiffflop_sim.atomic import atomic_write_text
 from stiffflop_sim.errors import UserInputError
 
@@ -158,6 +159,18 @@ def _numbers(value, name: str, width: int | None, rows: int | None = None, *, mi
     return out
 
 
+def _with_added(template, value):
+    """``value`` with each key that ``template`` has, ``value`` lacks and ``rwr.STATE_ADDED``
+    names, at any depth, set to its value there (a checkpoint written before that key)."""
+    if not (isinstance(template, dict) and isinstance(value, dict)):
+        return value
+    out = {key: _with_added(template.get(key), item) for key, item in value.items()}
+    for key in template.keys() - value.keys():
+        if key in STATE_ADDED:
+            out[key] = STATE_ADDED[key]
+    return out
+
+
 def _check_like(template, value, where: str = "search") -> None:
     """ValueError unless the JSON ``value`` has the structure of ``template`` (a fresh
     search's encoded ``state_dict()``): the same keys, and at each leaf the same JSON type
@@ -289,8 +302,10 @@ def load_checkpoint(out_dir, method: str, index: int, history: History, search) 
         if set(payload) != set(PAYLOAD_KEYS):
             raise ValueError(f"it has keys {sorted(payload)}; expected {list(PAYLOAD_KEYS)}")
         history.load_json(payload["history"])
-        _check_like(_encode(search.state_dict()), payload["search"])
-        search.load_state_dict(payload["search"], history.policies)
+        template = _encode(search.state_dict())
+        stored = _with_added(template, payload["search"])
+        _check_like(template, stored)
+        search.load_state_dict(stored, history.policies)
     # OverflowError: an integer of the state beyond its C type (an rng state's, numpy's)
     except (KeyError, TypeError, ValueError, OverflowError) as error:
         raise UserInputError(f"checkpoint {path} is damaged ({error}); {again}") from error
