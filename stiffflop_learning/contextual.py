@@ -21,12 +21,13 @@ So the best M for g* are the samples whose achieved goals lie nearest it, and th
 is local: a locally weighted linear inverse model, with eq. (5) as the weighted fit.
 
 Training (``ask``): each round draws goals from a ``GoalFamily``, asks one policy per goal
-from step 3's Gaussian (mean plus a draw of its covariance: the regression's own spread
-explores), and ``tell`` stores what the rollouts achieved.  At the start the samples are the
-demonstration and ``n_initial`` random policies around it (the experiment's own start).  A
-drawn goal far from every sample would make the regression extrapolate; while training, the
-goal step g* - mu_g is shortened to at most ``max_goal_step`` (m, the mean over the three
-tips), so the samples spread outwards a few mm per round.  ``policy_for`` takes no such
+(step 3's mean plus a draw of its covariance, or of the samples' initial spread:
+``ContextualSettings.exploration``), and ``tell`` stores what the rollouts achieved.  At the
+start the samples are the demonstration and ``n_initial`` random policies around it (the
+experiment's own start).  A drawn goal far from every sample would make the regression
+extrapolate; while training, the goal step g* - mu_g is shortened to at most
+``max_goal_step`` (m, the mean over the three tips), so the samples spread outwards a few mm
+per round.  ``policy_for`` takes no such
 limit unless asked: it answers the goal itself.
 
 Measured (``docs/contextual.md``, with its commands): the mean tip distance at 0 rollouts over
@@ -34,7 +35,7 @@ held-out goals of the 20 mm family inside the arm's workspace, trained on 2000 p
 rollouts: 0.59, 1.98 and 2.33 mm over three seeds (13.7-13.9 mm at the initial samples).
 Trained on kinematics and measured on the physics, 1.20-4.65 mm over three seeds: the
 kinematic model has no pressure limits, so on a few goals it finds policies the physics must
-clip.
+clip; 0.67-1.75 mm with ``exploration="initial"``.
 """
 
 from __future__ import annotations
@@ -51,10 +52,14 @@ from stiffflop_learning.rwr_regression import (
     reward_from_distances,
 )
 
-__all__ = ["ContextualRWR", "ContextualSettings", "GoalFamily", "goal_ball"]
+__all__ = ["EXPLORATIONS", "ContextualRWR", "ContextualSettings", "GoalFamily", "goal_ball"]
 
 STATE_FORMAT = "stiffflop-contextual-rwr"
 STATE_VERSION = 1
+# How a training policy is drawn around its goal's conditional mean (``ContextualSettings``).
+EXPLORATIONS = ("conditional", "initial")
+# Keys a state gained after it was first written, with the value a state without them ran with.
+STATE_ADDED = {"exploration": "conditional"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +127,16 @@ class ContextualSettings:
         std of the fitted policies (Mahalanobis under their covariance; None: no bound).
         Default 4: trained on physics, 2000 rollouts reached 0.89 mm with it and 1.69 mm at 8
         (one round schedule, 10 goals); on kinematics it costs 0.60 -> 0.90 mm.
+    exploration : what a training policy is drawn from around its goal's conditional mean
+        (``EXPLORATIONS``): ``"conditional"`` (default), eq. (5)'s conditional covariance;
+        ``"initial"``, the spread the samples started with (``initial_sigma`` per
+        coordinate).  The conditional covariance of a goal's best M is mostly their spread
+        along directions that do not move the goal; drawn from, it keeps that spread, so a
+        goal's best M can mix policies far apart.  The initial spread also moves the goal.
+        Measured at 2000 training rollouts (``docs/contextual.md``): "initial" is better
+        trained on kinematics (0.64 against 1.14 mm on kinematics, six seeds; 1.27 against
+        2.43 mm measured on the physics, three seeds), and not trained on the physics (1.79
+        against 1.63 mm, three seeds), so the default stays.
     """
 
     delta: float = 300.0
@@ -130,8 +145,13 @@ class ContextualSettings:
     max_goal_step: float | None = 8e-3
     n_initial: int = 30
     max_policy_step: float | None = 4.0
+    exploration: str = "conditional"
 
     def __post_init__(self) -> None:
+        if self.exploration not in EXPLORATIONS:
+            raise ValueError(
+                f"exploration={self.exploration!r}; allowed: {', '.join(EXPLORATIONS)}"
+            )
         for name in ("delta", "sigma0_goal"):
             value = getattr(self, name)
             if isinstance(value, bool) or not np.isfinite(value) or value < 0:
@@ -308,10 +328,13 @@ class ContextualRWR:
                     policy += self._initial_std * self.rng.standard_normal(policy.size)
             else:
                 mean, cov = self.policy_for(goal, max_goal_step=self.settings.max_goal_step)
-                values, vectors = np.linalg.eigh(cov)  # cov >= Sigma0_policy > 0 but round-off
-                policy = mean + (vectors * np.sqrt(np.maximum(values, 0.0))) @ (
-                    self.rng.standard_normal(mean.size)
-                )
+                if self.settings.exploration == "initial":
+                    policy = mean + self._initial_std * self.rng.standard_normal(mean.size)
+                else:
+                    values, vectors = np.linalg.eigh(cov)  # cov >= Sigma0_policy but round-off
+                    policy = mean + (vectors * np.sqrt(np.maximum(values, 0.0))) @ (
+                        self.rng.standard_normal(mean.size)
+                    )
             out.append(policy)
             self._asked += 1
         return np.array(out)
@@ -337,6 +360,7 @@ class ContextualRWR:
             "max_goal_step": s.max_goal_step,
             "n_initial": s.n_initial,
             "max_policy_step": s.max_policy_step,
+            "exploration": s.exploration,
             "policies": self._policies.copy(),
             "goals": self._goals.copy(),
             "asked": self._asked,
@@ -350,6 +374,7 @@ class ContextualRWR:
                 f"not a contextual policy state (format {state.get('format')!r}, version "
                 f"{state.get('version')!r}; expected {STATE_FORMAT!r} {STATE_VERSION})"
             )
+        state = {**STATE_ADDED, **state}
         steps = {k: state[k] for k in ("max_goal_step", "max_policy_step")}
         settings = ContextualSettings(
             **{k: None if v is None else float(v) for k, v in steps.items()},
@@ -357,6 +382,7 @@ class ContextualRWR:
             n_best=int(state["n_best"]),
             sigma0_goal=float(state["sigma0_goal"]),
             n_initial=int(state["n_initial"]),
+            exploration=str(state["exploration"]),
         )
         search = cls(
             state["initial_policy"],

@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 
+from stiffflop_learning.contextual import ContextualSettings
 from stiffflop_learning.experiment import ExperimentConfig
 from stiffflop_learning.experiment.studies import contextual_goals
 from stiffflop_learning.experiment.studies.contextual_goals import ContextualStudy, measure
@@ -56,6 +57,35 @@ def test_an_interrupted_study_resumes_to_the_same_numbers(study, tmp_path):
     resumed = measure(KINEMATIC, tmp_path, STUDY, resume=True)
     assert resumed["curve"] == report["curve"]
     assert resumed["fresh"] == report["fresh"]
+
+
+def test_a_folder_written_before_exploration_was_a_setting_resumes_as_it_ran(study, tmp_path):
+    """A folder of 2026-12-23 or before: no ``exploration`` in study.json or in the state."""
+    out, report = study
+    part = ContextualStudy(**{**STUDY.__dict__, "budget": 300, "fresh": False})
+    measure(KINEMATIC, tmp_path, part)
+    recorded = json.loads((out / "study.json").read_text())  # the full study's
+    del recorded["study"]["settings"]["exploration"]
+    (tmp_path / "study.json").write_text(json.dumps(recorded))
+    state = json.loads((tmp_path / "contextual.json").read_text())
+    del state["search"]["exploration"]
+    (tmp_path / "contextual.json").write_text(json.dumps(state))
+    resumed = measure(KINEMATIC, tmp_path, STUDY, resume=True)
+    assert resumed["curve"] == report["curve"]
+
+
+def test_on_the_paper_s_model_the_initial_spread_explores_better(study, tmp_path):
+    """Training on kinematics, drawing around each goal's conditional mean with the samples'
+    initial spread beats drawing from the conditional covariance (docs/contextual.md)."""
+    _, report = study
+    initial = ContextualStudy(
+        **{**STUDY.__dict__, "fresh": False, "settings": ContextualSettings(exploration="initial")}
+    )
+    other = measure(KINEMATIC, tmp_path, initial)
+    assert other["test_goals_m"] == report["test_goals_m"]
+    # measured at 600 rollouts, initial against conditional: seed 0 (this one) 1.48 against
+    # 2.67 mm; seeds 1-3 1.23 / 3.84, 3.25 / 4.61, 0.77 / 3.95
+    assert other["curve"][-1]["mean_mm"] < 0.75 * report["curve"][-1]["mean_mm"]
 
 
 def test_when_the_curve_is_measured_does_not_change_the_training(study, tmp_path):

@@ -7,7 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stiffflop_learning.contextual import ContextualRWR, ContextualSettings, GoalFamily
+from stiffflop_learning.contextual import (
+    EXPLORATIONS,
+    ContextualRWR,
+    ContextualSettings,
+    GoalFamily,
+)
 from stiffflop_learning.rwr_regression import condition_on_goal, joint_gaussian
 
 P = 12  # policy dims: a redundant map onto the 9-D goal
@@ -133,9 +138,35 @@ def test_for_goal_on_the_handed_over_samples_is_the_contextual_policy():
     assert np.allclose(condition_on_goal(mu, sigma, goal)[0], want_mean, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("exploration", EXPLORATIONS)
+def test_each_exploration_draws_its_spread_around_the_goal_s_conditional_mean(exploration):
+    search = trained(60, exploration=exploration)
+    goal = family().draw(np.random.default_rng(4), 1)[0]
+    mean, cov = search.policy_for(goal, max_goal_step=search.settings.max_goal_step)
+    n = 3000
+    drawn = search.ask(np.tile(goal, (n, 1)))  # the samples do not change between draws
+    want = np.full(P, 0.02**2) if exploration == "initial" else np.diag(cov)
+    # the mean to 4 standard errors, each coordinate's variance to 15 % (3000 draws: 2.6 %)
+    assert np.all(np.abs(drawn.mean(axis=0) - mean) < 4.0 * np.sqrt(want / n))
+    assert np.allclose(drawn.var(axis=0), want, rtol=0.15, atol=0)
+    # the two spreads differ: the conditional one is not the initial one
+    assert not np.allclose(np.diag(cov), 0.02**2, rtol=0.5, atol=0)
+
+
+def test_a_state_written_before_exploration_was_a_setting_resumes_as_it_ran():
+    search = trained(60, seed=2, exploration="conditional")
+    state = search.state_dict()
+    del state["exploration"]  # as a state of 2026-12-23 and before was written
+    resumed = ContextualRWR.from_state_dict(state)
+    assert resumed.settings.exploration == "conditional"
+    goals = family().draw(np.random.default_rng(6), 5)
+    assert np.array_equal(search.ask(goals), resumed.ask(goals))
+
+
 @pytest.mark.parametrize(
     "field, value",
     [
+        ("exploration", "wide"),
         ("delta", 0.0),
         ("sigma0_goal", -1e-3),
         ("max_goal_step", 0.0),

@@ -41,7 +41,13 @@ import sys
 
 import numpy as np
 
-from stiffflop_learning.contextual import ContextualRWR, ContextualSettings, GoalFamily
+from stiffflop_learning.contextual import (
+    EXPLORATIONS,
+    STATE_ADDED,
+    ContextualRWR,
+    ContextualSettings,
+    GoalFamily,
+)
 from stiffflop_learning.experiment import task
 from stiffflop_learning.experiment.config import ExperimentConfig, read_config, read_json
 from stiffflop_learning.experiment.rollouts.evaluators import make_evaluator
@@ -326,6 +332,16 @@ def _fresh_row(rollouts, goal, recorded) -> dict:
     }
 
 
+def _as_run(stored):
+    """A study.json written before a setting of the policy existed, with that setting's value
+    then (``contextual.STATE_ADDED``): such a folder resumes as it ran."""
+    settings = stored.get("study", {}).get("settings") if isinstance(stored, dict) else None
+    if not isinstance(settings, dict):
+        return stored
+    study = {**stored["study"], "settings": {**STATE_ADDED, **settings}}
+    return {**stored, "study": study}
+
+
 def _prepare(out_dir: pathlib.Path, recorded: dict, resume: bool) -> None:
     if out_dir.exists() and not out_dir.is_dir():
         raise UserInputError(f"--out {out_dir} exists and is not a folder")
@@ -336,7 +352,7 @@ def _prepare(out_dir: pathlib.Path, recorded: dict, resume: bool) -> None:
                 "from its state"
             )
         stored = read_json(out_dir / STUDY) if (out_dir / STUDY).is_file() else None
-        if stored != recorded:
+        if stored != recorded and _as_run(stored) != recorded:
             raise UserInputError(
                 f"--resume: {out_dir} was started with other settings ({out_dir / STUDY}); "
                 "run with those, or choose a new folder"
@@ -483,6 +499,14 @@ def add_arguments(parser):
         f"policies, or 'none' (default: {'none' if step is None else f'{step:g}'})",
     )
     parser.add_argument(
+        "--exploration",
+        choices=EXPLORATIONS,
+        default=s.exploration,
+        help="what a training policy is drawn from around its goal's conditional mean: eq. (5)'s "
+        "conditional covariance, or the samples' initial spread (better when training on "
+        f"kinematics) (default: {s.exploration})",
+    )
+    parser.add_argument(
         "--evaluator",
         choices=("physics", "kinematic"),
         default="physics",
@@ -524,6 +548,7 @@ def main(args) -> int:
             delta=args.delta,
             sigma0_goal=1e-3 * args.goal_ridge_mm,
             max_policy_step=args.max_policy_step,
+            exploration=args.exploration,
         )
     except ValueError as error:
         raise UserInputError(str(error)) from None
