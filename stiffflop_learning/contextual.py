@@ -58,8 +58,10 @@ STATE_FORMAT = "stiffflop-contextual-rwr"
 STATE_VERSION = 1
 # How a training policy is drawn around its goal's conditional mean (``ContextualSettings``).
 EXPLORATIONS = ("conditional", "initial")
-# Keys a state gained after it was first written, with the value a state without them ran with.
-STATE_ADDED = {"exploration": "conditional"}
+# Settings added after the first states and study.json files were written, with the value those
+# ran with.  A state stores its settings flat, by the same names (``state_dict``), and a study's
+# study.json under "settings", so one table serves both.
+SETTINGS_ADDED = {"exploration": "conditional"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -317,8 +319,9 @@ class ContextualRWR:
     # ---- training --------------------------------------------------------------------------
     def ask(self, goals) -> np.ndarray:
         """One policy per goal (n, 9) to roll out (n, P).  The first ``n_initial`` asked are
-        the demonstration and random policies around it; then each goal's Gaussian
-        (``policy_for`` with the training step limit) is drawn from."""
+        the demonstration and random policies around it; then each goal's conditional mean
+        (``policy_for`` with the training step limit) plus a draw of the spread that
+        ``settings.exploration`` names."""
         goals = np.asarray(goals, dtype=float).reshape(-1, 9)
         out = []
         for goal in goals:
@@ -374,7 +377,7 @@ class ContextualRWR:
                 f"not a contextual policy state (format {state.get('format')!r}, version "
                 f"{state.get('version')!r}; expected {STATE_FORMAT!r} {STATE_VERSION})"
             )
-        state = {**STATE_ADDED, **state}
+        state = {**SETTINGS_ADDED, **state}
         steps = {k: state[k] for k in ("max_goal_step", "max_policy_step")}
         settings = ContextualSettings(
             **{k: None if v is None else float(v) for k, v in steps.items()},
@@ -382,7 +385,7 @@ class ContextualRWR:
             n_best=int(state["n_best"]),
             sigma0_goal=float(state["sigma0_goal"]),
             n_initial=int(state["n_initial"]),
-            exploration=str(state["exploration"]),
+            exploration=state["exploration"],
         )
         search = cls(
             state["initial_policy"],

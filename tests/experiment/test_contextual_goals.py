@@ -5,6 +5,7 @@ numbers, and ``stiffflop new-goals`` starts from the contextual policy."""
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -72,6 +73,38 @@ def test_a_folder_written_before_exploration_was_a_setting_resumes_as_it_ran(stu
     (tmp_path / "contextual.json").write_text(json.dumps(state))
     resumed = measure(KINEMATIC, tmp_path, STUDY, resume=True)
     assert resumed["curve"] == report["curve"]
+
+
+def test_an_older_finished_folder_resumes_without_redoing_its_fresh_searches(study, tmp_path):
+    out, report = study
+    old = tmp_path / "old"
+    shutil.copytree(out, old)
+    for path in [old / "study.json", *sorted((old / "fresh").glob("*.json"))]:
+        blob = json.loads(path.read_text())
+        recorded = blob if path.name == "study.json" else blob["settings"]
+        del recorded["study"]["settings"]["exploration"]
+        path.write_text(json.dumps(blob))
+    state = json.loads((old / "contextual.json").read_text())
+    del state["search"]["exploration"]
+    (old / "contextual.json").write_text(json.dumps(state))
+    before = {p.name: p.read_text() for p in (old / "fresh").glob("*.json")}
+    resumed = measure(KINEMATIC, old, STUDY, resume=True)
+    assert resumed["curve"] == report["curve"] and resumed["fresh"] == report["fresh"]
+    # not one fresh search ran again: their files are as the older code left them
+    assert {p.name: p.read_text() for p in (old / "fresh").glob("*.json")} == before
+
+
+def test_the_exploration_option_reaches_the_study_and_a_resume_must_keep_it(tmp_path, capsys):
+    out = tmp_path / "cli"
+    argv = ["contextual-goals", "--out", str(out), "--evaluator", "kinematic", "--budget", "30"]
+    argv += ["--test-goals", "2", "--all-goals", "--no-fresh", "--quiet"]
+    assert cli.main([*argv, "--exploration", "initial"]) == 0
+    capsys.readouterr()
+    recorded = json.loads((out / "study.json").read_text())
+    assert recorded["study"]["settings"]["exploration"] == "initial"
+    assert cli.main([*argv, "--resume"]) == 2  # the default, conditional, is another setting
+    err = capsys.readouterr().err.strip()
+    assert "other settings" in err and len(err.splitlines()) == 1, err
 
 
 def test_on_the_paper_s_model_the_initial_spread_explores_better(study, tmp_path):

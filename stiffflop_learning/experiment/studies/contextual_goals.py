@@ -43,7 +43,7 @@ import numpy as np
 
 from stiffflop_learning.contextual import (
     EXPLORATIONS,
-    STATE_ADDED,
+    SETTINGS_ADDED,
     ContextualRWR,
     ContextualSettings,
     GoalFamily,
@@ -287,7 +287,8 @@ def _fresh(demo, config, pool, study, test, out_dir, recorded, progress) -> list
         key = {"settings": recorded, "goal_m": goal.tolist()}
         if path.is_file():
             stored = read_json(path)
-            if {k: stored.get(k) for k in key} == key:
+            found = {k: stored.get(k) for k in key} if isinstance(stored, dict) else {}
+            if {**found, "settings": _as_run(found.get("settings"))} == key:
                 rows[i] = stored
                 continue
         searches[i] = RWR(demo, fresh_config, seeds[i], desired_goal=goal)
@@ -332,14 +333,15 @@ def _fresh_row(rollouts, goal, recorded) -> dict:
     }
 
 
-def _as_run(stored):
-    """A study.json written before a setting of the policy existed, with that setting's value
-    then (``contextual.STATE_ADDED``): such a folder resumes as it ran."""
-    settings = stored.get("study", {}).get("settings") if isinstance(stored, dict) else None
+def _as_run(recorded):
+    """A study.json (or the settings a fresh search's file recorded) written before a setting
+    of the policy existed, with that setting's value then (``contextual.SETTINGS_ADDED``):
+    such a folder resumes as it ran.  Anything not of that shape is returned as it is."""
+    study = recorded.get("study") if isinstance(recorded, dict) else None
+    settings = study.get("settings") if isinstance(study, dict) else None
     if not isinstance(settings, dict):
-        return stored
-    study = {**stored["study"], "settings": {**STATE_ADDED, **settings}}
-    return {**stored, "study": study}
+        return recorded
+    return {**recorded, "study": {**study, "settings": {**SETTINGS_ADDED, **settings}}}
 
 
 def _prepare(out_dir: pathlib.Path, recorded: dict, resume: bool) -> None:
