@@ -150,6 +150,13 @@ def test_a_resume_with_other_settings_is_refused(study, tmp_path):
         measure(KINEMATIC, out, STUDY)
 
 
+@pytest.mark.parametrize("study_json", ['{"study": null}', "[]", '{"study": {"settings": 3}}'])
+def test_a_malformed_study_json_is_refused_as_other_settings(tmp_path, study_json):
+    (tmp_path / "study.json").write_text(study_json)
+    with pytest.raises(UserInputError, match="other settings"):
+        measure(KINEMATIC, tmp_path, STUDY, resume=True)
+
+
 def test_a_resume_with_another_evaluator_is_refused_on_one_line(study, capsys):
     """The folder's evaluator is not taken over silently from its config.json."""
     out, _ = study
