@@ -33,7 +33,12 @@ __all__ = ["keep_tip", "project_modules"]
 # clipped target, so 1 mm of tip error weighs as 100 mm of module change: the metric only picks
 # among the shapes with (nearly) the same tip.
 TIP_WEIGHT = 100.0
-TIP_PROJECTION_ITERATIONS = 10  # Gauss-Newton steps; the map is mildly non-linear
+# Gauss-Newton steps at most; a sample stops once it converged.  Most converge in a few, but
+# near the band's corners some need more: of the helix recording's 2179 infeasible samples
+# (136 policies), 90 had not converged after 10 steps, 2 after 15 and none after 20
+# (docs/recordings_study.md).  Cut short, such a sample falls back to the per-module
+# projection, 1.3-1.6 mm off in tip where its neighbours are 0.02 mm off.
+TIP_PROJECTION_ITERATIONS = 30
 TIP_PROJECTION_TOL = 1e-5  # m, Gauss-Newton stops when no module moves more (module metric)
 MODULE_PROJECTION_PASSES = 3  # re-linearisations of one module's map per gravity evaluation
 GRAVITY_PASSES = 4  # the gravity load depends on the shape: project, re-evaluate, repeat

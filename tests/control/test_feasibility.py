@@ -244,7 +244,8 @@ def test_the_tip_projection_evaluates_gravity_once_per_iterate(controller, infea
     # first (whose pressures are the band check's), on the samples still going, and no
     # re-check of answers whose pressures were checked (measured: 12, 12, 12, 11, 9, 5, 2;
     # before: 12, then 12, 12, 12, 11, 9, 5, 2 and the re-check of all 12)
-    assert rows[0] == len(infeasible) and len(rows) <= solve.TIP_PROJECTION_ITERATIONS
+    # (7 evaluations; 10 was the iteration limit when this was measured, 30 since)
+    assert rows[0] == len(infeasible) and len(rows) <= 10
     assert np.all(np.diff(rows[1:]) <= 0)  # only fewer samples each time
     assert rows[-1] < len(infeasible)
 
@@ -265,3 +266,33 @@ def test_a_held_sample_is_projected_once_and_as_alone(controller, infeasible):
     assert moved == 3 * moved_alone
     # the band check sees all 36; the Gauss-Newton steps only the 12 distinct samples
     assert rows[0] == held.shape[0] and max(rows[1:]) <= len(infeasible)
+
+
+# Two successive targets of the helix recording's reach (``recordings.helix``, RWR run 0 of
+# ``scripts/recordings_study.py --recordings helix --runs 8``, the motion's samples 46 and 47 of
+# 51, of a policy on the line from its kept mean): their tip projections need 13 and 11
+# Gauss-Newton steps.  With 10 neither found a feasible iterate, and the fallback per module
+# left their tips 1.35 and 1.57 mm off (docs/recordings_study.md).
+SLOW_PAIR = np.array(
+    [
+        [
+            [0.05780131648131551, -0.9898584823974127, 0.6805797124469627],
+            [0.06005619843790977, 0.5833827987529278, 0.7111848430680567],
+        ],
+        [
+            [0.057792478563272034, -0.9733967554072571, 0.6880436577300824],
+            [0.060037758000377646, 0.6176798084790969, 0.7218384278935959],
+        ],
+    ]
+)
+
+
+def test_a_slowly_converging_tip_projection_is_not_cut_short(controller):
+    feasible, moved = controller.projector.make_feasible(SLOW_PAIR)
+    assert moved == 4  # both modules of both targets need the projection
+    off = [
+        np.linalg.norm(kinematics.tip_pose(f)[0] - kinematics.tip_pose(t)[0])
+        for f, t in zip(feasible, SLOW_PAIR, strict=True)
+    ]
+    # measured: 0.0196 and 0.0197 mm (at most 10 steps: 1.35 and 1.57 mm)
+    assert max(off) < 5e-5
