@@ -32,7 +32,9 @@ limit unless asked: it answers the goal itself.
 
 Measured (``docs/contextual.md``, with its commands): the mean tip distance at 0 rollouts over
 held-out goals of the 20 mm family inside the arm's workspace, trained on 2000 physics
-rollouts: 0.59, 1.98 and 2.33 mm over three seeds (13.7-13.9 mm at the initial samples).
+rollouts: 0.59, 1.98 and 2.33 mm over three seeds (13.7-13.9 mm at the initial samples;
+with the controller's tip projection limited to 10 steps, as it was then: with 30, seed 0
+ends at 0.66 mm).
 Trained on kinematics and measured on the physics, 1.20-4.65 mm over three seeds: the
 kinematic model has no pressure limits, so on a few goals it finds policies the physics must
 clip; 0.67-1.75 mm with ``exploration="initial"``.
