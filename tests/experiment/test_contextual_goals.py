@@ -109,16 +109,31 @@ def test_the_exploration_option_reaches_the_study_and_a_resume_must_keep_it(tmp_
 
 def test_on_the_paper_s_model_the_initial_spread_explores_better(study, tmp_path):
     """Training on kinematics, drawing around each goal's conditional mean with the samples'
-    initial spread beats drawing from the conditional covariance (docs/contextual.md)."""
+    initial spread beats drawing from the conditional covariance (docs/contextual.md).
+
+    Measured at 600 rollouts, the final mean (mm) initial / conditional, seeds 0-7: 1.48 / 2.67,
+    1.23 / 3.84, 3.25 / 4.61, 0.77 / 3.95, 1.16 / 1.64, 1.24 / 2.94, 0.73 / 3.16, 1.76 / 1.60.
+    One seed alone can lose (seed 7), so the test sums three: over every three of the eight
+    seeds the ratio of the sums is at most 0.79 (0.54 for seeds 0-2), so another CPU's last
+    bits, which can send a run down another seed's path, still clear 0.85; with the option
+    ignored the ratio is 1."""
     _, report = study
-    initial = ContextualStudy(
-        **{**STUDY.__dict__, "fresh": False, "settings": ContextualSettings(exploration="initial")}
-    )
-    other = measure(KINEMATIC, tmp_path, initial)
-    assert other["test_goals_m"] == report["test_goals_m"]
-    # measured at 600 rollouts, initial against conditional: seed 0 (this one) 1.48 against
-    # 2.67 mm; seeds 1-3 1.23 / 3.84, 3.25 / 4.61, 0.77 / 3.95
-    assert other["curve"][-1]["mean_mm"] < 0.75 * report["curve"][-1]["mean_mm"]
+
+    def final_mm(seed: int, exploration: str) -> float:
+        if seed == STUDY.seed and exploration == "conditional":
+            return report["curve"][-1]["mean_mm"]
+        settings = ContextualSettings(exploration=exploration)
+        run = ContextualStudy(
+            **{**STUDY.__dict__, "fresh": False, "seed": seed, "settings": settings}
+        )
+        other = measure(KINEMATIC, tmp_path / f"{exploration}{seed}", run)
+        assert other["test_goals_m"] == report["test_goals_m"]
+        return other["curve"][-1]["mean_mm"]
+
+    seeds = (0, 1, 2)
+    initial = sum(final_mm(seed, "initial") for seed in seeds)
+    conditional = sum(final_mm(seed, "conditional") for seed in seeds)
+    assert initial < 0.85 * conditional
 
 
 def test_when_the_curve_is_measured_does_not_change_the_training(study, tmp_path):
