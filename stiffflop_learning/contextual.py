@@ -27,8 +27,7 @@ start the samples are the demonstration and ``n_initial`` random policies around
 experiment's own start).  A drawn goal far from every sample would make the regression
 extrapolate; while training, the goal step g* - mu_g is shortened to at most
 ``max_goal_step`` (m, the mean over the three tips), so the samples spread outwards a few mm
-per round.  ``policy_for`` takes no such
-limit unless asked: it answers the goal itself.
+per round.  ``policy_for`` takes no such limit unless asked: it answers the goal itself.
 
 Measured (``docs/contextual.md``, with its commands): the mean tip distance at 0 rollouts over
 held-out goals of the 20 mm family inside the arm's workspace, trained on 2000 physics

@@ -34,7 +34,7 @@ __all__ = ["keep_tip", "project_modules"]
 # among the shapes with (nearly) the same tip.
 TIP_WEIGHT = 100.0
 # Gauss-Newton steps at most; a sample stops once it converged.  Most converge in a few, but
-# near the band's corners some need more: of the helix recording's 2179 infeasible samples
+# some need more: of the helix recording's 2179 infeasible samples
 # (136 policies), 90 had not converged after 10 steps, 2 after 15 and none after 20
 # (docs/recordings_study.md).  Cut short, such a sample falls back to the per-module
 # projection, 1.3-1.6 mm off in tip where its neighbours are 0.02 mm off.
