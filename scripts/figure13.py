@@ -9,14 +9,17 @@ kinematic evaluator and on physics, and counts what the issue asks of it:
 - kinematic: the runs whose best reward is >= ``TARGET_REWARD`` by iteration ``BY_ITERATION``;
 - physics: the runs at 90 % of their final reward within 10 iterations (the report's
   ``convergence_iterations``), and the mean tip distance after ``AT_ROLLOUTS`` rollouts;
-- why the kinematic search is slower than the paper's (``first_step``): the first regression
-  step is measured against the Gauss-Newton step of the exact Jacobian, and the search again
-  with more initial policies (``N_INITIAL``), which is what that measurement points to.
+- why the kinematic search from isotropic draws is slower than the paper's (``first_step``):
+  the first regression step is measured against the Gauss-Newton step of the exact Jacobian,
+  and the search again with more initial policies (``N_INITIAL``), and with the initial spread
+  along the directions that move the goal (``INITIAL_SHAPES``: the experiment's default
+  ``goal``, and the paper's ``isotropic``; ``experiment.search.initial``).
 
 The experiments run through ``stiffflop_learning.experiment.runner.reproduce``, each in its
 own folder under ``--out`` (an interrupted study resumes; a finished one is only re-read).
 ``--physics DIR [DIR ...]`` reads finished ``stiffflop reproduce --runs 30`` folders (each row
-named by its ``n_initial``) instead of running the default one (about 6 min at 2 workers).
+named by its ``initial_shape`` and ``n_initial``) instead of running the default one (about 6
+min at 2 workers).
 Writes ``figure13.json``, ``figure13.md`` and ``figure13.png`` into ``--out``;
 ``docs/figure13.*`` come from it.
 
@@ -37,7 +40,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stiffflop_learning.experiment import task  # noqa: E402
-from stiffflop_learning.experiment.config import ExperimentConfig, read_json  # noqa: E402
+from stiffflop_learning.experiment.config import (  # noqa: E402
+    INITIAL_SHAPES,
+    ExperimentConfig,
+    read_json,
+)
 from stiffflop_learning.experiment.outputs.report import CONVERGENCE_FRACTION  # noqa: E402
 from stiffflop_learning.experiment.rollouts.evaluators import (  # noqa: E402
     KinematicEvaluator,
@@ -60,6 +67,7 @@ N_INITIAL = (20, 30, 40)  # initial policies: the paper's 20, the experiment's 3
 MAX_STEPS = (4.0, None)
 JACOBIAN_STEP = 1e-4  # finite-difference step in natural-scale units (the map is smooth)
 PROBE_RUNS = 10  # first-step probe: the first runs' seeds
+PANELS_PER_ROW = 3  # the figure wraps after three panels
 
 
 def _experiment(config: ExperimentConfig, folder: pathlib.Path, workers: int) -> dict:
@@ -158,8 +166,12 @@ def first_step(config: ExperimentConfig, runs: int = PROBE_RUNS) -> dict:
 
 
 def figure(panels: list[tuple[str, np.ndarray]], path: pathlib.Path) -> None:
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 3.8), squeeze=False)
-    for ax, (title, best) in zip(axes[0], panels, strict=True):
+    columns = min(len(panels), PANELS_PER_ROW)
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(5.2 * columns, 3.8 * rows), squeeze=False)
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+    for ax, (title, best) in zip(axes.flat[: len(panels)], panels, strict=True):
         iterations = np.arange(best.shape[1])
         for row in best:
             ax.plot(iterations, row, color="0.6", lw=0.7)
@@ -209,40 +221,49 @@ def main(argv=None) -> int:
     kinematic = base.replace(evaluator="kinematic", iterations=KINEMATIC_ITERATIONS)
 
     rows, reports = {}, {}
-    for n in N_INITIAL:
-        for max_step in MAX_STEPS:
-            config = trust_region(
-                kinematic.replace(n_initial=n, n_best=max(base.n_best, n)), max_step
-            )
-            name = f"kinematic, {n} initial policies, trust region {max_step}"
-            folder = args.out / f"kinematic_n{n}_step{max_step}"
-            reports[name] = _experiment(config, folder, args.workers)
-            rows[name] = counts(reports[name], n)
+    for shape in INITIAL_SHAPES:
+        for n in N_INITIAL:
+            for max_step in MAX_STEPS:
+                config = trust_region(
+                    kinematic.replace(n_initial=n, n_best=max(base.n_best, n), initial_shape=shape),
+                    max_step,
+                )
+                name = f"kinematic, {shape} spread, {n} initial policies, trust region {max_step}"
+                folder = args.out / f"kinematic_{shape}_n{n}_step{max_step}"
+                reports[name] = _experiment(config, folder, args.workers)
+                rows[name] = counts(reports[name], n)
     if args.physics:
         physics = [read_json(folder / "report.json") for folder in args.physics]
     else:
         physics = [_experiment(base, args.out / "physics", args.workers)]
     panels = []
     for report in physics:
-        n = int(report["config"]["n_initial"])
-        rows[f"physics, {n} initial policies"] = counts(report, n)
-        panels.append((f"physics (MuJoCo), {RUNS} runs, {n} initial", curves(report)[0]))
-    paper_start = kinematic.replace(n_initial=20)  # the span of the paper's 19 draws
-    probes = {str(s): first_step(trust_region(paper_start, s)) for s in MAX_STEPS}
-
-    paper = next(iter(reports))  # 20 initial policies, the experiment's trust region
-    kinematic_panel = (
-        f"kinematic (the paper's setting), {RUNS} runs, 20 initial",
-        curves(reports[paper])[0],
-    )
-    figure([kinematic_panel, *panels], args.out / "figure13.png")
+        run_config = ExperimentConfig.from_json(report["config"])  # an older one: isotropic
+        n, shape = run_config.n_initial, run_config.initial_shape
+        rows[f"physics, {shape} spread, {n} initial policies"] = counts(report, n)
+        panels.append((f"physics (MuJoCo), {shape}, {n} initial", curves(report)[0]))
+    probes = {
+        f"{shape} spread, trust region {s}": first_step(
+            trust_region(kinematic.replace(n_initial=20, initial_shape=shape), s)
+        )  # the span of the paper's 19 draws
+        for shape in INITIAL_SHAPES
+        for s in MAX_STEPS
+    }
+    kinematic_panels = [
+        (
+            f"kinematic (the paper's model), {shape}, 20 initial",
+            curves(reports[f"kinematic, {shape} spread, 20 initial policies, trust region 4.0"])[0],
+        )
+        for shape in INITIAL_SHAPES
+    ]
+    figure([*kinematic_panels, *panels], args.out / "figure13.png")
     atomic_write_json(args.out / "figure13.json", {"experiments": rows, "first_step": probes})
     text = table(rows) + "\n"
-    for max_step, probe in probes.items():
+    for name, probe in probes.items():
         steps = np.array(probe["rwr_first_step_length"])
         errors = np.array(probe["rwr_first_step_error_mm"])
         text += (
-            f"- first regression step, trust region {max_step} (kinematic, runs 0-"
+            f"- first regression step, {name} (kinematic, 20 initial policies, runs 0-"
             f"{probe['runs'] - 1}): length {steps.min():.2f}-{steps.max():.2f} in natural-scale "
             f"units, goal error {errors.min():.1f}-{errors.max():.1f} mm\n"
         )

@@ -132,14 +132,14 @@ class ContextualSettings:
         (one round schedule, 10 goals); on kinematics it costs 0.60 -> 0.90 mm.
     exploration : what a training policy is drawn from around its goal's conditional mean
         (``EXPLORATIONS``): ``"conditional"`` (default), eq. (5)'s conditional covariance;
-        ``"initial"``, the spread the samples started with (``initial_sigma`` per
-        coordinate).  The conditional covariance of a goal's best M is mostly their spread
-        along directions that do not move the goal; drawn from, it keeps that spread, so a
-        goal's best M can mix policies far apart.  The initial spread also moves the goal.
-        Measured at 2000 training rollouts (``docs/contextual.md``): "initial" is better
-        trained on kinematics (0.64 against 1.14 mm on kinematics, six seeds; 1.27 against
-        2.43 mm measured on the physics, three seeds), and not trained on the physics (1.79
-        against 1.63 mm, three seeds), so the default stays.
+        ``"initial"``, the spread the samples started with (``initial_sigma``).  The
+        conditional covariance of a goal's best M is mostly their spread along directions that
+        do not move the goal; drawn from, it keeps that spread, so a goal's best M can mix
+        policies far apart.  The initial spread also moves the goal.  Measured at 2000
+        training rollouts from isotropic initial draws (``docs/contextual.md``): "initial" is
+        better trained on kinematics (0.64 against 1.14 mm on kinematics, six seeds; 1.27
+        against 2.43 mm measured on the physics, three seeds), and not trained on the physics
+        (1.79 against 1.63 mm, three seeds), so the default stays.
     """
 
     delta: float = 300.0
@@ -179,7 +179,9 @@ class ContextualRWR:
     - ``initial_policy`` (P,): the demonstration's policy, rollout 0;
     - ``sigma0_policy`` (P,) or a scalar: stds of the policy-block ridge (the experiment's
       sigma0 times the policy's natural scale);
-    - ``initial_sigma`` (P,): stds of the initial random policies around it;
+    - ``initial_sigma``: the initial random policies' spread around it, (P,) stds or a (P, P)
+      covariance (the experiment's ``search.initial.initial_covariance``: along the
+      directions that move the goal);
     - ``seed``: the draws' generator (``numpy.random.default_rng``).
     """
 
@@ -200,10 +202,15 @@ class ContextualRWR:
         self._sigma0_std = np.broadcast_to(np.asarray(sigma0_policy, dtype=float), (n_policy,))
         self._sigma0_std = self._sigma0_std.copy()  # kept as given: the state stores it
         self._sigma0_policy = as_covariance(self._sigma0_std, n_policy, "sigma0_policy")
-        self._initial_std = np.broadcast_to(np.asarray(initial_sigma, dtype=float), (n_policy,))
-        if not np.all(np.isfinite(self._initial_std)) or np.any(self._initial_std < 0):
-            raise ValueError("initial_sigma must be finite and >= 0")
-        self._initial_std = self._initial_std.copy()
+        self._initial_sigma = np.asarray(initial_sigma, dtype=float).copy()  # as given: state
+        if self._initial_sigma.ndim == 2:  # a covariance: drawn through its Cholesky factor
+            cov = as_covariance(self._initial_sigma, n_policy, "initial_sigma")
+            self._initial_factor = np.linalg.cholesky(cov)
+        else:  # stds, drawn coordinate by coordinate (as every state before covariances)
+            std = np.broadcast_to(self._initial_sigma, (n_policy,))
+            if not np.all(np.isfinite(std)) or np.any(std < 0):
+                raise ValueError("initial_sigma must be finite and >= 0")
+            self._initial_factor = std.copy()
         self._sigma0_goal = as_covariance(self.settings.sigma0_goal, 9, "sigma0_goal", True)
         self.rng = np.random.default_rng(seed)
         self._policies = np.empty((0, n_policy))
@@ -329,11 +336,11 @@ class ContextualRWR:
             if self._asked < self.settings.n_initial:
                 policy = self.initial_policy.copy()
                 if self._asked:
-                    policy += self._initial_std * self.rng.standard_normal(policy.size)
+                    policy += self._initial_draw()
             else:
                 mean, cov = self.policy_for(goal, max_goal_step=self.settings.max_goal_step)
                 if self.settings.exploration == "initial":
-                    policy = mean + self._initial_std * self.rng.standard_normal(mean.size)
+                    policy = mean + self._initial_draw()
                 else:
                     values, vectors = np.linalg.eigh(cov)  # cov >= Sigma0_policy but round-off
                     policy = mean + (vectors * np.sqrt(np.maximum(values, 0.0))) @ (
@@ -342,6 +349,12 @@ class ContextualRWR:
             out.append(policy)
             self._asked += 1
         return np.array(out)
+
+    def _initial_draw(self) -> np.ndarray:
+        """One draw of the initial spread (``initial_sigma``'s stds or covariance)."""
+        z = self.rng.standard_normal(self.initial_policy.size)
+        factor = self._initial_factor
+        return factor * z if factor.ndim == 1 else factor @ z
 
     @property
     def in_initial_phase(self) -> bool:
@@ -357,7 +370,7 @@ class ContextualRWR:
             "version": STATE_VERSION,
             "initial_policy": self.initial_policy.copy(),
             "sigma0_policy": self._sigma0_std.copy(),
-            "initial_sigma": self._initial_std.copy(),
+            "initial_sigma": self._initial_sigma.copy(),
             "delta": s.delta,
             "n_best": s.n_best,
             "sigma0_goal": s.sigma0_goal,

@@ -9,6 +9,7 @@ from argparse import SUPPRESS
 
 from stiffflop_learning.experiment.config import (
     EVALUATORS,
+    INITIAL_SHAPES,
     METHODS,
     ExperimentConfig,
     read_config,
@@ -74,6 +75,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="rollouts (default: physics)",
     )
     parser.add_argument(
+        "--initial-shape",
+        choices=INITIAL_SHAPES,
+        default=SUPPRESS,
+        help="the initial random policies' spread: along the directions that move the goal on "
+        "CC kinematics, or isotropic, the paper's draw (default: goal; docs/figure13.md)",
+    )
+    parser.add_argument(
         "--feasibility",
         choices=FEASIBILITY_MODES,
         default=SUPPRESS,
@@ -125,6 +133,7 @@ CONFIG_OPTIONS = {
     "method": "method",
     "evaluator": "evaluator",
     "feasibility": "feasibility",
+    "initial_shape": "initial_shape",
 }
 
 

@@ -26,10 +26,13 @@ from stiffflop_sim.choices import FEASIBILITY_MODES, INITIAL_STATES
 from stiffflop_sim.errors import UserInputError
 from stiffflop_sim.model import resources
 
-__all__ = ["EVALUATORS", "METHODS", "ExperimentConfig"]
+__all__ = ["EVALUATORS", "INITIAL_SHAPES", "METHODS", "ExperimentConfig"]
 
 METHODS = ("rwr", "cma", "both")
 EVALUATORS = ("physics", "kinematic")
+# how the initial random policies are spread (experiment.search.initial): along the directions
+# that move the goal, or the paper's isotropic draw
+INITIAL_SHAPES = ("goal", "isotropic")
 CONFIG_FILE = "config.json"
 CONFIG_FORMAT = "stiffflop-experiment-config"
 CONFIG_VERSION = 1
@@ -38,9 +41,14 @@ RESUMABLE = ("iterations",)
 ROBOT_LENGTH_PER_MODULE = 0.059  # m: 0.118 m over two modules (docs/constants.md)
 RECORDING_SUFFIXES = (".npz", ".csv")  # stiffflop_learning.octopus.load_recording
 # settings added after version 1 was written, and their value in a config.json without them:
-# such a file was written by a search that had no trust region, per direction or at all, and
-# no goal ridge
-WRITTEN_BEFORE = {"rwr_max_step": None, "rwr_direction_step": None, "rwr_goal_ridge": 0.0}
+# such a file was written by a search that had no trust region, per direction or at all, no
+# goal ridge, and isotropic initial policies
+WRITTEN_BEFORE = {
+    "rwr_max_step": None,
+    "rwr_direction_step": None,
+    "rwr_goal_ridge": 0.0,
+    "initial_shape": "isotropic",
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +62,7 @@ class ExperimentConfig:
     evaluator: str = "physics"
     n_initial: int = 30  # the paper's 20, and 10 more (module docstring; docs/experiment.md)
     initial_spread: float = 0.03
+    initial_shape: str = "goal"  # the initial spread's directions (experiment.search.initial)
     sigma0: float = 0.005
     n_best: int = 30
     rwr_backtrack: float = rwr.DEFAULT_BACKTRACK
@@ -99,6 +108,7 @@ class ExperimentConfig:
         _check_int("gmm_seed", self.gmm_seed, 0)
         _check_choice("method", self.method, METHODS)
         _check_choice("evaluator", self.evaluator, EVALUATORS)
+        _check_choice("initial_shape", self.initial_shape, INITIAL_SHAPES)
         _check_choice("feasibility", self.feasibility, FEASIBILITY_MODES)
         _check_choice("initial", self.initial, INITIAL_STATES)
         for name in ("initial_spread", "sigma0", "robot_length", "delta", "motion_duration"):

@@ -107,9 +107,48 @@ def test_the_exploration_option_reaches_the_study_and_a_resume_must_keep_it(tmp_
     assert "other settings" in err and len(err.splitlines()) == 1, err
 
 
-def test_on_the_paper_s_model_the_initial_spread_explores_better(study, tmp_path):
-    """Training on kinematics, drawing around each goal's conditional mean with the samples'
-    initial spread beats drawing from the conditional covariance (docs/contextual.md).
+@pytest.fixture(scope="module")
+def final_mm(study, tmp_path_factory):
+    """The final mean tip distance (mm) of the study's budget for a seed, an exploration and
+    an initial shape (the module's study is seed 0, conditional, goal-shaped)."""
+    _, report = study
+    out = tmp_path_factory.mktemp("explorations")
+    finals = {(STUDY.seed, "conditional", KINEMATIC.initial_shape): report["curve"][-1]["mean_mm"]}
+
+    def final(seed: int, exploration: str, shape: str = "goal") -> float:
+        if (seed, exploration, shape) in finals:  # each measured once for the module
+            return finals[seed, exploration, shape]
+        settings = ContextualSettings(exploration=exploration)
+        run = ContextualStudy(
+            **{**STUDY.__dict__, "fresh": False, "seed": seed, "settings": settings}
+        )
+        config = KINEMATIC.replace(initial_shape=shape)
+        other = measure(config, out / f"{exploration}{seed}{shape}", run)
+        assert other["test_goals_m"] == report["test_goals_m"]
+        finals[seed, exploration, shape] = other["curve"][-1]["mean_mm"]
+        return finals[seed, exploration, shape]
+
+    return final
+
+
+def test_initial_draws_along_the_goals_directions_train_a_better_contextual_policy(final_mm):
+    """Training on kinematics, 600 rollouts, 8 held-out goals: initial policies spread along
+    the directions that move the goal (``search.initial``) against the paper's isotropic draws.
+    Measured, the final mean (mm) goal-shaped / isotropic, seeds 0-7: 0.50 / 2.67,
+    1.09 / 3.84, 0.81 / 4.61, 1.49 / 3.95, 0.47 / 1.64, 0.62 / 2.94, 0.86 / 3.16,
+    0.67 / 1.60: every seed's ratio is at most 0.42, the sum of seeds 0-2's 0.22.  0.6 leaves
+    room for another CPU's last bits; with the shape ignored the ratio is 1."""
+    seeds = (0, 1, 2)
+    shaped = sum(final_mm(seed, "conditional", "goal") for seed in seeds)
+    isotropic = sum(final_mm(seed, "conditional", "isotropic") for seed in seeds)
+    assert shaped < 0.6 * isotropic
+
+
+def test_from_isotropic_draws_the_initial_spread_explores_better(final_mm):
+    """Training on kinematics from the paper's isotropic initial draws, drawing around each
+    goal's conditional mean with the samples' initial spread beats drawing from the conditional
+    covariance (docs/contextual.md; from goal-shaped draws the two are about equal: 0.76 and
+    0.81 mm over seeds 0-7).
 
     Measured at 600 rollouts, the final mean (mm) initial / conditional, seeds 0-7: 1.48 / 2.67,
     1.23 / 3.84, 3.25 / 4.61, 0.77 / 3.95, 1.16 / 1.64, 1.24 / 2.94, 0.73 / 3.16, 1.76 / 1.60.
@@ -117,22 +156,9 @@ def test_on_the_paper_s_model_the_initial_spread_explores_better(study, tmp_path
     seeds the ratio of the sums is at most 0.79 (0.54 for seeds 0-2), so another CPU's last
     bits, which can send a run down another seed's path, still clear 0.85; with the option
     ignored the ratio is 1."""
-    _, report = study
-
-    def final_mm(seed: int, exploration: str) -> float:
-        if seed == STUDY.seed and exploration == "conditional":
-            return report["curve"][-1]["mean_mm"]
-        settings = ContextualSettings(exploration=exploration)
-        run = ContextualStudy(
-            **{**STUDY.__dict__, "fresh": False, "seed": seed, "settings": settings}
-        )
-        other = measure(KINEMATIC, tmp_path / f"{exploration}{seed}", run)
-        assert other["test_goals_m"] == report["test_goals_m"]
-        return other["curve"][-1]["mean_mm"]
-
     seeds = (0, 1, 2)
-    initial = sum(final_mm(seed, "initial") for seed in seeds)
-    conditional = sum(final_mm(seed, "conditional") for seed in seeds)
+    initial = sum(final_mm(seed, "initial", "isotropic") for seed in seeds)
+    conditional = sum(final_mm(seed, "conditional", "isotropic") for seed in seeds)
     assert initial < 0.85 * conditional
 
 

@@ -24,8 +24,12 @@ def test_the_counts_are_the_reports_curves_at_the_named_iterations(tmp_path, loa
 
 
 def test_the_first_step_is_longer_than_gauss_newton_and_the_trust_region_shortens_it(load_script):
+    """From the paper's isotropic draws (tests/experiment/test_initial_shape.py: from draws
+    along the goal's directions the step is Gauss-Newton's)."""
     figure13 = load_script("figure13")
-    config = ExperimentConfig(evaluator="kinematic", runs=2, n_initial=20)  # the paper's
+    config = ExperimentConfig(
+        evaluator="kinematic", runs=2, n_initial=20, initial_shape="isotropic"
+    )  # the paper's
     free = figure13.first_step(figure13.trust_region(config, None), runs=2)
     held = figure13.first_step(config, runs=2)
     # one Gauss-Newton step of the exact Jacobian more than halves the imitation's goal error

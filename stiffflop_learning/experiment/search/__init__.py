@@ -3,6 +3,8 @@
 - ``search``: ``RWR`` (the paper's eq. 5), ``ConditionedRWR`` (RWR for a new goal, from a
   refined RWR's samples) and the ``CMAES`` baseline, behind one ask/tell interface
   (``Search``, ``make_search``);
+- ``initial``: the initial random policies' covariance, spread along the directions that move
+  the goal (``initial_covariance``);
 - ``history``: ``History``, every rollout of one run, and its JSON checkpoint
   (``save_checkpoint``, ``load_checkpoint``, ``load_rwr_search``);
 - ``schedule``: the scheduler, the runs of one method advanced concurrently over a rollout

@@ -6,15 +6,18 @@ plain data (JSON-safe: numbers, lists, dicts), so that a checkpoint can never ru
 
 - ``RWR``: the paper's reward-weighted regression (``stiffflop_learning.rwr.RWRSearch``, eq. 5).
   Rollout 0 is the demonstration's own policy; rollouts 1 .. n_initial-1 are drawn from
-  N(theta_demo, (initial_spread * scale)^2), then one new policy per iteration from the conditional
-  Gaussian given the desired goal.  A failed rollout (reward 0) is told with the goal it aimed at.
+  N(theta_demo, Sigma_init), ``initial_spread`` natural-scale units of total spread along the
+  directions that move the goal (``initial``; or isotropic, the paper's draw), then one new
+  policy per iteration from the conditional Gaussian given the desired goal.  A failed rollout
+  (reward 0) is told with the goal it aimed at.
 - ``ConditionedRWR``: RWR for a goal the search was not refined for, from a refined RWR's
   samples: rollout 0 is the refined eq. (5) Gaussian conditioned on the new goal (no new
   rollout went into it), then one regression draw per iteration.
 - ``CMAES``: the baseline, Hansen's ``cma`` on the same theta in normalised coordinates
   z = (theta - theta_demo) / scale, x0 = 0, sigma0 = initial_spread (so its initial spread
-  matches RWR's), minimising 1 - r.  Rollout 0 is the demonstration too, recorded but not told
-  to CMA; the last generation is cut at the budget.  Its state is saved as the fitness values
+  matches RWR's isotropic one; CMA-ES adapts its own shape), minimising 1 - r.  Rollout 0 is
+  the demonstration too, recorded but not told to CMA; the last generation is cut at the
+  budget.  Its state is saved as the fitness values
   of the generations told so far: ``load_state_dict`` rebuilds the strategy from the seed and
   replays them, and checks that the replay proposes the very policies on record.
 
@@ -30,6 +33,7 @@ import numpy as np
 from stiffflop_learning import pipeline
 from stiffflop_learning.experiment.config import ExperimentConfig
 from stiffflop_learning.experiment.rollouts.evaluators import Rollout
+from stiffflop_learning.experiment.search.initial import initial_covariance
 from stiffflop_learning.rwr import RWRSearch, RWRSettings
 from stiffflop_learning.rwr_regression import reward_from_distances
 
@@ -58,12 +62,13 @@ class Search(abc.ABC):
         """Continue from ``state_dict()``; ``history_policies`` are the policies on record."""
 
 
-def rwr_settings(config: ExperimentConfig, natural_scale: np.ndarray) -> RWRSettings:
+def rwr_settings(config: ExperimentConfig, demo: pipeline.Demonstration) -> RWRSettings:
     """The experiment's RWR hyper-parameters: ``config``'s, with its noise stds (in units of
-    each policy dimension's natural scale) times ``natural_scale`` (P,)."""
+    each policy dimension's natural scale) times ``demo.natural_scale`` (P,), and the initial
+    policies' covariance of ``config.initial_shape`` (``initial.initial_covariance``)."""
     return RWRSettings(
-        sigma0_policy=config.sigma0 * natural_scale,
-        initial_sigma=config.initial_spread * natural_scale,
+        sigma0_policy=config.sigma0 * demo.natural_scale,
+        initial_sigma=initial_covariance(demo, config),
         n_best=config.n_best,
         n_initial=config.n_initial,
         backtrack=config.rwr_backtrack,
@@ -87,7 +92,7 @@ class RWR(Search):
         self.fallback_goal = goal.copy()
         self.n_initial = config.n_initial
         self.search = RWRSearch(
-            goal, rwr_settings(config, demo.natural_scale), initial_policy=demo.policy, seed=seed
+            goal, rwr_settings(config, demo), initial_policy=demo.policy, seed=seed
         )
         self._asked = 0
 

@@ -53,6 +53,7 @@ from stiffflop_learning.experiment.config import ExperimentConfig, read_config, 
 from stiffflop_learning.experiment.rollouts.evaluators import make_evaluator
 from stiffflop_learning.experiment.rollouts.kinematic_stack import evaluate_policies
 from stiffflop_learning.experiment.rollouts.pool import RolloutPool
+from stiffflop_learning.experiment.search.initial import initial_covariance
 from stiffflop_learning.experiment.search.search import RWR
 from stiffflop_learning.pipeline import goal_distances
 from stiffflop_sim.atomic import atomic_write_json
@@ -168,11 +169,12 @@ def load_contextual(folder) -> tuple[ContextualRWR, int]:
 
 
 def new_search(config: ExperimentConfig, demo, study: ContextualStudy) -> ContextualRWR:
-    """The contextual policy at the experiment's start: its noise, spread and demonstration."""
+    """The contextual policy at the experiment's start: its noise, spread (``config``'s
+    ``initial_shape``) and demonstration."""
     return ContextualRWR(
         demo.policy,
         sigma0_policy=config.sigma0 * demo.natural_scale,
-        initial_sigma=config.initial_spread * demo.natural_scale,
+        initial_sigma=initial_covariance(demo, config),
         settings=study.settings,
         seed=np.random.SeedSequence(study.seed),
     )
