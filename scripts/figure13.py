@@ -51,6 +51,7 @@ from stiffflop_learning.experiment.rollouts.evaluators import (  # noqa: E402
     evaluate_policy,
 )
 from stiffflop_learning.experiment.runner import ReproduceOptions, reproduce  # noqa: E402
+from stiffflop_learning.experiment.search.initial import JACOBIAN_STEP  # noqa: E402
 from stiffflop_learning.experiment.search.search import RWR  # noqa: E402
 from stiffflop_sim.atomic import atomic_write_json, atomic_write_text  # noqa: E402
 from stiffflop_sim.errors import UserInputError  # noqa: E402
@@ -65,7 +66,6 @@ N_INITIAL = (20, 30, 40)  # initial policies: the paper's 20, the experiment's 3
 # the experiment's goal-step trust region (its ball of 4 std, with its cap per direction), and
 # none at all (the paper's step)
 MAX_STEPS = (4.0, None)
-JACOBIAN_STEP = 1e-4  # finite-difference step in natural-scale units (the map is smooth)
 PROBE_RUNS = 10  # first-step probe: the first runs' seeds
 PANELS_PER_ROW = 3  # the figure wraps after three panels
 

@@ -5,7 +5,7 @@ regression step, eq. (5) conditioned on g*, can only move the policy within the 
 draws.  Drawn isotropically, the paper's 19 draws span 19 of the policy's 36 dimensions at
 random, while the goal (three tips, 9-D) depends at first order on only 9 directions: the row
 space of the goal's Jacobian J (9 x 36).  The first steps then miss by several mm and the trust
-region shortens them (docs/figure13.md, "What stands in the way").
+region shortens them (docs/figure13.md, "What stood in the way").
 
 ``initial_shape = "goal"`` puts the initial variance into those 9 directions:
 
@@ -44,7 +44,7 @@ __all__ = ["INITIAL_SHAPES", "JACOBIAN_STEP", "OFF_GOAL_STD", "goal_jacobian", "
 # runs per recording: the turning-plane recording 0.50 mm at 0.1 (one run of four stalled at
 # 1.39), 0.21 at 0.3, 0.25 at 0.5; the octopus's 30 runs 0.14 mm at 0.1 and 0.3.
 OFF_GOAL_STD = 0.3
-JACOBIAN_STEP = 1e-4  # natural-scale units: the map is smooth; scripts/figure13.py's step too
+JACOBIAN_STEP = 1e-4  # natural-scale units: the map is smooth (scripts/figure13.py uses it too)
 _CACHE: dict = {}
 _CACHE_SIZE = 4
 
