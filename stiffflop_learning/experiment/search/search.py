@@ -17,9 +17,9 @@ plain data (JSON-safe: numbers, lists, dicts), so that a checkpoint can never ru
   z = (theta - theta_demo) / scale, x0 = 0, sigma0 = initial_spread (so its initial spread
   matches RWR's isotropic one; CMA-ES adapts its own shape), minimising 1 - r.  Rollout 0 is
   the demonstration too, recorded but not told to CMA; the last generation is cut at the
-  budget.  Its state is saved as the fitness values
-  of the generations told so far: ``load_state_dict`` rebuilds the strategy from the seed and
-  replays them, and checks that the replay proposes the very policies on record.
+  budget.  Its state is saved as the fitness values of the generations told so far:
+  ``load_state_dict`` rebuilds the strategy from the seed and replays them, and checks that
+  the replay proposes the very policies on record.
 
 Every random number is drawn here, from the run's own ``SeedSequence``, never in the workers.
 """
