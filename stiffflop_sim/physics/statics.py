@@ -63,6 +63,20 @@ def joint_targets(layout: ArmLayout, cc: np.ndarray, nq: int) -> np.ndarray:
     return qpos
 
 
+def _actuation_is_constant(model: mujoco.MjModel, chambers: np.ndarray) -> bool:
+    """Whether qfrc_actuator is the same at every q while ``Statics`` holds pressures (given
+    that the ``chambers`` (C,) pull fixed tendons, constant moments): no actuator has a bias
+    (which reads its length), the chambers' gains are fixed (gain x pressure, whatever the
+    length), and every other actuator is a plain input (no activation), which ``_apply``
+    holds at 0, so that its force is 0 whatever its gain and moment."""
+    others = np.setdiff1d(np.arange(model.nu), chambers)
+    return bool(
+        np.all(model.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE)
+        and np.all(model.actuator_gaintype[chambers] == mujoco.mjtGain.mjGAIN_FIXED)
+        and np.all(model.actuator_dyntype[others] == mujoco.mjtDyn.mjDYN_NONE)
+    )
+
+
 def _distinct_sorted(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(flat, axis=0, return_inverse=True)``: the distinct rows of ``flat`` (R, C)
     in lexicographic order and each row's index among them, by one ``np.lexsort`` and a
@@ -100,7 +114,8 @@ class Statics:
         self._data = mujoco.MjData(model)
         # the joints' small-strain stiffness: their own, or the fibres' (model/fibres.py)
         self._stiffness_diag = small_strain_stiffness(model)
-        compliance = 1.0 / np.maximum(self._stiffness_diag, 1e-12)
+        self._chord_diagonal = np.maximum(self._stiffness_diag, 1e-12)  # ``equilibrium``'s
+        compliance = 1.0 / self._chord_diagonal
         self._weight = np.sqrt(compliance)  # C^(1/2) of the weighted fit
         self._act = self.layout.actuators.ravel()  # (K * 3,) actuator of module i, chamber c
         self._fixed = fixed_moments(model, self._act)  # (nv, C), or None: spatial tendons
@@ -114,6 +129,15 @@ class Statics:
             sites = np.zeros(0, dtype=int)
         self._chain = ChainKinematics(model, sites)
         self.last_chord = None  # ``equilibrium``'s full-stiffness factor, if it built one
+        # ``_net_force``'s shortcut: qfrc_actuator under the pressures held, kept from the first
+        # force evaluation after ``_apply`` where it does not depend on q (None: not kept)
+        self._constant_actuation = self._fixed is not None and _actuation_is_constant(
+            model, self._act
+        )
+        self._tendon_springs = bool(np.any(model.tendon_stiffness > 0))
+        self._actuation = None
+        if self._constant_actuation:  # the moments, once: ``_apply`` reuses them
+            self._net_force(model.qpos0)
 
     def _gravity_systems(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The weighted fit's matrices (M, nv, C) and right-hand sides (M, nv) at rest at
@@ -222,13 +246,36 @@ class Statics:
         data = self._data
         data.ctrl[:] = self.layout.ctrl_from_pressures(pressures)
         data.act[self.layout.chamber_act.ravel()] = np.asarray(pressures).ravel()
+        self._actuation = None  # the next ``_net_force`` takes every stage, unless:
+        if self._constant_actuation:
+            # the moments are the constant ones the first full pass left in the data, and
+            # the forces read ctrl and act alone: the actuation stage alone gives the same
+            # qfrc_actuator as every stage (tested)
+            mujoco.mj_fwdActuation(self.model, data)
+            self._actuation = data.qfrc_actuator.copy()
 
     def _net_force(self, q: np.ndarray) -> np.ndarray:
         """qfrc_passive + qfrc_actuator - qfrc_bias at rest at ``q``: the stages of
         ``mj_forward`` these need (positions, tendons, transmission, velocities, actuation),
-        without its collision detection, constraints and solver (the same numbers, tested)."""
+        without its collision detection, constraints and solver (the same numbers, tested).
+
+        Where the actuation does not depend on q (``_actuation_is_constant``), ``_apply``
+        keeps qfrc_actuator of the pressures it holds, and the calls take only the stages of
+        the other two terms at rest: positions and centre-of-mass frames, tendon lengths where
+        tendons have springs, the passive forces and the bias by recursive Newton-Euler (the
+        body velocities and cdof's derivative stay zero at qvel = 0, as the constructor's full
+        pass left them).  The same numbers to the bit (tested), at about a third of the cost
+        of the equilibria's ~400 evaluations a reference."""
         model, data = self.model, self._data
         data.qpos[:] = q
+        if self._actuation is not None:
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            if self._tendon_springs:
+                mujoco.mj_tendon(model, data)
+            mujoco.mj_passive(model, data)
+            mujoco.mj_rne(model, data, 0, data.qfrc_bias)
+            return data.qfrc_passive + self._actuation - data.qfrc_bias
         data.qvel[:] = 0.0
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
@@ -236,6 +283,8 @@ class Statics:
         mujoco.mj_transmission(model, data)
         mujoco.mj_fwdVelocity(model, data)
         mujoco.mj_fwdActuation(model, data)
+        if self._constant_actuation:
+            self._actuation = data.qfrc_actuator.copy()
         return data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias
 
     def stiffness_at(self, q0: np.ndarray) -> np.ndarray:
@@ -298,17 +347,18 @@ class Statics:
         model = self.model
         self._apply(pressures)
         q = joint_targets(self.layout, cc, model.nq) if start is None else start.copy()
-        scale = np.maximum(self._stiffness_diag, 1e-12)
+        scale = self._chord_diagonal
         factor = chord  # the full stiffness, once the diagonal chord has not converged
         diagonal_steps = DIAGONAL_CHORD_STEPS if chord is None else 0
         converged = False
         for step in range(DIAGONAL_CHORD_STEPS + iterations + 1):
             force = self._net_force(q)
-            converged = bool(np.max(np.abs(force) / scale) < tol)
+            scaled = force / scale  # |force| / scale, and the diagonal chord's step
+            converged = bool(np.abs(scaled).max() < tol)
             if converged:
                 break
             if step < diagonal_steps:
-                q = q + force / scale
+                q = q + scaled
                 continue
             if factor is None:
                 factor = scipy.linalg.lu_factor(self._stiffness(q))

@@ -107,6 +107,38 @@ def test_the_net_static_force_matches_a_full_forward_pass(statics):
     np.testing.assert_array_equal(fast, data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias)
 
 
+@pytest.mark.parametrize("arm", ["linear", "neo-hookean", "three modules"])
+def test_the_net_force_shortcut_is_a_full_forward_pass_to_the_bit(arm):
+    """``_apply`` keeps the actuation of the pressures it holds (the actuation stage alone) and
+    ``_net_force`` then takes only the stages of the passive and bias forces: every call must
+    still be a full ``mj_forward``'s numbers, on the neo-Hookean arm (tendon springs) and
+    three modules."""
+    params = {
+        "linear": model.DEFAULT,
+        "neo-hookean": model.DEFAULT.replace(material__law="neo-hookean"),
+        "three modules": model.arm_params(3),
+    }[arm]
+    m = model.build_model(params)
+    statics = Statics(m)
+    assert statics._constant_actuation  # noqa: SLF001  (the shortcut is what is tested)
+    rng = np.random.default_rng(11)
+    data = mujoco.MjData(m)
+    for cc in _random_shapes(statics.layout, 3, seed=12):
+        statics._apply(rng.uniform(0.0, 0.5, cc.shape) * statics.layout.max_pressure)  # noqa: SLF001
+        q0 = joint_targets(statics.layout, cc, m.nq)
+        for n in range(4):
+            q = q0 + (0.0 if n == 0 else 0.02 * rng.standard_normal(m.nq))
+            fast = statics._net_force(q).copy()  # noqa: SLF001
+            assert (statics._actuation is not None) == statics._constant_actuation  # noqa: SLF001
+            data.qpos[:], data.ctrl[:] = q, statics._data.ctrl  # noqa: SLF001
+            data.act[:] = statics._data.act  # noqa: SLF001
+            mujoco.mj_forward(m, data)
+            full = data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias
+            np.testing.assert_array_equal(fast, full)
+    statics._apply(np.zeros_like(cc))  # noqa: SLF001
+    np.testing.assert_array_equal(statics._actuation, 0.0)  # noqa: SLF001  (none held: none)
+
+
 def test_the_equilibrium_by_the_diagonal_chord_is_the_full_newton_one(statics, monkeypatch):
     import stiffflop_sim.physics.statics as statics_module
 
