@@ -132,7 +132,9 @@ class CCController:
         stiff = joint_k[joint_k > 0]
         damp = model.dof_damping[joint_k > 0]
         self.tau = float(np.median(damp / stiff)) if gains.velocity_feedforward else 0.0
-        self._projected = None  # (key, feasible, moved) of the last make_feasible
+        # (key, feasible, moved) of the last make_feasible, or of each of the last
+        # make_feasible_many's trajectories
+        self._projected: list[tuple] = []
         self._run_data = None  # run_data's
         self.feedback = FeedbackLoop(
             layout,
@@ -176,18 +178,37 @@ class CCController:
     # ---- the parts, for callers of the single controller object ------------------------
     def make_feasible(self, cc: np.ndarray) -> tuple[np.ndarray, int]:
         """Feasible targets for ``cc`` (T, K, 3) and how many module targets moved
-        (``feasibility.Projector.make_feasible``).  The last answer is kept: a run projects its
-        trajectory once, and the first samples of it (the settle's first target) come from
-        that answer, which is exact: a sample's projection depends on no later sample."""
+        (``feasibility.Projector.make_feasible``).  The last answer is kept (or the last
+        ``make_feasible_many``'s answers): a run projects its trajectory once, and the first
+        samples of it (the settle's first target) come from that answer, which is exact: a
+        sample's projection depends on no later sample (but for the route of the gravity
+        load, which a trajectory of more samples may take: ``statics.VECTORISED_POSES``).
+        The answer a run used last is looked at first, so that the settle's first target is
+        its own trajectory's, whatever other trajectory of the batch starts there too."""
         cc = np.asarray(cc, dtype=float)
-        known = self._projected
-        if known is not None and known[0].shape[1:] == cc.shape[1:]:
-            n = cc.shape[0]
-            if n <= known[0].shape[0] and np.array_equal(known[0][:n], cc):
-                return known[1][:n].copy(), int(known[2][:n].sum())
+        n = cc.shape[0]
+        for k, known in enumerate(self._projected):
+            if known[0].shape[1:] == cc.shape[1:] and n <= known[0].shape[0]:
+                if np.array_equal(known[0][:n], cc):
+                    self._projected.insert(0, self._projected.pop(k))  # used last: first
+                    return known[1][:n].copy(), int(known[2][:n].sum())
         feasible, moved = self.projector.make_feasible(cc)
-        self._projected = (cc.copy(), feasible, self._moved_per_sample(cc, feasible))
+        self._projected = [(cc.copy(), feasible, self._moved_per_sample(cc, feasible))]
         return feasible.copy(), moved
+
+    def make_feasible_many(self, ccs) -> None:
+        """Project the trajectories ``ccs`` (each (T_i, K, 3)) of a batch of runs together
+        (``feasibility.Projector.make_feasible_many``: each trajectory's numbers to the bit)
+        and keep every answer, for each run's own ``make_feasible`` to find.  In strict mode
+        nothing is projected ahead: a trajectory that is refused is its own run's error."""
+        if self.projector.strict:
+            return
+        ccs = [np.array(cc, dtype=float) for cc in ccs]
+        answers = self.projector.make_feasible_many(ccs)
+        self._projected = [
+            (cc, feasible, self._moved_per_sample(cc, feasible))
+            for cc, (feasible, _) in zip(ccs, answers, strict=True)
+        ]
 
     @staticmethod
     def _moved_per_sample(cc: np.ndarray, feasible: np.ndarray) -> np.ndarray:

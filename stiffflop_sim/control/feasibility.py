@@ -22,7 +22,7 @@ holds these bounds; ``Projector.make_feasible`` moves infeasible targets to feas
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -178,9 +178,34 @@ class Projector:
         is checked for all samples at once, and the tip projections of all infeasible samples
         run as one batch, each from its clipped target; one that does not converge is tried
         once more from the converged answer of the sample before it when that lies within
-        ``WARM_RADIUS`` (the warm start), before the fallbacks.
+        ``WARM_RADIUS`` (the warm start), before the fallbacks.  ``make_feasible_many`` of one
+        trajectory.
         """
-        cc = np.array(cc, dtype=float)
+        return self.make_feasible_many([cc])[0]
+
+    def make_feasible_many(self, ccs: Sequence[np.ndarray]) -> list[tuple[np.ndarray, int]]:
+        """``[make_feasible(cc) for cc in ccs]``, the same numbers to the bit, with the tip
+        projections of every trajectory's infeasible samples run as one batch (and their warm
+        starts as another): the Gauss-Newton steps of a sample do not depend on its
+        companions, and the gravity load is evaluated per trajectory, on the rows that
+        trajectory's own projection would evaluate (``feasibility_solve.keep_tip``'s
+        ``groups``).  The rest (clipping, the band check, the fallbacks) is per trajectory."""
+        arms = [self._band_check(np.array(cc, dtype=float)) for cc in ccs]
+        projected = iter(self._project_rows([arm for arm in arms if arm["rows"].size]))
+        out = []
+        for arm in arms:
+            cc, clipped = arm["cc"], arm["clipped"]
+            if arm["rows"].size:
+                clipped[arm["rows"]] = next(projected)
+            # compare bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
+            difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
+            out.append((clipped, int(np.any(np.abs(difference) > 1e-12, axis=-1).sum())))
+        return out
+
+    def _band_check(self, cc: np.ndarray) -> dict:
+        """One trajectory's targets ``cc`` (T, K, 3) clipped and checked against the band: the
+        targets, the clipped ones, the infeasible samples ``rows`` and their holding and
+        gravity pressures.  ``strict``: ``InfeasibleTargetError`` for the first infeasible."""
         limits = self.limits
         if self.strict:
             limits.check(cc)
@@ -199,48 +224,102 @@ class Projector:
                 f" outside the allowed [{limits.lo[i].min() / 1e3:.1f}, "
                 f"{limits.hi[i].max() / 1e3:.1f}] kPa"
             )
-        if rows.size:
-            clipped[rows] = self._project_rows(
-                cc[rows], clipped[rows], rows, holding[rows], p_grav[rows]
-            )
-        # compare bending vectors: alpha is arbitrary at beta = 0 and wraps at +-pi
-        difference = kinematics.bending_vector(clipped) - kinematics.bending_vector(cc)
-        return clipped, int(np.any(np.abs(difference) > 1e-12, axis=-1).sum())
+        return {
+            "cc": cc,
+            "clipped": clipped,
+            "rows": rows,
+            "holding": holding[rows],
+            "p_grav": p_grav[rows],
+        }
 
-    def _project_rows(self, target, clipped, rows, holding, p_grav) -> np.ndarray:
-        """The projections (R, K, 3) of the infeasible samples ``rows`` (R,) (targets and
-        clipped targets (R, K, 3), the clipped targets' holding and gravity pressures
-        (R, K, 3)): ``make_feasible``'s recipe."""
-        out = np.full_like(clipped, np.nan)
-        converged = np.zeros(rows.size, dtype=bool)
-        if self.mode == "tip":
+    def _project_rows(self, arms: list[dict]) -> list[np.ndarray]:
+        """The projections (R, K, 3) of each trajectory's infeasible samples (``_band_check``'s
+        ``arms``), in order: ``make_feasible``'s recipe, the tip projections of all
+        trajectories together (``_keep_tip_many``)."""
+        targets = [arm["cc"][arm["rows"]] for arm in arms]
+        clipped = [arm["clipped"][arm["rows"]] for arm in arms]
+        outs = [np.full_like(c, np.nan) for c in clipped]
+        converged = [np.zeros(c.shape[0], dtype=bool) for c in clipped]
+        if self.mode == "tip" and arms:
             # a sample that repeats another (a hold) has its answer: each distinct one once
-            first, inverse = _distinct_rows(np.concatenate([target, clipped], axis=-1))
-            start = clipped[first]  # the band check has its holding pressures
-            out, converged = self._keep_tip(target[first], start, start, holding[first])
-            out, converged = out[inverse], converged[inverse]
+            firsts = [
+                _distinct_rows(np.concatenate([target, c], axis=-1))
+                for target, c in zip(targets, clipped, strict=True)
+            ]
+            solved = self._keep_tip_many(
+                [target[first] for target, (first, _) in zip(targets, firsts, strict=True)],
+                [c[first] for c, (first, _) in zip(clipped, firsts, strict=True)],
+                [arm["holding"][first] for arm, (first, _) in zip(arms, firsts, strict=True)],
+            )
+            for a, (out_a, ok_a) in enumerate(solved):
+                inverse = firsts[a][1]
+                outs[a], converged[a] = out_a[inverse], ok_a[inverse]
             # warm start: from the previous sample's converged answer, if it is near
-            retry = [
+            retries = [
+                self._warm_retries(arm["rows"], c, ok)
+                for arm, c, ok in zip(arms, clipped, converged, strict=True)
+            ]
+            with_retry = [a for a, idx in enumerate(retries) if idx.size]
+            warm = self._keep_tip_many(
+                [targets[a][retries[a]] for a in with_retry],
+                [clipped[a][retries[a]] for a in with_retry],
+                None,
+                [outs[a][retries[a] - 1] for a in with_retry],
+            )
+            for a, (warm_a, warm_ok) in zip(with_retry, warm, strict=True):
+                idx, out_a = retries[a], outs[a]
+                take = warm_ok | np.isnan(out_a[idx]).any(axis=(-1, -2))
+                out_a[idx[take]], converged[a][idx[take]] = warm_a[take], warm_ok[take]
+        for arm, target, c, out_a, ok_a in zip(
+            arms, targets, clipped, outs, converged, strict=True
+        ):
+            for r in np.flatnonzero(~ok_a):  # per module, or whichever keeps the tip nearer
+                per_module = self._project_modules(c[r], arm["p_grav"][r])
+                goal_tip = kinematics.tip_pose(target[r])[0]
+                if np.isnan(out_a[r]).any() or np.linalg.norm(
+                    kinematics.tip_pose(per_module)[0] - goal_tip
+                ) < np.linalg.norm(kinematics.tip_pose(out_a[r])[0] - goal_tip):
+                    out_a[r] = per_module
+        return outs
+
+    def _warm_retries(self, rows: np.ndarray, clipped: np.ndarray, converged) -> np.ndarray:
+        """The infeasible samples (indices into ``rows``) to try again from the previous
+        sample's converged answer: that sample is the one before in the trajectory and its
+        target lies within ``WARM_RADIUS`` of this one's."""
+        return np.array(
+            [
                 r
                 for r in range(1, rows.size)
                 if not converged[r]
                 and converged[r - 1]
                 and rows[r - 1] == rows[r] - 1
                 and self._metric_distance(clipped[r], clipped[r - 1]) <= WARM_RADIUS
-            ]
-            if retry:
-                idx = np.array(retry)
-                warm, warm_ok = self._keep_tip(target[idx], clipped[idx], out[idx - 1])
-                take = warm_ok | np.isnan(out[idx]).any(axis=(-1, -2))
-                out[idx[take]], converged[idx[take]] = warm[take], warm_ok[take]
-        for r in np.flatnonzero(~converged):  # per module, or whichever keeps the tip nearer
-            per_module = self._project_modules(clipped[r], p_grav[r])
-            goal_tip = kinematics.tip_pose(target[r])[0]
-            if np.isnan(out[r]).any() or np.linalg.norm(
-                kinematics.tip_pose(per_module)[0] - goal_tip
-            ) < np.linalg.norm(kinematics.tip_pose(out[r])[0] - goal_tip):
-                out[r] = per_module
-        return out
+            ],
+            dtype=int,
+        )
+
+    def _keep_tip_many(self, targets, clipped, start_pressures, starts=None) -> list[tuple]:
+        """``_keep_tip`` of several trajectories' samples as one batch: per trajectory its
+        targets, clipped targets, starts (None: the clipped ones) and the starts' holding
+        pressures (None: evaluated), each (R_a, K, 3); returns per trajectory (targets,
+        converged).  Each trajectory is a group of its own for the gravity load."""
+        if not targets:
+            return []
+        counts = [t.shape[0] for t in targets]
+        join = np.concatenate
+        arguments = (
+            join(targets),
+            join(clipped),
+            join(clipped if starts is None else starts),
+            None if start_pressures is None else join(start_pressures),
+        )
+        if len(targets) == 1:
+            out, ok = self._keep_tip(*arguments)
+        else:
+            groups = np.repeat(np.arange(len(targets)), counts)
+            out, ok = self._keep_tip(*arguments, groups=groups)
+        cuts = np.cumsum(counts)[:-1]
+        return list(zip(np.split(out, cuts), np.split(ok, cuts), strict=True))
 
     def _metric_distance(self, a: np.ndarray, b: np.ndarray) -> float:
         """Largest module-metric difference (m) between targets a and b (K, 3)."""
@@ -253,12 +332,14 @@ class Projector:
         clipped: np.ndarray,
         start: np.ndarray,
         start_pressures: np.ndarray | None = None,
+        groups: np.ndarray | None = None,
     ) -> tuple:
         """Mode ``"tip"`` (``feasibility_solve.keep_tip``): feasible targets (B, K, 3) whose
         tips are locally nearest those of ``target`` (B, K, 3), Gauss-Newton from ``start``,
         and which converged (B,).  ``start_pressures`` (B, K, 3) Pa: the holding pressures of
-        ``start`` where the caller has them (the band check's), else None."""
-        return keep_tip(self, target, clipped, start, start_pressures)
+        ``start`` where the caller has them (the band check's), else None; ``groups`` (B,):
+        which trajectory each sample is of (None: one)."""
+        return keep_tip(self, target, clipped, start, start_pressures, groups=groups)
 
     def _project_modules(self, cc_n: np.ndarray, p_grav: np.ndarray | None = None) -> np.ndarray:
         """Mode ``"module"`` (``feasibility_solve.project_modules``): each offending module of

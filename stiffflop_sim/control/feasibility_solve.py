@@ -51,10 +51,15 @@ def keep_tip(
     clipped: np.ndarray,
     start: np.ndarray,
     start_pressures: np.ndarray | None = None,
+    *,
+    groups: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Mode ``"tip"``: feasible targets (B, K, 3) whose tips are locally nearest those of
     ``target`` (B, K, 3), for B samples at once, within ``projector``'s limits, holding
-    pressures and module metric.
+    pressures and module metric.  ``groups`` (B,): the trajectory each sample is of, for
+    several trajectories projected together (None: one): the gravity load is evaluated per
+    group, on the rows the group's own projection would evaluate, so each gets its numbers
+    as if projected alone (the rest of a step is per sample).
 
     Gauss-Newton from ``start``: each step linearises p(s) and the tip y(s) and solves a box
     least squares in the pressures x, with s = s_now + G^-1 (x - p_now) (G = dp/ds per module);
@@ -84,10 +89,13 @@ def keep_tip(
         now = current[idx]
         if iteration == 0:  # the start as given (no round trip through the bending vector)
             cc_now = np.asarray(start, dtype=float)
-            p0 = projector.pressures(cc_now) if start_pressures is None else start_pressures
+            if start_pressures is None:
+                p0 = _pressures(projector, cc_now, groups)
+            else:
+                p0 = start_pressures
         else:
             cc_now = kinematics.cc_from_bending_vector(now)
-            p0 = projector.pressures(cc_now)
+            p0 = _pressures(projector, cc_now, None if groups is None else groups[idx])
         tip_now, jac_tip = _tip_and_jacobian(now)
         inside = ~limits.outside_band(p0).any(axis=-1)
         within = np.all(
@@ -137,9 +145,23 @@ def keep_tip(
     feasible = checked.copy()
     rest = np.flatnonzero(~checked)
     if rest.size:
-        feasible[rest] = ~limits.outside_band(projector.pressures(result[rest])).any(axis=-1)
+        held = _pressures(projector, result[rest], None if groups is None else groups[rest])
+        feasible[rest] = ~limits.outside_band(held).any(axis=-1)
     # the last step overshot: the best feasible iterate, if any
     return np.where(feasible[:, None, None], result, best), feasible
+
+
+def _pressures(projector: Projector, cc: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
+    """``projector.pressures(cc)`` (B, K, 3), one call per group of ``groups`` (B,) on that
+    group's rows in order (None: one call): the gravity load's route and numbers depend on
+    the rows of a call (``statics.Statics.gravity_along``)."""
+    if groups is None:
+        return projector.pressures(cc)
+    out = np.empty(cc.shape)
+    for group in np.unique(groups):
+        rows = groups == group
+        out[rows] = projector.pressures(cc[rows])
+    return out
 
 
 def _tip_and_jacobian(bending: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

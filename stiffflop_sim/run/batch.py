@@ -68,16 +68,19 @@ def trace_batch(
     ):
         raise UserInputError(f"nthread={nthread!r}; allowed: an integer >= 1 (or None)")
     outcomes: list = [None] * len(trajectories)
-    inputs = []
-    for i, trajectory in enumerate(trajectories):
+    inputs = [
+        start.checked(ctl, trajectory, options, tip_shift=False) for trajectory in trajectories
+    ]
+    for x in inputs:
+        start.check_memory(model, ctl, x.n_steps, x.duration, False)
+    # every arm's projection in one batch, kept for its own make_feasible (the same numbers)
+    ctl.make_feasible_many([x.cc for x in inputs])
+    for i, x in enumerate(inputs):
         try:
-            inputs.append(start.checked(ctl, trajectory, options))
+            start.check_tip_shift(ctl, x, options)
         except InfeasibleTargetError as error:  # --max-tip-shift: this arm's, not the batch's
             outcomes[i] = error
-            inputs.append(None)
-    for x in inputs:
-        if x is not None:
-            start.check_memory(model, ctl, x.n_steps, x.duration, False)
+            inputs[i] = None
     home = _home_bending(ctl, options.keyframe)
     arms = {}
     for i, x in enumerate(inputs):

@@ -36,6 +36,7 @@ __all__ = [
     "ArmStart",
     "Inputs",
     "RunOptions",
+    "check_tip_shift",
     "checked",
     "jamming_disabled",
     "prepare_arm",
@@ -129,10 +130,13 @@ class Inputs:
     jams: bool
 
 
-def checked(ctl: CCController, trajectory: Trajectory, options: RunOptions) -> Inputs:
+def checked(
+    ctl: CCController, trajectory: Trajectory, options: RunOptions, *, tip_shift: bool = True
+) -> Inputs:
     """Every check of a run's inputs, before any simulation: the duration leaves steps to
     simulate, targets far outside the workspace (``trajectory.check_units``: likely a unit
-    mistake), a load or schedule the model has no actuators for (``UserInputError``), and
+    mistake), a load or schedule the model has no actuators for (``UserInputError``), and,
+    unless ``tip_shift`` is False (the caller checks it later: ``check_tip_shift``),
     ``options.max_tip_shift`` (``InfeasibleTargetError``)."""
     model, layout = ctl.model, ctl.layout
     t, cc = np.asarray(trajectory.t, float), np.asarray(trajectory.cc, float)
@@ -156,9 +160,17 @@ def checked(ctl: CCController, trajectory: Trajectory, options: RunOptions) -> I
     jams = stiffness is not None and bool(np.any(np.asarray(stiffness) > 0))
     if jams and not layout.has_jamming:
         raise UserInputError("this model has no jamming actuators for a stiffness schedule")
+    inputs = Inputs(t, cc, stiffness, tip_force, duration, n_steps, jams)
+    if tip_shift:
+        check_tip_shift(ctl, inputs, options)
+    return inputs
+
+
+def check_tip_shift(ctl: CCController, inputs: Inputs, options: RunOptions) -> None:
+    """Refuse (``InfeasibleTargetError``) a trajectory whose projection moves the commanded
+    tip more than ``options.max_tip_shift`` m (None: any)."""
     if options.max_tip_shift is not None:
-        _check_tip_shift(ctl, cc, options.max_tip_shift)
-    return Inputs(t, cc, stiffness, tip_force, duration, n_steps, jams)
+        _check_tip_shift(ctl, inputs.cc, options.max_tip_shift)
 
 
 @dataclasses.dataclass(frozen=True)

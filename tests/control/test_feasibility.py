@@ -9,6 +9,7 @@ from stiffflop_sim.control.controller import CCController
 from stiffflop_sim.control.feasibility import Projector
 from stiffflop_sim.control.feasibility_box import box_lstsq, box_lstsq_batch
 from stiffflop_sim.kinematics import cc as kinematics
+from stiffflop_sim.physics.statics import VECTORISED_POSES
 
 
 def _bending_samples(cmap, n, seed=0):
@@ -296,3 +297,93 @@ def test_a_slowly_converging_tip_projection_is_not_cut_short(controller):
     ]
     # measured: 0.0196 and 0.0197 mm (at most 10 steps: 1.35 and 1.57 mm)
     assert max(off) < 5e-5
+
+
+def _family(controller, seed: int = 3) -> list[np.ndarray]:
+    """Trajectories of every kind the projection treats apart: fine paths through infeasible
+    shapes (warm starts), holds, jumps, one sample, a feasible one, the slow pair and a knot
+    whose tip projection finds no feasible iterate (the per-module fallback)."""
+    rng = np.random.default_rng(seed)
+    rest = controller.map.rest_length
+    family = []
+    for n in (40, 25, 12):
+        ends = np.stack(
+            [
+                np.stack(
+                    [rest * (1 + 0.2 * rng.random(2)), rng.uniform(-3, 3, 2), rng.random(2)], -1
+                )
+                for _ in range(2)
+            ]
+        )
+        weights = np.linspace(0.0, 1.0, n)[:, None, None]
+        family.append((1 - weights) * ends[0] + weights * ends[1])
+    family.append(np.repeat(family[2][::3], 3, axis=0))  # holds
+    family.append(family[0][[0, 39, 1, 38]])  # jumps
+    family.append(family[1][:1])  # one sample
+    straight = np.zeros((5, 2, 3))
+    straight[..., 0] = rest
+    family.append(straight)  # feasible throughout
+    family.append(SLOW_PAIR)
+    family.append(np.array([[[0.075, -0.6984, 1.9624], [0.0721, 1.4661, 0.8301]]]))
+    # a path of 30 samples (seeded search, trial 1 of 200) on which a sample that does not
+    # converge from its clipped target is tried again from its neighbour's answer
+    ends = np.array(
+        [
+            [[0.0628611, 1.37793268, 1.79476838], [0.05050382, -1.94606628, 1.31219183]],
+            [[0.05449571, -2.83008197, 1.50593662], [0.05634035, -2.25430034, 1.47078427]],
+        ]
+    )
+    weights = np.linspace(0.0, 1.0, 30)[:, None, None]
+    family.append((1 - weights) * ends[0] + weights * ends[1])
+    # and the same path in 200 samples: a projection of its own evaluates the gravity load of
+    # more than VECTORISED_POSES samples by the other route (``statics.gravity_along``)
+    weights = np.linspace(0.0, 1.0, 200)[:, None, None]
+    family.append((1 - weights) * ends[0] + weights * ends[1])
+    return family
+
+
+def test_trajectories_projected_together_get_their_numbers_alone(controller, monkeypatch):
+    """``make_feasible_many``: one batch of tip projections for every trajectory, each
+    trajectory's answer to the bit as projected alone, in any order and company."""
+    family = _family(controller)
+    alone = [controller.projector.make_feasible(cc) for cc in family]
+    retried, fallbacks = [], []
+    warm_retries, project_modules = Projector._warm_retries, Projector._project_modules
+
+    def counted_retries(self, *arguments):
+        retried.append(warm_retries(self, *arguments).size)
+        return warm_retries(self, *arguments)
+
+    def counted_fallbacks(self, *arguments):
+        fallbacks.append(1)
+        return project_modules(self, *arguments)
+
+    monkeypatch.setattr(Projector, "_warm_retries", counted_retries)
+    monkeypatch.setattr(Projector, "_project_modules", counted_fallbacks)
+    together = controller.projector.make_feasible_many(family)
+    assert sum(retried) > 0 and fallbacks  # the family reaches the warm starts and fallbacks
+    long = family[-1]
+    assert controller.limits.outside_band(controller.projector.pressures(long)).any(-1).sum() > (
+        VECTORISED_POSES
+    )
+    for (a, moved_a), (b, moved_b) in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert moved_a == moved_b
+    order = np.random.default_rng(0).permutation(len(family))
+    shuffled = controller.projector.make_feasible_many([family[i] for i in order])
+    for i, (b, _) in zip(order, shuffled, strict=True):
+        np.testing.assert_array_equal(alone[i][0], b)
+
+
+def test_the_controller_keeps_a_batchs_projections_for_each_run(controller, monkeypatch):
+    family = _family(controller, seed=4)
+    alone = [controller.projector.make_feasible(cc)[0] for cc in family]
+    controller.make_feasible_many(family)
+    calls = []
+    monkeypatch.setattr(
+        controller.projector, "make_feasible", lambda cc: calls.append(cc) or (cc, 0)
+    )
+    for cc, expected in zip(family, alone, strict=True):
+        np.testing.assert_array_equal(controller.make_feasible(cc)[0], expected)
+        np.testing.assert_array_equal(controller.make_feasible(cc[:1])[0], expected[:1])
+    assert not calls  # every answer was kept, prefixes included
