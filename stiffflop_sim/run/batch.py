@@ -3,8 +3,9 @@ with one batched controller update per control instant, each arm's ``trace`` to 
 
 ``trace_batch`` runs what ``simulate.trace`` runs, for B trajectories together:
 
-- per arm, before any physics (``start``): the checks, the settle's hold, the static start and
-  the movement's reference;
+- before any physics (``start``): each arm's checks; every arm's feasibility projection as
+  one batch (``CCController.make_feasible_many``: each arm's numbers alone, kept for its own
+  references); each arm's settle hold, static start and movement reference;
 - then, for all arms at once: the reset to the keyframe, the static starts written and
   forwarded, the settle, and the movement, each control instant one
   ``FeedbackLoop.update_batch`` (its numbers per arm do not depend on the batch: the feedback
