@@ -129,8 +129,8 @@ class Statics:
             sites = np.zeros(0, dtype=int)
         self._chain = ChainKinematics(model, sites)
         self.last_chord = None  # ``equilibrium``'s full-stiffness factor, if it built one
-        # ``_net_force``'s shortcut: qfrc_actuator under the pressures held, kept from the first
-        # force evaluation after ``_apply`` where it does not depend on q (None: not kept)
+        # ``_net_force``'s shortcut: qfrc_actuator under the pressures held, kept by ``_apply``
+        # where it does not depend on q (None: not kept, every stage is taken)
         self._constant_actuation = self._fixed is not None and _actuation_is_constant(
             model, self._act
         )
@@ -283,8 +283,6 @@ class Statics:
         mujoco.mj_transmission(model, data)
         mujoco.mj_fwdVelocity(model, data)
         mujoco.mj_fwdActuation(model, data)
-        if self._constant_actuation:
-            self._actuation = data.qfrc_actuator.copy()
         return data.qfrc_passive + data.qfrc_actuator - data.qfrc_bias
 
     def stiffness_at(self, q0: np.ndarray) -> np.ndarray:
